@@ -1,0 +1,1 @@
+//! host-sim: the std side of the NCAP swimmer (MuJoCo, training, baking).
