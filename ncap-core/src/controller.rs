@@ -1,0 +1,407 @@
+//! The NCAP swimmer controller: weights + oscillator + commands, stepped once
+//! per control step (paper §3.3, SWIMMER.md §1).
+
+use crate::activity::{Activity, ModuleActivity};
+use crate::error::{CommandInput, Error};
+use crate::observation::{joint_limit, normalise, split};
+use crate::oscillator::Oscillator;
+use crate::synapse::activation as f;
+use crate::weights::Weights;
+
+/// The turn and speed command signals, each in `[0, 1]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Commands {
+    /// Right turn `r` (excites the dorsal head B-neuron).
+    pub turn_right: f32,
+    /// Left turn `l` (excites the ventral head B-neuron).
+    pub turn_left: f32,
+    /// Speed `s`: 1 full speed, 0 stop (`1 − s` inhibits every B-neuron).
+    pub speed: f32,
+}
+
+impl Default for Commands {
+    /// No turning, full speed.
+    fn default() -> Self {
+        Commands {
+            turn_right: 0.0,
+            turn_left: 0.0,
+            speed: 1.0,
+        }
+    }
+}
+
+/// An NCAP controller for up to `CAP` modules (joints).
+///
+/// One [`Controller::step`] maps the `N` joint angles to `N` actions in
+/// `[-1, 1]` and advances the oscillator by one step. See the crate docs for
+/// the contract and an example.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Controller<const CAP: usize> {
+    weights: Weights<CAP>,
+    oscillator: Oscillator,
+    commands: Commands,
+    joint_limit: f32,
+    activity: Activity<CAP>,
+}
+
+impl<const CAP: usize> Controller<CAP> {
+    /// A controller from weights (which fix the module count) and an oscillator.
+    pub fn new(weights: Weights<CAP>, oscillator: Oscillator) -> Self {
+        let modules = weights.modules();
+        Controller {
+            weights,
+            oscillator,
+            commands: Commands::default(),
+            joint_limit: joint_limit(modules),
+            activity: Activity::new(modules),
+        }
+    }
+
+    /// The swim task's controller at its initial weights: 4 shared,
+    /// sign-constrained magnitude-1 weights and the 60/30 square oscillator.
+    pub fn swim(modules: usize) -> Result<Self, Error> {
+        Ok(Self::new(Weights::swim(modules)?, Oscillator::SWIM))
+    }
+
+    /// The number of modules `N`.
+    pub fn modules(&self) -> usize {
+        self.weights.modules()
+    }
+
+    /// Change the module count on a live controller (transfer to a longer or
+    /// shorter body). The joint-angle normalisation follows the new body's
+    /// joint limit; the oscillator keeps its phase. Out-of-range counts are
+    /// rejected and change nothing.
+    pub fn set_modules(&mut self, modules: usize) -> Result<(), Error> {
+        self.weights.set_modules(modules)?;
+        self.joint_limit = joint_limit(modules);
+        self.activity = Activity::new(modules);
+        Ok(())
+    }
+
+    /// The weights.
+    pub fn weights(&self) -> &Weights<CAP> {
+        &self.weights
+    }
+
+    /// The weights, for trainers. [`Weights`] keeps its own invariants (every
+    /// setter validates), but changing its module count through this borrow
+    /// would bypass the joint-limit update: use [`Controller::set_modules`].
+    pub fn weights_mut(&mut self) -> &mut Weights<CAP> {
+        &mut self.weights
+    }
+
+    /// The oscillator.
+    pub fn oscillator(&self) -> &Oscillator {
+        &self.oscillator
+    }
+
+    /// The joint limit used to normalise angles, `2π / (N + 1)`.
+    pub fn joint_limit(&self) -> f32 {
+        self.joint_limit
+    }
+
+    /// The current command signals.
+    pub fn commands(&self) -> Commands {
+        self.commands
+    }
+
+    /// Set the turn signals `r`, `l` ∈ `[0, 1]`. Fails if turn input is
+    /// switched off, or a value is non-finite or out of range (nothing changes).
+    pub fn set_turn(&mut self, right: f32, left: f32) -> Result<(), Error> {
+        if !self.weights.architecture().turn {
+            return Err(Error::InputDisabled {
+                input: CommandInput::TurnRight,
+            });
+        }
+        let right = check_command(CommandInput::TurnRight, right)?;
+        let left = check_command(CommandInput::TurnLeft, left)?;
+        self.commands.turn_right = right;
+        self.commands.turn_left = left;
+        Ok(())
+    }
+
+    /// Set the speed signal `s` ∈ `[0, 1]`. Fails if speed input is switched
+    /// off, or the value is non-finite or out of range (nothing changes).
+    pub fn set_speed(&mut self, speed: f32) -> Result<(), Error> {
+        if !self.weights.architecture().speed {
+            return Err(Error::InputDisabled {
+                input: CommandInput::Speed,
+            });
+        }
+        self.commands.speed = check_command(CommandInput::Speed, speed)?;
+        Ok(())
+    }
+
+    /// Back to the start of an episode: oscillator at step 0, activities cleared.
+    /// Weights and commands are kept.
+    pub fn reset(&mut self) {
+        self.oscillator.reset();
+        self.activity = Activity::new(self.modules());
+    }
+
+    /// The unit activities of the last step.
+    pub fn activity(&self) -> &Activity<CAP> {
+        &self.activity
+    }
+
+    /// One control step: `joint_angles` (radians, joint 0 nearest the head,
+    /// exactly `N` values) to `actions` (exactly `N` values in `[-1, 1]`),
+    /// then advance the oscillator.
+    ///
+    /// Joint angles may be anything, including NaN and infinities (see
+    /// [`crate::observation::normalise`]); the actions are always finite.
+    /// The only errors are slice lengths that differ from `N`, and then
+    /// nothing changes (the oscillator does not advance).
+    pub fn step(&mut self, joint_angles: &[f32], actions: &mut [f32]) -> Result<(), Error> {
+        let n = self.modules();
+        if joint_angles.len() != n {
+            return Err(Error::ObservationLength {
+                expected: n,
+                found: joint_angles.len(),
+            });
+        }
+        if actions.len() != n {
+            return Err(Error::ActionLength {
+                expected: n,
+                found: actions.len(),
+            });
+        }
+        let w = &self.weights;
+        let arch = w.architecture();
+        let (od, ov) = self.oscillator.output();
+        let osc = w.eff_osc();
+        let turn = w.eff_turn();
+        let prop = w.eff_prop();
+        let ipsi = w.eff_ipsi();
+        let contra = w.eff_contra();
+        let speed = w.eff_speed();
+        // 1 − s is the AVB drive; only present when speed input is on.
+        let stop = 1.0 - self.commands.speed;
+
+        // Zipped iterators instead of indexing: no bounds checks, so no
+        // panic path for the firmware's panic-never build.
+        let synapses = prop.iter().zip(ipsi).zip(contra).zip(speed);
+        let outputs = self.activity.units.iter_mut().zip(actions.iter_mut());
+        for (i, ((unit, action), (((prop, ipsi), contra), speed))) in
+            outputs.zip(synapses).enumerate()
+        {
+            // Inputs onto this module's B-neurons (paper eqs. for b_1 and b_i).
+            let (qd, qv, mut drive_d, mut drive_v) = if i == 0 {
+                let mut d = osc[0] * od;
+                let mut v = osc[1] * ov;
+                if arch.turn {
+                    d += turn[0] * self.commands.turn_right;
+                    v += turn[1] * self.commands.turn_left;
+                }
+                (0.0, 0.0, d, v)
+            } else {
+                // Module i senses joint i − 1 (nearer the head): the wave
+                // travels head to tail. Always present since i < n.
+                let q = joint_angles.get(i - 1).copied().unwrap_or(0.0);
+                let (qd, qv) = split(normalise(q, self.joint_limit));
+                (qd, qv, prop[0] * qd, prop[1] * qv)
+            };
+            if arch.speed {
+                drive_d += speed[0] * stop;
+                drive_v += speed[1] * stop;
+            }
+            let bd = f(drive_d);
+            let bv = f(drive_v);
+            // Ipsilateral excitation, contralateral inhibition (via D-neurons).
+            let md = f(ipsi[0] * bd + contra[0] * bv);
+            let mv = f(ipsi[1] * bv + contra[1] * bd);
+            *unit = ModuleActivity {
+                qd,
+                qv,
+                bd,
+                bv,
+                md,
+                mv,
+            };
+            *action = md - mv;
+        }
+        self.activity.modules = n;
+        self.activity.step = self.oscillator.steps();
+        self.activity.od = od;
+        self.activity.ov = ov;
+        self.oscillator.advance();
+        Ok(())
+    }
+}
+
+fn check_command(input: CommandInput, v: f32) -> Result<f32, Error> {
+    // `contains` is false for NaN, so this also rejects non-finite values.
+    if (0.0..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(Error::Command { input })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::weights::{Architecture, Sharing};
+
+    // A whole step worked by hand, N = 3, initial swim weights
+    // (prop = osc = ipsi = 1, contra = -1). Joint limit 2π/4 = π/2.
+    // t = 0: od = 1, ov = 0.
+    //   module 0: bd = f(1) = 1, bv = 0 -> md = f(1 - 0) = 1, mv = f(0 - 1) = 0 -> a = 1
+    //   module 1 senses q0 = π/4: qn = 0.5, qd = 0.5 -> bd = 0.5, bv = 0
+    //            md = 0.5, mv = f(-0.5) = 0 -> a = 0.5
+    //   module 2 senses q1 = -π: qn = -1 (clamped), qv = 1 -> bv = 1 -> a = -1
+    // Exact in f32 except qn = (π/4)/(π/2), which is 0.5 within 1 ulp.
+    #[test]
+    fn whole_step_by_hand() {
+        let mut c = Controller::<8>::swim(3).unwrap();
+        let pi = core::f32::consts::PI;
+        let mut a = [0.0; 3];
+        c.step(&[pi / 4.0, -pi, 123.0], &mut a).unwrap();
+        assert_eq!(a[0], 1.0);
+        assert!((a[1] - 0.5).abs() <= f32::EPSILON, "{}", a[1]);
+        assert_eq!(a[2], -1.0);
+        let act = c.activity();
+        assert_eq!(act.oscillator(), (1.0, 0.0));
+        assert_eq!(act.step(), 0);
+        let m1 = act.module(1).unwrap();
+        assert!((m1.qd - 0.5).abs() <= f32::EPSILON && m1.qv == 0.0);
+        assert_eq!(
+            (act.module(2).unwrap().bd, act.module(2).unwrap().bv),
+            (0.0, 1.0)
+        );
+        assert!(act.module(3).is_none());
+        assert_eq!(c.oscillator().phase(), 1);
+    }
+
+    // After 30 steps the ventral oscillator fires: head action flips to -1.
+    #[test]
+    fn head_follows_oscillator() {
+        let mut c = Controller::<8>::swim(2).unwrap();
+        let mut a = [0.0; 2];
+        for t in 0..120 {
+            c.step(&[0.0, 0.0], &mut a).unwrap();
+            let want = if t % 60 < 30 { 1.0 } else { -1.0 };
+            assert_eq!(a[0], want, "t = {t}");
+            assert_eq!(a[1], 0.0);
+        }
+        c.reset();
+        c.step(&[0.0, 0.0], &mut a).unwrap();
+        assert_eq!(a[0], 1.0);
+    }
+
+    // Muscle unit by hand with non-unit weights: ipsi 0.5, contra -0.25.
+    // bd = 1, bv = 0.8: md = f(0.5 - 0.2) = 0.3, mv = f(0.4 - 0.25) = 0.15.
+    #[test]
+    fn muscle_by_hand() {
+        let mut c = Controller::<4>::swim(1).unwrap();
+        c.weights_mut()
+            .write_params(&[1.0, 1.0, 0.5, -0.25])
+            .unwrap();
+        // A single module is the head: bd = f(osc * od) = 1, bv = 0 at t = 0.
+        let mut a = [0.0];
+        c.step(&[0.0], &mut a).unwrap();
+        // md = f(0.5 * 1 + -0.25 * 0) = 0.5, mv = f(0 + -0.25) = 0.
+        assert_eq!(a[0], 0.5);
+        // Now drive both head B-neurons: turn input on.
+        let mut arch = Architecture::SWIM;
+        arch.turn = true;
+        let w = Weights::<4>::constant(arch, 1).unwrap();
+        let mut c = Controller::new(w, Oscillator::SWIM);
+        // params: prop, osc, ipsi, contra, turn
+        c.weights_mut()
+            .write_params(&[1.0, 1.0, 0.5, -0.25, 1.0])
+            .unwrap();
+        c.set_turn(0.0, 0.8).unwrap();
+        c.step(&[0.0], &mut a).unwrap();
+        let m = *c.activity().module(0).unwrap();
+        assert_eq!((m.bd, m.bv), (1.0, 0.8));
+        // Tolerance: two products and one sum, within 2 ulp of 0.3 and 0.15.
+        assert!((m.md - 0.3).abs() < 1e-7, "{}", m.md);
+        assert!((m.mv - 0.15).abs() < 1e-7, "{}", m.mv);
+    }
+
+    // Speed: s = 0 with w_speed = -1 silences every B-neuron, so nothing moves.
+    #[test]
+    fn speed_zero_stops() {
+        let mut arch = Architecture::SWIM;
+        arch.speed = true;
+        let mut c = Controller::new(Weights::<8>::constant(arch, 4).unwrap(), Oscillator::SWIM);
+        let mut a = [0.0; 4];
+        c.set_speed(0.0).unwrap();
+        c.step(&[0.5, -0.5, 0.5, 0.0], &mut a).unwrap();
+        assert_eq!(a, [0.0; 4]);
+        c.set_speed(1.0).unwrap();
+        c.step(&[0.5, -0.5, 0.5, 0.0], &mut a).unwrap();
+        assert_eq!(a[0], 1.0);
+        assert!(a[1] > 0.0 && a[2] < 0.0);
+    }
+
+    #[test]
+    fn commands_are_validated() {
+        let mut c = Controller::<8>::swim(5).unwrap();
+        assert_eq!(
+            c.set_turn(0.5, 0.5),
+            Err(Error::InputDisabled {
+                input: CommandInput::TurnRight
+            })
+        );
+        let mut arch = Architecture::SWIM;
+        arch.turn = true;
+        arch.speed = true;
+        arch.sharing = Sharing::Unshared;
+        let mut c = Controller::new(Weights::<8>::constant(arch, 5).unwrap(), Oscillator::SWIM);
+        assert_eq!(
+            c.set_turn(f32::NAN, 0.0),
+            Err(Error::Command {
+                input: CommandInput::TurnRight
+            })
+        );
+        assert_eq!(
+            c.set_turn(0.0, 1.5),
+            Err(Error::Command {
+                input: CommandInput::TurnLeft
+            })
+        );
+        assert_eq!(
+            c.set_speed(-0.1),
+            Err(Error::Command {
+                input: CommandInput::Speed
+            })
+        );
+        assert_eq!(c.commands(), Commands::default());
+    }
+
+    #[test]
+    fn wrong_lengths_change_nothing() {
+        let mut c = Controller::<8>::swim(5).unwrap();
+        let before = c;
+        let mut a = [0.0; 5];
+        assert_eq!(
+            c.step(&[0.0; 4], &mut a),
+            Err(Error::ObservationLength {
+                expected: 5,
+                found: 4
+            })
+        );
+        assert_eq!(
+            c.step(&[0.0; 5], &mut [0.0; 6]),
+            Err(Error::ActionLength {
+                expected: 5,
+                found: 6
+            })
+        );
+        assert_eq!(c, before);
+    }
+
+    #[test]
+    fn set_modules_updates_joint_limit() {
+        let mut c = Controller::<16>::swim(5).unwrap();
+        c.set_modules(13).unwrap();
+        assert_eq!(c.joint_limit(), joint_limit(13));
+        assert_eq!(c.modules(), 13);
+        assert!(c.set_modules(17).is_err());
+        assert_eq!(c.modules(), 13);
+    }
+}
