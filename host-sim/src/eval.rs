@@ -1,0 +1,154 @@
+//! Evaluation over episodes, and zero-shot transfer to other body lengths
+//! (the paper's Figure 6). Episodes run in parallel, one MuJoCo data per
+//! thread over a shared model; results are reduced in index order, so the
+//! report is identical for any thread count.
+
+use serde::Serialize;
+
+use crate::episode::{episode_return, EpisodeError};
+use crate::parallel::map_indexed;
+use crate::policy::{Policy, PolicyError};
+use crate::swimmer::{Start, SwimTask, EPISODE_STEPS};
+use crate::weights_file::LoadedPolicy;
+
+/// How to run an evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EvalConfig {
+    /// Episodes to run.
+    pub episodes: usize,
+    /// Episode `k` starts from seed `seed + k` (unless `zero_state`).
+    pub seed: u64,
+    /// Start every episode from the all-zero rest state instead.
+    pub zero_state: bool,
+    /// Control steps per episode.
+    pub steps: usize,
+    /// Worker threads.
+    pub threads: usize,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        EvalConfig {
+            episodes: 10,
+            seed: 0,
+            zero_state: false,
+            steps: EPISODE_STEPS,
+            threads: crate::parallel::available_threads(),
+        }
+    }
+}
+
+/// The result of an evaluation, as `ncap eval --json` prints it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EvalReport {
+    /// Joints of the body.
+    pub joints: usize,
+    /// Each episode's return, in episode order.
+    pub returns: Vec<f64>,
+    /// Mean return.
+    pub mean_return: f64,
+    /// Population standard deviation of the returns (ddof = 0, as NumPy).
+    pub std_return: f64,
+    /// Seed of episode 0.
+    pub seed: u64,
+    /// Whether episodes started from the zero state.
+    pub zero_state: bool,
+    /// Control steps per episode.
+    pub steps: usize,
+}
+
+/// Mean and population standard deviation.
+pub fn mean_std(xs: &[f64]) -> (f64, f64) {
+    if xs.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let n = xs.len() as f64;
+    let mean = xs.iter().sum::<f64>() / n;
+    let var = xs.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n;
+    (mean, var.sqrt())
+}
+
+/// The policy for a body with `joints` joints: NCAP adds or removes modules
+/// (weights unchanged when shared); an MLP cannot change its input size.
+pub fn adapt(policy: &LoadedPolicy, joints: usize) -> Result<LoadedPolicy, PolicyError> {
+    match policy {
+        LoadedPolicy::Ncap(p) => {
+            let mut p = p.clone();
+            p.controller_mut().set_modules(joints)?;
+            Ok(LoadedPolicy::Ncap(p))
+        }
+        LoadedPolicy::Mlp(p) if p.joints() == joints => Ok(LoadedPolicy::Mlp(p.clone())),
+        LoadedPolicy::Mlp(p) => Err(PolicyError::Params(format!(
+            "an MLP trained for {} joints cannot drive {joints} (its input and output sizes are fixed)",
+            p.joints()
+        ))),
+    }
+}
+
+/// Evaluate `policy` on the `joints`-joint swimmer.
+pub fn evaluate(
+    policy: &LoadedPolicy,
+    joints: usize,
+    config: &EvalConfig,
+) -> Result<EvalReport, EpisodeError> {
+    let policy = adapt(policy, joints)?;
+    let model = SwimTask::model(joints)?;
+    let returns = map_indexed(
+        config.episodes,
+        config.threads,
+        || -> Result<_, EpisodeError> {
+            Ok((SwimTask::with_model(&model, joints)?, policy.clone()))
+        },
+        |(task, policy), k| {
+            let start = if config.zero_state {
+                Start::Zero
+            } else {
+                Start::Seed(config.seed.wrapping_add(k as u64))
+            };
+            episode_return(task, policy.as_policy(), start, config.steps)
+        },
+    )?;
+    let (mean_return, std_return) = mean_std(&returns);
+    Ok(EvalReport {
+        joints,
+        returns,
+        mean_return,
+        std_return,
+        seed: config.seed,
+        zero_state: config.zero_state,
+        steps: config.steps,
+    })
+}
+
+/// One row of a transfer table.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TransferRow {
+    /// Joints of the body.
+    pub joints: usize,
+    /// Mean return.
+    pub mean_return: f64,
+    /// Standard deviation.
+    pub std_return: f64,
+    /// Each episode's return.
+    pub returns: Vec<f64>,
+}
+
+/// Zero-shot transfer: evaluate the same controller on each body length.
+pub fn transfer(
+    policy: &LoadedPolicy,
+    joints: impl IntoIterator<Item = usize>,
+    config: &EvalConfig,
+) -> Result<Vec<TransferRow>, EpisodeError> {
+    joints
+        .into_iter()
+        .map(|n| {
+            let r = evaluate(policy, n, config)?;
+            Ok(TransferRow {
+                joints: n,
+                mean_return: r.mean_return,
+                std_return: r.std_return,
+                returns: r.returns,
+            })
+        })
+        .collect()
+}

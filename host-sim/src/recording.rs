@@ -1,0 +1,105 @@
+//! One episode recorded step by step: what `ncap trace` writes as CSV and
+//! `ncap render` draws. Recorded through the one episode loop.
+
+use ncap_core::ModuleActivity;
+
+use crate::episode::{run_episode, EpisodeError, StepView};
+use crate::swimmer::{Start, SwimTask};
+use crate::weights_file::LoadedPolicy;
+
+/// One control step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepRecord {
+    /// Control step index.
+    pub step: usize,
+    /// Simulation time after the step, s.
+    pub time: f64,
+    /// Reward at the post-step state.
+    pub reward: f64,
+    /// Forward speed of the head, m/s.
+    pub forward_speed: f64,
+    /// Joint angles the policy saw, rad.
+    pub joint_angles: Vec<f64>,
+    /// Actions it chose.
+    pub actions: Vec<f64>,
+    /// NCAP only: oscillator outputs.
+    pub oscillator: Option<(f32, f32)>,
+    /// NCAP only: every module's units.
+    pub units: Vec<ModuleActivity>,
+    /// Each body's capsule axis in world coordinates after the step:
+    /// `[x0, y0, x1, y1]` from tail end to head end, head body first.
+    pub segments: Vec<[f64; 4]>,
+}
+
+/// A recorded episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recording {
+    /// Joints of the body.
+    pub joints: usize,
+    /// The steps.
+    pub steps: Vec<StepRecord>,
+    /// The episode's return.
+    pub episode_return: f64,
+}
+
+/// Each body's capsule axis: the local y axis (column 1 of the row-major
+/// orientation) through the body origin, ±0.05 m.
+fn segments(task: &SwimTask) -> Vec<[f64; 4]> {
+    let d = task.data();
+    (1..=task.joints() + 1)
+        .filter_map(|b| {
+            let p = d.body_xpos(b)?;
+            let m = d.body_xmat(b)?;
+            let (ux, uy) = (m[1], m[4]);
+            Some([
+                p[0] + 0.05 * ux,
+                p[1] + 0.05 * uy,
+                p[0] - 0.05 * ux,
+                p[1] - 0.05 * uy,
+            ])
+        })
+        .collect()
+}
+
+fn base_record(v: &StepView<'_>) -> StepRecord {
+    StepRecord {
+        step: v.step,
+        time: v.time,
+        reward: v.reward,
+        forward_speed: v.task.forward_speed(),
+        joint_angles: v.observation[..v.task.joints()].to_vec(),
+        actions: v.actions.to_vec(),
+        oscillator: None,
+        units: Vec::new(),
+        segments: segments(v.task),
+    }
+}
+
+/// Run and record one episode of `steps` control steps.
+pub fn record(
+    policy: &LoadedPolicy,
+    joints: usize,
+    start: Start,
+    steps: usize,
+) -> Result<Recording, EpisodeError> {
+    let mut policy = crate::eval::adapt(policy, joints)?;
+    let mut task = SwimTask::new(joints)?;
+    let mut out = Vec::with_capacity(steps);
+    let episode = match &mut policy {
+        LoadedPolicy::Ncap(p) => run_episode(&mut task, p, start, steps, |v, p| {
+            let mut r = base_record(v);
+            let act = p.controller().activity();
+            r.oscillator = Some(act.oscillator());
+            r.units = act.modules_iter().copied().collect();
+            out.push(r);
+        })?,
+        LoadedPolicy::Mlp(p) => {
+            run_episode(&mut task, p, start, steps, |v, _| out.push(base_record(v)))?
+        }
+    };
+    Ok(Recording {
+        joints,
+        steps: out,
+        episode_return: episode.episode_return,
+    })
+}

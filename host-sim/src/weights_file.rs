@@ -1,0 +1,486 @@
+//! The one weights file format (`weights.json`), read and written only here:
+//! versioned, self-describing JSON shared by eval, transfer, trace, render,
+//! training and bake.
+//!
+//! ```json
+//! { "format": "ncap-weights", "version": 1, "joints": 5,
+//!   "policy": { "kind": "ncap", "sharing": "shared", "signs": "constrained",
+//!               "turn": false, "speed": false,
+//!               "oscillator": { "waveform": "square", "period": 60, "width": 30 } },
+//!   "params": [1.0, 1.0, 1.0, -1.0],
+//!   "effective": [1.0, 1.0, 1.0, -1.0],
+//!   "param_names": ["prop", "osc", "ipsi", "contra"],
+//!   "provenance": { "command": "...", "seed": 0, "git_revision": "...", "config": {} } }
+//! ```
+//! `params` are the raw values a trainer moves; `effective` are the values
+//! the forward pass uses (sign-constrained), checked against `params` on load.
+
+use std::path::Path;
+
+use ncap_core::{Architecture, Oscillator, Sharing, SignConstraint, Waveform, Weights};
+use serde::{Deserialize, Serialize};
+
+use crate::policy::{Activation, MlpPolicy, NcapPolicy, Policy, HOST_CAPACITY};
+
+/// The `format` field's value.
+pub const FORMAT: &str = "ncap-weights";
+/// The current `version`.
+pub const VERSION: u32 = 1;
+
+/// A weights file that cannot be used; the message names the field.
+#[derive(Debug, thiserror::Error)]
+pub enum WeightsFileError {
+    /// Reading or writing the file failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// Not valid JSON, or a field of the wrong type or missing.
+    #[error("{path}: malformed weights file: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// serde's message, with line and column.
+        message: String,
+    },
+    /// Well-formed JSON with a value that is not acceptable.
+    #[error("{path}: field `{field}`: {message}")]
+    Invalid {
+        /// The file.
+        path: String,
+        /// The field, as a JSON path.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// The oscillator settings as stored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OscillatorSpec {
+    /// `"square"` or `"sine"`.
+    pub waveform: WaveformName,
+    /// Period in control steps.
+    pub period: u32,
+    /// Width in control steps.
+    pub width: u32,
+}
+
+/// Waveform names in files.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WaveformName {
+    /// Square wave.
+    Square,
+    /// Rectified sine.
+    Sine,
+}
+
+impl From<&Oscillator> for OscillatorSpec {
+    fn from(o: &Oscillator) -> Self {
+        OscillatorSpec {
+            waveform: match o.waveform() {
+                Waveform::Square => WaveformName::Square,
+                Waveform::Sine => WaveformName::Sine,
+            },
+            period: o.period(),
+            width: o.width(),
+        }
+    }
+}
+
+/// Which policy the parameters belong to.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum PolicySpec {
+    /// The NCAP circuit.
+    Ncap {
+        /// `"shared"` or `"unshared"`.
+        sharing: SharingName,
+        /// `"constrained"` or `"unconstrained"`.
+        signs: SignsName,
+        /// Turn inputs present.
+        turn: bool,
+        /// Speed input present.
+        speed: bool,
+        /// Oscillator settings.
+        oscillator: OscillatorSpec,
+    },
+    /// An MLP baseline.
+    Mlp {
+        /// Observation length.
+        inputs: usize,
+        /// Hidden widths.
+        hidden: Vec<usize>,
+        /// Hidden activation.
+        activation: Activation,
+    },
+}
+
+/// Sharing names in files.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SharingName {
+    /// Shared.
+    Shared,
+    /// Unshared.
+    Unshared,
+}
+
+/// Sign-constraint names in files.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SignsName {
+    /// Constrained.
+    Constrained,
+    /// Unconstrained.
+    Unconstrained,
+}
+
+/// Where a weights file came from.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// The command line that produced it.
+    #[serde(default)]
+    pub command: String,
+    /// The seed.
+    #[serde(default)]
+    pub seed: Option<u64>,
+    /// `git rev-parse HEAD` (with `-dirty` if the tree had changes).
+    #[serde(default)]
+    pub git_revision: Option<String>,
+    /// The full training configuration.
+    #[serde(default)]
+    pub config: serde_json::Value,
+}
+
+/// The contents of a weights file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WeightsFile {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// Always [`VERSION`].
+    pub version: u32,
+    /// Joints of the body the weights were made for.
+    pub joints: usize,
+    /// The architecture.
+    pub policy: PolicySpec,
+    /// Raw parameters.
+    pub params: Vec<f32>,
+    /// Effective parameters (NCAP: sign-constrained; MLP: equal to `params`).
+    pub effective: Vec<f32>,
+    /// A name per parameter (NCAP: `prop`, `osc[d]@0`, …).
+    #[serde(default)]
+    pub param_names: Vec<String>,
+    /// Where it came from.
+    #[serde(default)]
+    pub provenance: Provenance,
+}
+
+/// A policy built from a weights file.
+// NCAP is the large variant (fixed arrays, no heap) and the common one;
+// boxing it would only add an indirection to every step.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone)]
+pub enum LoadedPolicy {
+    /// NCAP.
+    Ncap(NcapPolicy),
+    /// An MLP.
+    Mlp(MlpPolicy),
+}
+
+impl LoadedPolicy {
+    /// As a policy trait object.
+    pub fn as_policy(&mut self) -> &mut dyn Policy {
+        match self {
+            LoadedPolicy::Ncap(p) => p,
+            LoadedPolicy::Mlp(p) => p,
+        }
+    }
+}
+
+/// NCAP architecture switches from their file names.
+pub fn architecture(
+    sharing: SharingName,
+    signs: SignsName,
+    turn: bool,
+    speed: bool,
+) -> Architecture {
+    Architecture {
+        sharing: match sharing {
+            SharingName::Shared => Sharing::Shared,
+            SharingName::Unshared => Sharing::Unshared,
+        },
+        signs: match signs {
+            SignsName::Constrained => SignConstraint::Constrained,
+            SignsName::Unconstrained => SignConstraint::Unconstrained,
+        },
+        turn,
+        speed,
+    }
+}
+
+/// A name for each NCAP flat parameter, e.g. `prop`, `ipsi[v]@3`.
+pub fn ncap_param_names(w: &Weights<HOST_CAPACITY>) -> Vec<String> {
+    (0..w.param_count())
+        .map(|i| match w.param_info(i) {
+            Ok(info) => {
+                let mut s = info.synapse.name().to_owned();
+                if let (Some(m), Some(side)) = (info.module, info.side) {
+                    let side = match side {
+                        ncap_core::Side::Dorsal => "d",
+                        ncap_core::Side::Ventral => "v",
+                    };
+                    s.push_str(&format!("[{side}]@{m}"));
+                }
+                s
+            }
+            Err(_) => format!("param{i}"),
+        })
+        .collect()
+}
+
+impl WeightsFile {
+    /// Describe an NCAP policy.
+    pub fn from_ncap(policy: &NcapPolicy, provenance: Provenance) -> WeightsFile {
+        let c = policy.controller();
+        let w = c.weights();
+        let a = w.architecture();
+        let mut params = vec![0.0; w.param_count()];
+        let mut effective = vec![0.0; w.param_count()];
+        // Lengths equal param_count, so these cannot fail.
+        let _ = w.read_params(&mut params);
+        let _ = w.read_effective(&mut effective);
+        WeightsFile {
+            format: FORMAT.into(),
+            version: VERSION,
+            joints: w.modules(),
+            policy: PolicySpec::Ncap {
+                sharing: match a.sharing {
+                    Sharing::Shared => SharingName::Shared,
+                    Sharing::Unshared => SharingName::Unshared,
+                },
+                signs: match a.signs {
+                    SignConstraint::Constrained => SignsName::Constrained,
+                    SignConstraint::Unconstrained => SignsName::Unconstrained,
+                },
+                turn: a.turn,
+                speed: a.speed,
+                oscillator: OscillatorSpec::from(c.oscillator()),
+            },
+            param_names: ncap_param_names(w),
+            params,
+            effective,
+            provenance,
+        }
+    }
+
+    /// Describe an MLP policy.
+    pub fn from_mlp(policy: &MlpPolicy, provenance: Provenance) -> WeightsFile {
+        let sizes = policy.sizes();
+        let params = policy.params();
+        WeightsFile {
+            format: FORMAT.into(),
+            version: VERSION,
+            joints: policy.joints(),
+            policy: PolicySpec::Mlp {
+                inputs: sizes[0],
+                hidden: sizes[1..sizes.len() - 1].to_vec(),
+                activation: policy.activation(),
+            },
+            param_names: Vec::new(),
+            effective: params.clone(),
+            params,
+            provenance,
+        }
+    }
+
+    /// Parse and validate JSON text; `path` only labels errors.
+    pub fn parse(text: &str, path: &str) -> Result<WeightsFile, WeightsFileError> {
+        // serde_path_to_error names the field (e.g. `params[2]`) in the message.
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let file: WeightsFile = serde_path_to_error::deserialize(de).map_err(|e| {
+            let field = e.path().to_string();
+            let inner = e.into_inner();
+            WeightsFileError::Parse {
+                path: path.into(),
+                message: if field == "." {
+                    inner.to_string()
+                } else {
+                    format!("field `{field}`: {inner}")
+                },
+            }
+        })?;
+        file.validate(path)?;
+        Ok(file)
+    }
+
+    /// Read and validate a file.
+    pub fn read(path: &Path) -> Result<WeightsFile, WeightsFileError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| WeightsFileError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        Self::parse(&text, &p)
+    }
+
+    /// Write atomically: to a temporary file beside `path`, then rename, so a
+    /// crash never leaves a half-written weights file.
+    pub fn write(&self, path: &Path) -> Result<(), WeightsFileError> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| WeightsFileError::Parse {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        crate::atomic::write(path, text.as_bytes()).map_err(|source| WeightsFileError::Io {
+            path: path.display().to_string(),
+            source,
+        })
+    }
+
+    fn invalid(
+        path: &str,
+        field: impl Into<String>,
+        message: impl Into<String>,
+    ) -> WeightsFileError {
+        WeightsFileError::Invalid {
+            path: path.into(),
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+
+    /// Check every field; the error names the first bad one.
+    pub fn validate(&self, path: &str) -> Result<(), WeightsFileError> {
+        let bad = |field: &str, msg: String| Self::invalid(path, field, msg);
+        if self.format != FORMAT {
+            return Err(bad(
+                "format",
+                format!("expected {FORMAT:?}, found {:?}", self.format),
+            ));
+        }
+        if self.version != VERSION {
+            return Err(bad(
+                "version",
+                format!(
+                    "unsupported version {} (this build reads {VERSION})",
+                    self.version
+                ),
+            ));
+        }
+        if !(1..=HOST_CAPACITY).contains(&self.joints) {
+            return Err(bad(
+                "joints",
+                format!("{} is outside 1..={HOST_CAPACITY}", self.joints),
+            ));
+        }
+        if let Some(i) = self.params.iter().position(|v| !v.is_finite()) {
+            return Err(bad(&format!("params[{i}]"), "not a finite number".into()));
+        }
+        if let Some(i) = self.effective.iter().position(|v| !v.is_finite()) {
+            return Err(bad(
+                &format!("effective[{i}]"),
+                "not a finite number".into(),
+            ));
+        }
+        if self.effective.len() != self.params.len() {
+            return Err(bad(
+                "effective",
+                format!(
+                    "{} values for {} params",
+                    self.effective.len(),
+                    self.params.len()
+                ),
+            ));
+        }
+        // Building the policy checks counts and signs.
+        self.build_policy(path).map(|_| ())
+    }
+
+    /// The policy these weights describe, at the file's joint count.
+    pub fn policy(&self) -> Result<LoadedPolicy, WeightsFileError> {
+        self.build_policy("weights")
+    }
+
+    fn build_policy(&self, path: &str) -> Result<LoadedPolicy, WeightsFileError> {
+        let bad = |field: &str, msg: String| Self::invalid(path, field, msg);
+        match &self.policy {
+            PolicySpec::Ncap {
+                sharing,
+                signs,
+                turn,
+                speed,
+                oscillator,
+            } => {
+                let arch = architecture(*sharing, *signs, *turn, *speed);
+                let waveform = match oscillator.waveform {
+                    WaveformName::Square => Waveform::Square,
+                    WaveformName::Sine => Waveform::Sine,
+                };
+                let osc = Oscillator::new(waveform, oscillator.period, oscillator.width)
+                    .map_err(|e| bad("policy.oscillator", e.to_string()))?;
+                let mut w = Weights::<HOST_CAPACITY>::constant(arch, self.joints)
+                    .map_err(|e| bad("joints", e.to_string()))?;
+                let need = w.param_count();
+                if self.params.len() != need {
+                    return Err(bad(
+                        "params",
+                        format!(
+                            "{} values, but this architecture at {} joints has {need}",
+                            self.params.len(),
+                            self.joints
+                        ),
+                    ));
+                }
+                w.write_params(&self.params)
+                    .map_err(|e| bad("params", e.to_string()))?;
+                let mut eff = vec![0.0; need];
+                let _ = w.read_effective(&mut eff);
+                for (i, (want, got)) in eff.iter().zip(&self.effective).enumerate() {
+                    let info = w.param_info(i).ok();
+                    if let (Some(info), SignsName::Constrained) = (info, signs) {
+                        if !info.synapse.sign().admits(*got) {
+                            return Err(bad(
+                                &format!("effective[{i}]"),
+                                format!(
+                                    "{got} has the wrong sign for an {:?} `{}` synapse",
+                                    info.synapse.sign(),
+                                    info.synapse.name()
+                                ),
+                            ));
+                        }
+                    }
+                    if want.to_bits() != got.to_bits() && !(*want == 0.0 && *got == 0.0) {
+                        return Err(bad(
+                            &format!("effective[{i}]"),
+                            format!("{got} is not the constrained value {want} of params[{i}]"),
+                        ));
+                    }
+                }
+                Ok(LoadedPolicy::Ncap(NcapPolicy::new(w, osc)))
+            }
+            PolicySpec::Mlp {
+                inputs,
+                hidden,
+                activation,
+            } => {
+                let mut p = MlpPolicy::new(*inputs, hidden, self.joints, *activation, 0)
+                    .map_err(|e| bad("policy", e.to_string()))?;
+                p.set_params(&self.params)
+                    .map_err(|e| bad("params", e.to_string()))?;
+                if self.effective != self.params {
+                    return Err(bad(
+                        "effective",
+                        "an MLP's effective values must equal params".into(),
+                    ));
+                }
+                Ok(LoadedPolicy::Mlp(p))
+            }
+        }
+    }
+}
