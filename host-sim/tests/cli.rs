@@ -1,0 +1,175 @@
+//! The `ncap` binary end to end: outputs, files, error messages, exit codes.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn ncap(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ncap"))
+        .args(args)
+        .output()
+        .expect("run ncap")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("ncap-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn eval_json_has_the_promised_fields() {
+    let o = ncap(&["eval", "--episodes", "3", "--steps", "200", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["joints"], 5);
+    assert_eq!(v["returns"].as_array().unwrap().len(), 3);
+    let mean = v["mean_return"].as_f64().unwrap();
+    let returns: Vec<f64> = v["returns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r.as_f64().unwrap())
+        .collect();
+    assert!((mean - returns.iter().sum::<f64>() / 3.0).abs() < 1e-9);
+    assert!(v["std_return"].as_f64().unwrap() >= 0.0);
+}
+
+#[test]
+fn zero_state_is_deterministic_and_seed_independent() {
+    let a = ncap(&[
+        "eval",
+        "--zero-state",
+        "--episodes",
+        "1",
+        "--steps",
+        "100",
+        "--json",
+        "--seed",
+        "1",
+    ]);
+    let b = ncap(&[
+        "eval",
+        "--zero-state",
+        "--episodes",
+        "1",
+        "--steps",
+        "100",
+        "--json",
+        "--seed",
+        "9",
+    ]);
+    assert!(a.status.success());
+    let ra: serde_json::Value = serde_json::from_str(&stdout(&a)).unwrap();
+    let rb: serde_json::Value = serde_json::from_str(&stdout(&b)).unwrap();
+    assert_eq!(ra["returns"], rb["returns"]);
+}
+
+#[test]
+fn errors_name_the_argument_and_exit_non_zero() {
+    let o = ncap(&["eval", "--joints", "0"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--joints 0"), "{}", stderr(&o));
+    let o = ncap(&["eval", "--episodes", "0"]);
+    assert!(!o.status.success() && stderr(&o).contains("--episodes"));
+    let o = ncap(&["eval", "--weights", "/nonexistent.json"]);
+    assert!(!o.status.success() && stderr(&o).contains("/nonexistent.json"));
+    let o = ncap(&["transfer", "--joints", "5..3"]);
+    assert!(!o.status.success() && stderr(&o).contains("--joints"));
+    let o = ncap(&["transfer", "--joints", "three"]);
+    assert!(!o.status.success() && stderr(&o).contains("three"));
+    let o = ncap(&["eval", "--bogus"]);
+    assert!(!o.status.success());
+}
+
+#[test]
+fn bad_weights_file_is_rejected_with_the_field() {
+    let dir = scratch("badweights");
+    let path = dir.join("w.json");
+    std::fs::write(
+        &path,
+        r#"{"format":"ncap-weights","version":1,"joints":5,
+            "policy":{"kind":"ncap","sharing":"shared","signs":"constrained","turn":false,"speed":false,
+                      "oscillator":{"waveform":"square","period":60,"width":30}},
+            "params":[1.0,1.0,1.0,0.5],"effective":[1.0,1.0,1.0,0.5]}"#,
+    )
+    .unwrap();
+    let o = ncap(&["eval", "--weights", path.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("effective[3]"), "{}", stderr(&o));
+}
+
+#[test]
+fn transfer_writes_table_json_and_plot() {
+    let dir = scratch("transfer");
+    let plot = dir.join("t.png");
+    let o = ncap(&[
+        "transfer",
+        "--joints",
+        "3..4",
+        "--episodes",
+        "1",
+        "--json",
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["rows"].as_array().unwrap().len(), 2);
+    assert_eq!(v["rows"][1]["joints"], 4);
+    let png = std::fs::read(&plot).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+}
+
+#[test]
+fn trace_writes_every_step_and_unit() {
+    let dir = scratch("trace");
+    let out = dir.join("t.csv");
+    let o = ncap(&[
+        "trace",
+        "--joints",
+        "4",
+        "--steps",
+        "50",
+        "--zero-state",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    // 4 fixed + 4 angles + 4 actions + od, ov + 6 units x 4 modules.
+    assert_eq!(header.len(), 4 + 4 + 4 + 2 + 24);
+    assert!(header.contains(&"bd_3") && header.contains(&"mv_0") && header.contains(&"q_3"));
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 50);
+    assert!(rows.iter().all(|r| r.split(',').count() == header.len()));
+}
+
+#[test]
+fn render_writes_a_gif_and_an_activity_png() {
+    let dir = scratch("render");
+    let gif = dir.join("swim.gif");
+    let o = ncap(&[
+        "render",
+        "--steps",
+        "20",
+        "--size",
+        "96",
+        "--out",
+        gif.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(&std::fs::read(&gif).unwrap()[..3], b"GIF");
+    let png = std::fs::read(dir.join("swim-activity.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+}

@@ -1,0 +1,87 @@
+//! The weights file: round trips, and rejection of bad files naming the field.
+
+use host_sim::policy::{NcapPolicy, Policy};
+use host_sim::weights_file::{LoadedPolicy, Provenance, WeightsFile, WeightsFileError};
+
+fn sample() -> WeightsFile {
+    let mut p = NcapPolicy::swim(5).unwrap();
+    p.set_params(&[0.8, 1.3, -0.2, -0.7]).unwrap();
+    WeightsFile::from_ncap(&p, Provenance::default())
+}
+
+fn message(text: &str) -> String {
+    match WeightsFile::parse(text, "w.json") {
+        Ok(_) => panic!("accepted a bad file: {text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn round_trip_keeps_raw_and_effective() {
+    let f = sample();
+    assert_eq!(f.params, vec![0.8, 1.3, -0.2, -0.7]);
+    assert_eq!(f.effective, vec![0.8, 1.3, 0.0, -0.7]);
+    assert_eq!(f.param_names, vec!["prop", "osc", "ipsi", "contra"]);
+    let dir = std::env::temp_dir().join(format!("ncap-wf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("weights.json");
+    f.write(&path).unwrap();
+    let back = WeightsFile::read(&path).unwrap();
+    assert_eq!(back, f);
+    match back.policy().unwrap() {
+        LoadedPolicy::Ncap(p) => assert_eq!(p.params(), f.params),
+        LoadedPolicy::Mlp(_) => panic!("NCAP expected"),
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_files_are_rejected_naming_the_field() {
+    let good = serde_json::to_string(&sample()).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&good).unwrap();
+
+    // Truncated.
+    assert!(message(&good[..good.len() / 2]).contains("malformed"));
+    // Non-finite (JSON has no NaN: it arrives as null, or overflows f32).
+    let mut nan = v.clone();
+    nan["params"][2] = serde_json::Value::Null;
+    let m = message(&nan.to_string());
+    assert!(m.contains("params[2]"), "{m}");
+    let mut huge = v.clone();
+    huge["params"][1] = serde_json::json!(1e300);
+    let m = message(&huge.to_string());
+    assert!(m.contains("params[1]"), "{m}");
+    // Wrongly signed effective weight.
+    let mut sign = v.clone();
+    sign["effective"][3] = serde_json::json!(0.5);
+    let m = message(&sign.to_string());
+    assert!(m.contains("effective[3]") && m.contains("sign"), "{m}");
+    // Effective that is not the constrained raw value.
+    let mut drift = v.clone();
+    drift["effective"][0] = serde_json::json!(0.81);
+    assert!(message(&drift.to_string()).contains("effective[0]"));
+    // Wrong parameter count for the architecture.
+    let mut count = v.clone();
+    count["params"] = serde_json::json!([1.0, 1.0, 1.0]);
+    count["effective"] = serde_json::json!([1.0, 1.0, 1.0]);
+    assert!(message(&count.to_string()).contains("`params`"));
+    // Unknown field, bad joints, wrong format, bad oscillator.
+    let mut extra = v.clone();
+    extra["surprise"] = serde_json::json!(1);
+    assert!(message(&extra.to_string()).contains("surprise"));
+    let mut joints = v.clone();
+    joints["joints"] = serde_json::json!(0);
+    assert!(message(&joints.to_string()).contains("`joints`"));
+    let mut format = v.clone();
+    format["format"] = serde_json::json!("something-else");
+    assert!(message(&format.to_string()).contains("`format`"));
+    v["policy"]["oscillator"]["width"] = serde_json::json!(0);
+    assert!(message(&v.to_string()).contains("policy.oscillator"));
+}
+
+#[test]
+fn missing_file_is_an_io_error() {
+    let e = WeightsFile::read(std::path::Path::new("/nonexistent/weights.json")).unwrap_err();
+    assert!(matches!(e, WeightsFileError::Io { .. }));
+    assert!(e.to_string().contains("/nonexistent/weights.json"));
+}
