@@ -34,6 +34,19 @@ pub enum Command {
     Trace(TraceArgs),
     /// Draw a top-down GIF of the body and a PNG of unit activities.
     Render(RenderArgs),
+    /// Print (or write) the swimmer's generated MJCF.
+    Mjcf(MjcfArgs),
+}
+
+/// Arguments of `ncap mjcf`.
+#[derive(Debug, Args)]
+pub struct MjcfArgs {
+    /// Joints of the swimmer.
+    #[arg(long, value_name = "N", default_value_t = 5)]
+    pub joints: usize,
+    /// Write to this file instead of standard output.
+    #[arg(long, value_name = "FILE.xml")]
+    pub out: Option<PathBuf>,
 }
 
 /// Which controller to run.
@@ -343,6 +356,18 @@ pub fn run(cli: Cli) -> Result<()> {
                 a.out.display(),
                 activity.display()
             );
+        }
+        Command::Mjcf(a) => {
+            let n = check_joints(a.joints, "--joints")?;
+            let xml = crate::swimmer::mjcf::swimmer_xml(n)
+                .with_context(|| format!("--joints {n}: no swimmer of that size"))?;
+            // Compile it, so a file we hand out is one MuJoCo accepts.
+            crate::mujoco::Model::from_xml(&xml)?;
+            match &a.out {
+                Some(p) => crate::atomic::write(p, xml.as_bytes())
+                    .with_context(|| format!("--out {}", p.display()))?,
+                None => print!("{xml}"),
+            }
         }
     }
     Ok(())
