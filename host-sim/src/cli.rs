@@ -36,6 +36,253 @@ pub enum Command {
     Render(RenderArgs),
     /// Print (or write) the swimmer's generated MJCF.
     Mjcf(MjcfArgs),
+    /// Train a controller offline.
+    #[command(subcommand)]
+    Train(TrainCommand),
+    /// Emit Rust source with the weights as ncap-core constants, for firmware.
+    Bake(BakeArgs),
+}
+
+/// Training algorithms.
+#[derive(Debug, Subcommand)]
+pub enum TrainCommand {
+    /// OpenAI-ES as in the paper (population 256, σ 0.02, Adam lr 0.01, L2 0.005).
+    Es(EsArgs),
+}
+
+/// Policy kinds for training.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PolicyKind {
+    /// The NCAP circuit.
+    Ncap,
+    /// An MLP on joint angles and body velocities.
+    Mlp,
+}
+
+/// Arguments of `ncap train es`. Flags override a `--config` file's fields.
+#[derive(Debug, Args)]
+pub struct EsArgs {
+    /// JSON config file (fields as in weights.json's provenance.config).
+    #[arg(long, value_name = "FILE.json")]
+    pub config: Option<PathBuf>,
+    /// Joints of the swimmer.
+    #[arg(long, value_name = "N")]
+    pub joints: Option<usize>,
+    /// Candidates per generation (even).
+    #[arg(long, value_name = "P")]
+    pub population: Option<usize>,
+    /// Noise standard deviation.
+    #[arg(long, value_name = "S")]
+    pub sigma: Option<f64>,
+    /// Adam learning rate.
+    #[arg(long, value_name = "L")]
+    pub lr: Option<f64>,
+    /// L2 weight decay.
+    #[arg(long, value_name = "W")]
+    pub l2: Option<f64>,
+    /// Budget in generations.
+    #[arg(long, value_name = "G", conflicts_with = "env_steps")]
+    pub generations: Option<usize>,
+    /// Budget in training environment steps, e.g. 5e7 (the paper's).
+    #[arg(long, value_name = "E")]
+    pub env_steps: Option<f64>,
+    /// Master seed.
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// Worker threads (default: every core available; never changes the result).
+    #[arg(long, value_name = "T")]
+    pub threads: Option<usize>,
+    /// Run directory (weights.json, metrics.csv, checkpoint.json, learning_curve.png).
+    #[arg(long, value_name = "DIR", required_unless_present = "resume")]
+    pub out: Option<PathBuf>,
+    /// Continue the run in DIR from its checkpoint (other flags but --threads are refused).
+    #[arg(long, value_name = "DIR")]
+    pub resume: Option<PathBuf>,
+    /// Policy to train.
+    #[arg(long, value_enum)]
+    pub policy: Option<PolicyKind>,
+    /// NCAP weight sharing.
+    #[arg(long, value_enum)]
+    pub sharing: Option<SharingArg>,
+    /// NCAP sign constraints.
+    #[arg(long, value_enum)]
+    pub signs: Option<SignsArg>,
+    /// NCAP initialisation.
+    #[arg(long, value_enum)]
+    pub init: Option<crate::train::InitName>,
+    /// MLP hidden widths, e.g. 64,64.
+    #[arg(long, value_name = "W,W")]
+    pub hidden: Option<String>,
+    /// MLP hidden activation.
+    #[arg(long, value_enum)]
+    pub activation: Option<ActivationArg>,
+    /// Control steps per training episode.
+    #[arg(long, value_name = "K")]
+    pub episode_steps: Option<usize>,
+    /// Evaluation episodes of the mean policy per generation.
+    #[arg(long, value_name = "K")]
+    pub eval_episodes: Option<usize>,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// `--sharing` values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SharingArg {
+    /// One weight per synapse type.
+    Shared,
+    /// A weight per module and side.
+    Unshared,
+}
+
+/// `--signs` values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SignsArg {
+    /// Excitatory ≥ 0, inhibitory ≤ 0.
+    Constrained,
+    /// No sign constraints (ablation).
+    Unconstrained,
+}
+
+/// `--activation` values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ActivationArg {
+    /// tanh.
+    Tanh,
+    /// ReLU.
+    Relu,
+}
+
+/// Arguments of `ncap bake`.
+#[derive(Debug, Args)]
+pub struct BakeArgs {
+    /// The weights file.
+    pub weights: PathBuf,
+    /// Output Rust file.
+    #[arg(long, value_name = "FILE.rs")]
+    pub out: PathBuf,
+    /// Module capacity of the emitted `WEIGHTS` constant.
+    #[arg(long, default_value_t = 16)]
+    pub capacity: usize,
+}
+
+/// The ES configuration from a config file and flags (flags win).
+pub fn es_config(a: &EsArgs) -> Result<crate::train::EsConfig> {
+    use crate::train::{EsConfig, InitName, PolicyConfig};
+    use crate::weights_file::{SharingName, SignsName};
+    let mut c = match &a.config {
+        Some(p) => {
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("--config {}", p.display()))?;
+            serde_json::from_str::<EsConfig>(&text)
+                .with_context(|| format!("--config {}: malformed ES config", p.display()))?
+        }
+        None => EsConfig::default(),
+    };
+    if let Some(v) = a.joints {
+        c.joints = v;
+    }
+    if let Some(v) = a.population {
+        c.population = v;
+    }
+    if let Some(v) = a.sigma {
+        c.sigma = v;
+    }
+    if let Some(v) = a.lr {
+        c.lr = v;
+    }
+    if let Some(v) = a.l2 {
+        c.l2 = v;
+    }
+    if let Some(v) = a.seed {
+        c.seed = v;
+    }
+    if let Some(v) = a.episode_steps {
+        c.episode_steps = v;
+    }
+    if let Some(v) = a.eval_episodes {
+        c.eval_episodes = v;
+    }
+    if let Some(g) = a.generations {
+        c.generations = Some(g);
+        c.env_steps = None;
+    }
+    if let Some(e) = a.env_steps {
+        c.env_steps = Some(e);
+        c.generations = None;
+    }
+    let kind = a.policy.unwrap_or(match c.policy {
+        PolicyConfig::Ncap { .. } => PolicyKind::Ncap,
+        PolicyConfig::Mlp { .. } => PolicyKind::Mlp,
+    });
+    match kind {
+        PolicyKind::Ncap => {
+            if a.hidden.is_some() || a.activation.is_some() {
+                bail!("--hidden/--activation apply to --policy mlp only");
+            }
+            let (mut sharing, mut signs, mut init) = match c.policy {
+                PolicyConfig::Ncap {
+                    sharing,
+                    signs,
+                    init,
+                } => (sharing, signs, init),
+                PolicyConfig::Mlp { .. } => (
+                    SharingName::Shared,
+                    SignsName::Constrained,
+                    InitName::Constant,
+                ),
+            };
+            if let Some(s) = a.sharing {
+                sharing = match s {
+                    SharingArg::Shared => SharingName::Shared,
+                    SharingArg::Unshared => SharingName::Unshared,
+                };
+            }
+            if let Some(s) = a.signs {
+                signs = match s {
+                    SignsArg::Constrained => SignsName::Constrained,
+                    SignsArg::Unconstrained => SignsName::Unconstrained,
+                };
+            }
+            if let Some(i) = a.init {
+                init = i;
+            }
+            c.policy = PolicyConfig::Ncap {
+                sharing,
+                signs,
+                init,
+            };
+        }
+        PolicyKind::Mlp => {
+            if a.sharing.is_some() || a.signs.is_some() || a.init.is_some() {
+                bail!("--sharing/--signs/--init apply to --policy ncap only");
+            }
+            let (mut hidden, mut activation) = match &c.policy {
+                PolicyConfig::Mlp { hidden, activation } => (hidden.clone(), *activation),
+                PolicyConfig::Ncap { .. } => (vec![64, 64], crate::policy::Activation::Tanh),
+            };
+            if let Some(h) = &a.hidden {
+                hidden = h
+                    .split(',')
+                    .map(|w| {
+                        w.trim()
+                            .parse::<usize>()
+                            .with_context(|| format!("--hidden {h:?}: {w:?} is not a width"))
+                    })
+                    .collect::<Result<_>>()?;
+            }
+            if let Some(act) = a.activation {
+                activation = match act {
+                    ActivationArg::Tanh => crate::policy::Activation::Tanh,
+                    ActivationArg::Relu => crate::policy::Activation::Relu,
+                };
+            }
+            c.policy = PolicyConfig::Mlp { hidden, activation };
+        }
+    }
+    c.validate()?;
+    Ok(c)
 }
 
 /// Arguments of `ncap mjcf`.
@@ -355,6 +602,74 @@ pub fn run(cli: Cli) -> Result<()> {
                 rec.episode_return,
                 a.out.display(),
                 activity.display()
+            );
+        }
+        Command::Train(TrainCommand::Es(a)) => {
+            let opts = crate::train::RunOptions {
+                threads: threads(a.threads)?,
+                progress: !a.quiet,
+            };
+            let summary = match &a.resume {
+                Some(dir) => {
+                    let given_config = a.config.is_some()
+                        || a.joints.is_some()
+                        || a.population.is_some()
+                        || a.sigma.is_some()
+                        || a.lr.is_some()
+                        || a.l2.is_some()
+                        || a.generations.is_some()
+                        || a.env_steps.is_some()
+                        || a.seed.is_some()
+                        || a.policy.is_some()
+                        || a.sharing.is_some()
+                        || a.signs.is_some()
+                        || a.init.is_some()
+                        || a.hidden.is_some()
+                        || a.activation.is_some()
+                        || a.episode_steps.is_some()
+                        || a.eval_episodes.is_some()
+                        || a.out.is_some();
+                    if given_config {
+                        bail!("--resume {}: the run's configuration is in its checkpoint; only --threads and --quiet may be given", dir.display());
+                    }
+                    crate::train::resume(dir, &opts)?
+                }
+                None => {
+                    let config = es_config(&a)?;
+                    let out = a.out.clone().context("--out DIR is required")?;
+                    let command = std::env::args().collect::<Vec<_>>().join(" ");
+                    crate::train::train(config, &out, command, &opts)?
+                }
+            };
+            println!(
+                "trained {} generations ({} env steps): final mean-policy return {:.3}; outputs in {}",
+                summary.generations,
+                summary.env_steps,
+                summary.final_return,
+                summary.dir.display()
+            );
+        }
+        Command::Bake(a) => {
+            let input = a.weights.display().to_string();
+            let file = WeightsFile::read(&a.weights)?;
+            let command = format!(
+                "ncap bake {} --out {}{}",
+                input,
+                a.out.display(),
+                if a.capacity == 16 {
+                    String::new()
+                } else {
+                    format!(" --capacity {}", a.capacity)
+                }
+            );
+            let source = crate::bake::bake(&file, &input, &command, a.capacity)?;
+            crate::atomic::write(&a.out, source.as_bytes())
+                .with_context(|| format!("--out {}", a.out.display()))?;
+            println!(
+                "baked {} ({} joints) into {}",
+                input,
+                file.joints,
+                a.out.display()
             );
         }
         Command::Mjcf(a) => {

@@ -10,6 +10,7 @@
 #![deny(missing_docs)]
 
 pub mod atomic;
+pub mod bake;
 pub mod cli;
 pub mod episode;
 pub mod eval;
@@ -22,4 +23,5 @@ pub mod recording;
 pub mod render;
 pub mod swimmer;
 pub mod trace;
+pub mod train;
 pub mod weights_file;
