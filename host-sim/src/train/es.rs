@@ -198,25 +198,11 @@ pub fn centred_ranks(fitness: &[f64]) -> Vec<f64> {
     shaped
 }
 
-/// The current git revision, with `-dirty` for uncommitted changes.
+/// The git revision this binary was built from (`-dirty` if the tree had
+/// uncommitted changes), recorded by the build script; `None` outside git.
 pub fn git_revision() -> Option<String> {
-    let out = std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .output()
-        .ok()?;
-    if !out.status.success() {
-        return None;
-    }
-    let mut rev = String::from_utf8_lossy(&out.stdout).trim().to_owned();
-    let dirty = std::process::Command::new("git")
-        .args(["status", "--porcelain", "--untracked-files=no"])
-        .output()
-        .ok()
-        .is_some_and(|o| !o.stdout.is_empty());
-    if dirty {
-        rev.push_str("-dirty");
-    }
-    Some(rev)
+    let rev = env!("NCAP_GIT_REVISION");
+    (!rev.is_empty()).then(|| rev.to_owned())
 }
 
 /// Start a fresh run in `dir` (which must not already hold one).

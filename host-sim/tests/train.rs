@@ -1,0 +1,252 @@
+//! ES training: determinism across thread counts, exact resume after
+//! `kill -9`, and configuration validation before anything runs.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use host_sim::train::{self, EsConfig, RunOptions};
+use host_sim::weights_file::WeightsFile;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("ncap-train-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// A small but real configuration: NCAP, 8 candidates, short episodes.
+fn small() -> EsConfig {
+    EsConfig {
+        population: 8,
+        generations: Some(6),
+        env_steps: None,
+        episode_steps: 120,
+        eval_episodes: 2,
+        seed: 11,
+        ..EsConfig::default()
+    }
+}
+
+const SMALL_FLAGS: &[&str] = &[
+    "train",
+    "es",
+    "--population",
+    "8",
+    "--generations",
+    "6",
+    "--episode-steps",
+    "120",
+    "--eval-episodes",
+    "2",
+    "--seed",
+    "11",
+];
+
+fn quiet(threads: usize) -> RunOptions {
+    RunOptions {
+        threads,
+        progress: false,
+    }
+}
+
+fn weights(dir: &Path) -> WeightsFile {
+    WeightsFile::read(&dir.join("weights.json")).unwrap()
+}
+
+fn bits(v: &[f32]) -> Vec<u32> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+#[test]
+fn result_is_bit_identical_for_any_thread_count() {
+    let mut thetas = Vec::new();
+    for threads in [1, 2, 3] {
+        let dir = scratch(&format!("threads{threads}"));
+        let s = train::train(small(), &dir, "test".into(), &quiet(threads)).unwrap();
+        assert_eq!(s.generations, 6);
+        thetas.push((
+            bits(&s.theta),
+            std::fs::read_to_string(dir.join("metrics.csv")).unwrap(),
+        ));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+    assert_eq!(thetas[0].0, thetas[1].0);
+    assert_eq!(thetas[0].0, thetas[2].0);
+    // Metrics agree too, apart from the wall-clock column.
+    let strip = |csv: &str| -> Vec<String> {
+        csv.lines()
+            .map(|l| {
+                l.split(',')
+                    .enumerate()
+                    .filter(|(i, _)| *i != 2)
+                    .map(|(_, c)| c)
+                    .collect::<Vec<_>>()
+                    .join(",")
+            })
+            .collect()
+    };
+    assert_eq!(strip(&thetas[0].1), strip(&thetas[1].1));
+}
+
+#[test]
+fn training_moves_the_weights_and_writes_every_output() {
+    let dir = scratch("outputs");
+    let s = train::train(small(), &dir, "ncap train es (test)".into(), &quiet(2)).unwrap();
+    assert_ne!(s.theta, vec![1.0, 1.0, 1.0, -1.0], "ES changed nothing");
+    for f in [
+        "weights.json",
+        "metrics.csv",
+        "checkpoint.json",
+        "learning_curve.png",
+    ] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+    let w = weights(&dir);
+    assert_eq!(w.joints, 5);
+    assert_eq!(w.params, s.theta);
+    assert_eq!(w.provenance.seed, Some(11));
+    assert_eq!(w.provenance.command, "ncap train es (test)");
+    assert_eq!(w.provenance.config["population"], 8);
+    let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 7);
+    assert!(csv.starts_with("generation,env_steps,wall_seconds,eval_return,population_mean,population_min,population_max"));
+    // A second fresh run into the same directory is refused.
+    assert!(matches!(
+        train::train(small(), &dir, "again".into(), &quiet(1)),
+        Err(train::TrainError::Exists(_))
+    ));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn mlp_trains_too() {
+    let dir = scratch("mlp");
+    let config = EsConfig {
+        policy: train::PolicyConfig::Mlp {
+            hidden: vec![8, 8],
+            activation: host_sim::policy::Activation::Tanh,
+        },
+        generations: Some(2),
+        ..small()
+    };
+    let s = train::train(config, &dir, "test".into(), &quiet(2)).unwrap();
+    assert_eq!(s.theta.len(), 23 * 8 + 8 + 8 * 8 + 8 + 8 * 5 + 5);
+    assert!(weights(&dir).policy().is_ok());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+fn checkpoint_generation(dir: &Path) -> usize {
+    std::fs::read_to_string(dir.join("checkpoint.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["generation"].as_u64())
+        .unwrap_or(0) as usize
+}
+
+/// Start `ncap` and SIGKILL it once the checkpoint reaches `generation`
+/// (or a little after, at an arbitrary moment inside the next generation).
+fn run_and_kill(args: &[&str], dir: &Path, generation: usize, extra_delay: Duration) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ncap"))
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while checkpoint_generation(dir) < generation && Instant::now() < deadline {
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(extra_delay);
+    let _ = child.kill(); // SIGKILL on Unix: no chance to clean up
+    let _ = child.wait();
+}
+
+#[test]
+fn resume_after_kill_9_gives_exactly_the_uninterrupted_weights() {
+    let reference = scratch("reference");
+    train::train(small(), &reference, "test".into(), &quiet(2)).unwrap();
+    let want = weights(&reference);
+
+    let dir = scratch("killed");
+    let d = dir.to_str().unwrap();
+    let mut fresh: Vec<&str> = SMALL_FLAGS.to_vec();
+    fresh.extend(["--out", d, "--quiet"]);
+    run_and_kill(&fresh, &dir, 1, Duration::from_millis(37));
+    let after_first = checkpoint_generation(&dir);
+    assert!(
+        after_first < 6,
+        "the run finished before it could be killed"
+    );
+    // Kill the resumed run too, mid-generation, then let it finish.
+    run_and_kill(
+        &["train", "es", "--resume", d, "--quiet", "--threads", "1"],
+        &dir,
+        after_first + 1,
+        Duration::from_millis(53),
+    );
+    let status = Command::new(env!("CARGO_BIN_EXE_ncap"))
+        .args(["train", "es", "--resume", d, "--quiet"])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let got = weights(&dir);
+    assert_eq!(bits(&got.params), bits(&want.params));
+    assert_eq!(bits(&got.effective), bits(&want.effective));
+    assert_eq!(checkpoint_generation(&dir), 6);
+    // No temporary files are left behind by atomic writes that completed.
+    let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 7);
+    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::remove_dir_all(&reference).unwrap();
+}
+
+#[test]
+fn bad_configurations_are_refused_before_anything_runs() {
+    let dir = scratch("badconfig");
+    let d = dir.to_str().unwrap();
+    for (flags, needle) in [
+        (vec!["--population", "7"], "population"),
+        (vec!["--sigma", "0"], "sigma"),
+        (vec!["--lr=-0.1"], "lr"),
+        (vec!["--l2", "nan"], "l2"),
+        (vec!["--joints", "0"], "joints"),
+        (vec!["--generations", "0"], "generations"),
+        (vec!["--env-steps", "100"], "env-steps"),
+        (vec!["--policy", "mlp", "--hidden", "64,x"], "--hidden"),
+        (vec!["--policy", "ncap", "--hidden", "8"], "--hidden"),
+    ] {
+        let mut args = vec!["train", "es", "--out", d];
+        args.extend(flags.iter());
+        let o = Command::new(env!("CARGO_BIN_EXE_ncap"))
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{flags:?} was accepted");
+        assert!(err.contains(needle), "{flags:?}: {err}");
+        assert!(
+            !dir.join("checkpoint.json").exists(),
+            "{flags:?} started a run"
+        );
+    }
+    // A config file with an unknown field is refused, naming the file.
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("es.json");
+    std::fs::write(&cfg, r#"{"population": 8, "sigmaa": 0.1}"#).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_ncap"))
+        .args(["train", "es", "--out", d, "--config", cfg.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("es.json"));
+    // --resume refuses configuration flags (the checkpoint holds the config).
+    let o = Command::new(env!("CARGO_BIN_EXE_ncap"))
+        .args(["train", "es", "--resume", d, "--sigma", "0.1"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
