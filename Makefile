@@ -27,21 +27,13 @@ core-targets:
 		$(CARGO) build -p ncap-core --release --target $$t --features defmt || exit 1; \
 	done
 
-## make demo: the main job (writes into out/).
-NCAP := target/release/ncap
+## make demo: the main job (writes into out/; a few minutes on 2 cores).
 demo: deps
-	$(CARGO) build --release -p host-sim --bin ncap
-	mkdir -p out
-	$(NCAP) eval --episodes 10
-	$(NCAP) transfer --joints 3..13 --episodes 10 --plot out/transfer.png
-	$(NCAP) trace --steps 1000 --out out/trace.csv
-	$(NCAP) render --steps 333 --out out/swim.gif
-	@echo
-	@echo "demo outputs in out/: transfer.png (Figure 6), trace.csv (every unit, every step),"
-	@echo "swim.gif (top-down body) and swim-activity.png (unit activities)"
+	./scripts/demo.sh
 
 ## make bench: the benchmarks whose figures the README quotes.
 bench:
 	$(CARGO) bench -p ncap-core --bench step
 	$(CARGO) bench -p host-sim --bench throughput
+	$(CARGO) bench -p host-sim --bench es_throughput
 	./scripts/bench-instructions.sh

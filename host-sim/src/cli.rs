@@ -549,10 +549,10 @@ pub fn run(cli: Cli) -> Result<()> {
             } else {
                 println!("{:>6} {:>12} {:>10}", "joints", "mean return", "std");
                 for r in &rows {
-                    let mark = if r.joints == trained {
-                        "  (trained)"
-                    } else {
-                        ""
+                    let mark = match (&a.policy.weights, r.joints == trained) {
+                        (Some(_), true) => "  (trained on)",
+                        (None, true) => "  (standard body)",
+                        _ => "",
                     };
                     println!(
                         "{:>6} {:>12.3} {:>10.3}{mark}",

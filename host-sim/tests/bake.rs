@@ -36,7 +36,10 @@ fn recorded_command(source: &str) -> String {
 fn committed_baked_file_is_not_stale() {
     let committed = std::fs::read_to_string(SAMPLE_RS).unwrap();
     let command = recorded_command(&committed);
-    assert_eq!(command, format!("ncap bake {SAMPLE_JSON} --out {SAMPLE_RS}"));
+    assert_eq!(
+        command,
+        format!("ncap bake {SAMPLE_JSON} --out {SAMPLE_RS}")
+    );
     let file = WeightsFile::read(std::path::Path::new(SAMPLE_JSON)).unwrap();
     let regenerated = host_sim::bake::bake(&file, SAMPLE_JSON, &command, 16).unwrap();
     assert!(
@@ -48,7 +51,10 @@ fn committed_baked_file_is_not_stale() {
 #[test]
 fn baked_constants_equal_the_files_effective_weights_bit_for_bit() {
     let file = WeightsFile::read(std::path::Path::new(SAMPLE_JSON)).unwrap();
-    let baked: Vec<u32> = sample_weights::EFFECTIVE.iter().map(|v| v.to_bits()).collect();
+    let baked: Vec<u32> = sample_weights::EFFECTIVE
+        .iter()
+        .map(|v| v.to_bits())
+        .collect();
     let want: Vec<u32> = file.effective.iter().map(|v| v.to_bits()).collect();
     assert_eq!(baked, want);
     assert_eq!(sample_weights::JOINTS, file.joints);
@@ -71,9 +77,20 @@ fn bake_is_deterministic_and_written_atomically() {
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
-    let strip = |p: &PathBuf| std::fs::read_to_string(p).unwrap().lines().skip(1).collect::<Vec<_>>().join("\n");
+    let strip = |p: &PathBuf| {
+        std::fs::read_to_string(p)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
     assert_eq!(strip(&a), strip(&b));
-    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().contains(".tmp")).collect();
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+        .collect();
     assert!(leftovers.is_empty());
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -89,7 +106,8 @@ fn bad_weights_files_are_rejected_and_nothing_is_written() {
     let mut non_finite = v.clone();
     non_finite["params"][0] = serde_json::json!(1e39);
     let mut mlp = v.clone();
-    mlp["policy"] = serde_json::json!({"kind": "mlp", "inputs": 23, "hidden": [2], "activation": "tanh"});
+    mlp["policy"] =
+        serde_json::json!({"kind": "mlp", "inputs": 23, "hidden": [2], "activation": "tanh"});
     let cases = [
         ("truncated", good[..good.len() / 3].to_string(), "malformed"),
         ("wrong sign", wrong_sign.to_string(), "effective[3]"),
@@ -101,7 +119,12 @@ fn bad_weights_files_are_rejected_and_nothing_is_written() {
         std::fs::write(&input, text).unwrap();
         let out = dir.join("out.rs");
         let o = Command::new(env!("CARGO_BIN_EXE_ncap"))
-            .args(["bake", input.to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .args([
+                "bake",
+                input.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
             .output()
             .unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
@@ -113,14 +136,26 @@ fn bad_weights_files_are_rejected_and_nothing_is_written() {
     let out = dir.join("keep.rs");
     std::fs::write(&out, "previous").unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_ncap"))
-        .args(["bake", dir.join("truncated.json").to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args([
+            "bake",
+            dir.join("truncated.json").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert!(!o.status.success());
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "previous");
     // Capacity below the trained joints.
     let o = Command::new(env!("CARGO_BIN_EXE_ncap"))
-        .args(["bake", SAMPLE_JSON, "--out", dir.join("c.rs").to_str().unwrap(), "--capacity", "3"])
+        .args([
+            "bake",
+            SAMPLE_JSON,
+            "--out",
+            dir.join("c.rs").to_str().unwrap(),
+            "--capacity",
+            "3",
+        ])
         .output()
         .unwrap();
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--capacity 3"));

@@ -38,7 +38,8 @@ const _: () = assert!(EFFECTIVE[2] >= 0.0, "ipsi must be excitatory");
 const _: () = assert!(EFFECTIVE[3] <= 0.0, "contra must be inhibitory");
 
 /// The baked weights, validated by `Weights::from_effective` at compile time.
-pub const WEIGHTS: Weights<CAPACITY> = match Weights::from_effective(ARCHITECTURE, JOINTS, &EFFECTIVE) {
-    Ok(w) => w,
-    Err(_) => panic!("baked weights are invalid"),
-};
+pub const WEIGHTS: Weights<CAPACITY> =
+    match Weights::from_effective(ARCHITECTURE, JOINTS, &EFFECTIVE) {
+        Ok(w) => w,
+        Err(_) => panic!("baked weights are invalid"),
+    };

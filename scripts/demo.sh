@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# make demo: the main job, end to end, in a few minutes on 2 cores.
+# Evaluate NCAP at its initial weights, train it with ES, bake the result for
+# firmware, evaluate it again, transfer it to other body lengths, and draw it.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+NCAP=target/release/ncap
+OUT=out
+POP=${DEMO_POPULATION:-64}
+GENS=${DEMO_GENERATIONS:-20}
+
+cargo build --release -q -p host-sim --bin ncap
+mkdir -p "$OUT"
+rm -rf "$OUT/es"
+
+echo "== 1. NCAP at its initial weights (4 parameters), N = 5, 10 seeds"
+$NCAP eval --episodes 10 --json > "$OUT/eval-initial.json"
+$NCAP eval --episodes 10 | tail -1
+
+echo "== 2. ES training: population $POP, $GENS generations (the paper uses 256 and 5e7 steps)"
+$NCAP train es --population "$POP" --generations "$GENS" --seed 0 --out "$OUT/es"
+
+echo "== 3. the trained controller, same 10 seeds"
+$NCAP eval --weights "$OUT/es/weights.json" --episodes 10 --json > "$OUT/eval-trained.json"
+$NCAP eval --weights "$OUT/es/weights.json" --episodes 10 | tail -1
+
+echo "== 4. bake for firmware"
+$NCAP bake "$OUT/es/weights.json" --out "$OUT/weights.rs"
+
+echo "== 5. zero-shot transfer of the trained controller to N = 3..13"
+$NCAP transfer --weights "$OUT/es/weights.json" --joints 3..13 --episodes 5 --plot "$OUT/transfer.png"
+
+echo "== 6. pictures and a full trace"
+$NCAP render --weights "$OUT/es/weights.json" --steps 333 --out "$OUT/swim.gif"
+$NCAP trace --weights "$OUT/es/weights.json" --out "$OUT/trace.csv"
+
+before=$(sed 's/.*"mean_return":\([0-9.]*\).*/\1/' "$OUT/eval-initial.json")
+after=$(sed 's/.*"mean_return":\([0-9.]*\).*/\1/' "$OUT/eval-trained.json")
+cat <<SUMMARY
+
+== summary
+mean return over 10 seeds: initial $before -> trained $after (max 1000)
+$OUT/es/weights.json        trained weights (raw, effective, provenance)
+$OUT/es/metrics.csv         per-generation metrics; $OUT/es/learning_curve.png
+$OUT/weights.rs             the weights baked as ncap-core constants
+$OUT/transfer.png           return against body length (Figure 6)
+$OUT/swim.gif               top-down animation; $OUT/swim-activity.png unit activities
+$OUT/trace.csv              every step: angles, actions, reward, every unit
+SUMMARY
