@@ -2,16 +2,17 @@
 CARGO ?= cargo
 CORE_TARGETS := thumbv7em-none-eabihf thumbv6m-none-eabi
 
-.PHONY: test demo deps fmt lint unit core-targets bench
+.PHONY: test demo deps fmt lint unit core-targets firmware hil mcu-cost bench
 
 deps:
 	./scripts/install-deps.sh
 
 ## make test: everything CI checks, from a fresh clone.
-test: deps fmt lint unit core-targets
+test: deps fmt lint firmware unit core-targets hil
 
 fmt:
 	$(CARGO) fmt --all -- --check
+	cd firmware-example && $(CARGO) fmt -- --check
 
 lint:
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
@@ -27,9 +28,29 @@ core-targets:
 		$(CARGO) build -p ncap-core --release --target $$t --features defmt || exit 1; \
 	done
 
+# The firmware (thumbv7em, panic-never release build), its defmt variant,
+# and its lints. Built from inside the folder so its .cargo/config.toml applies.
+FW_DEFMT := --no-default-features --features defmt,panic-halt,mps2-an386
+firmware:
+	cd firmware-example && $(CARGO) build --release $(FW_DEFMT)
+	cd firmware-example && $(CARGO) build --release --no-default-features --features panic-never,small-mcu
+	cd firmware-example && $(CARGO) clippy --release -- -D warnings
+	cd firmware-example && $(CARGO) build --release
+	cd firmware-example && $(CARGO) run --release --bin ncap-firmware
+
+# Firmware in the loop: MuJoCo here, every action from the firmware in QEMU.
+hil: firmware
+	$(CARGO) build --release -p host-sim --bin ncap
+	target/release/ncap hil --seed 0
+
+## make mcu-cost: flash, RAM, stack and instructions per step on the Cortex-M4F.
+mcu-cost:
+	./scripts/mcu-cost.sh
+
 ## make demo: the main job (writes into out/; a few minutes on 2 cores).
 demo: deps
 	./scripts/demo.sh
+	$(MAKE) --no-print-directory hil
 
 ## make bench: the benchmarks whose figures the README quotes.
 bench:

@@ -41,6 +41,38 @@ pub enum Command {
     Train(TrainCommand),
     /// Emit Rust source with the weights as ncap-core constants, for firmware.
     Bake(BakeArgs),
+    /// Firmware in the loop: MuJoCo here, every action computed by the firmware in QEMU.
+    Hil(HilArgs),
+}
+
+/// Arguments of `ncap hil`.
+#[derive(Debug, Args)]
+pub struct HilArgs {
+    /// The firmware server ELF.
+    #[arg(long, value_name = "ELF", default_value = crate::hil::DEFAULT_FIRMWARE)]
+    pub firmware: PathBuf,
+    /// The weights the firmware was baked from (for the host-only reference run).
+    #[arg(
+        long,
+        value_name = "FILE",
+        default_value = "firmware-example/weights.json"
+    )]
+    pub weights: PathBuf,
+    /// Joints of the swimmer (default: the weights file's).
+    #[arg(long, value_name = "N")]
+    pub joints: Option<usize>,
+    /// Reset seed.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Start from the zero state.
+    #[arg(long)]
+    pub zero_state: bool,
+    /// Control steps.
+    #[arg(long, default_value_t = EPISODE_STEPS)]
+    pub steps: usize,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Training algorithms.
@@ -671,6 +703,72 @@ pub fn run(cli: Cli) -> Result<()> {
                 file.joints,
                 a.out.display()
             );
+        }
+        Command::Hil(a) => {
+            let (policy, joints) = load_policy(Some(&a.weights), a.joints)?;
+            let start = start(a.seed, a.zero_state);
+            let host = recording::record(&policy, joints, start, a.steps)?;
+            let firmware = crate::hil::Firmware::start(&a.firmware)?;
+            let capacity = firmware.capacity();
+            let mut fw = crate::hil::FirmwarePolicy::new(firmware, joints)?;
+            let mut task = crate::swimmer::SwimTask::new(joints)?;
+            let t = std::time::Instant::now();
+            let mut fw_actions: Vec<Vec<f64>> = Vec::with_capacity(a.steps);
+            let episode =
+                crate::episode::run_episode(&mut task, &mut fw, start, a.steps, |v, _| {
+                    fw_actions.push(v.actions.to_vec())
+                })?;
+            let secs = t.elapsed().as_secs_f64();
+            let clean = fw.quit()?;
+            let identical_actions = host.steps.iter().zip(&fw_actions).all(|(h, f)| {
+                h.actions
+                    .iter()
+                    .zip(f)
+                    .all(|(x, y)| x.to_bits() == y.to_bits())
+            }) && host.steps.len() == fw_actions.len();
+            let equal = episode.episode_return.to_bits() == host.episode_return.to_bits();
+            if a.json {
+                println!(
+                    "{}",
+                    serde_json::json!({
+                        "joints": joints,
+                        "steps": a.steps,
+                        "firmware_return": episode.episode_return,
+                        "host_return": host.episode_return,
+                        "returns_equal": equal,
+                        "actions_identical": identical_actions,
+                        "firmware_capacity": capacity,
+                        "seconds": secs,
+                    })
+                );
+            } else {
+                println!(
+                    "firmware in the loop, N = {joints}, {} control steps ({secs:.2} s)",
+                    a.steps
+                );
+                println!(
+                    "  return, actions from the firmware in QEMU: {:.6}",
+                    episode.episode_return
+                );
+                println!(
+                    "  return, host-only ncap-core:               {:.6}",
+                    host.episode_return
+                );
+                println!(
+                    "  {}",
+                    if equal && identical_actions {
+                        "bit-identical: every action and the return"
+                    } else {
+                        "DIFFERENT"
+                    }
+                );
+            }
+            if !clean {
+                bail!("the firmware did not exit cleanly");
+            }
+            if !(equal && identical_actions) {
+                bail!("firmware and host disagree");
+            }
         }
         Command::Mjcf(a) => {
             let n = check_joints(a.joints, "--joints")?;

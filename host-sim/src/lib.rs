@@ -14,6 +14,7 @@ pub mod bake;
 pub mod cli;
 pub mod episode;
 pub mod eval;
+pub mod hil;
 pub mod mujoco;
 pub mod parallel;
 pub mod plot;

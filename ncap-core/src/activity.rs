@@ -3,6 +3,7 @@
 
 /// One module's units after a step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(C)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct ModuleActivity {
     /// Dorsal proprioceptive input `q^d` this module sensed (0 for the head).
@@ -28,12 +29,14 @@ impl ModuleActivity {
 
 /// All unit activities of the last step.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub struct Activity<const CAP: usize> {
-    pub(crate) modules: usize,
+    // First, so the controller's hot stores use small offsets.
+    pub(crate) units: [ModuleActivity; CAP],
     pub(crate) step: u64,
+    pub(crate) modules: usize,
     pub(crate) od: f32,
     pub(crate) ov: f32,
-    pub(crate) units: [ModuleActivity; CAP],
 }
 
 impl<const CAP: usize> Activity<CAP> {

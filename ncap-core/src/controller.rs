@@ -3,10 +3,10 @@
 
 use crate::activity::{Activity, ModuleActivity};
 use crate::error::{CommandInput, Error};
-use crate::observation::{joint_limit, normalise, split};
+use crate::observation::{joint_limit, proprioception};
 use crate::oscillator::Oscillator;
 use crate::synapse::activation as f;
-use crate::weights::Weights;
+use crate::weights::{Sharing, Weights};
 
 /// The turn and speed command signals, each in `[0, 1]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,13 +36,17 @@ impl Default for Commands {
 /// One [`Controller::step`] maps the `N` joint angles to `N` actions in
 /// `[-1, 1]` and advances the oscillator by one step. See the crate docs for
 /// the contract and an example.
+// `repr(C)` with the activity first: on a Cortex-M the step then stores
+// every unit with an immediate offset from one base register (VSTR reaches
+// ±1020 bytes), instead of an extra address computation per store.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub struct Controller<const CAP: usize> {
+    activity: Activity<CAP>,
     weights: Weights<CAP>,
     oscillator: Oscillator,
     commands: Commands,
     joint_limit: f32,
-    activity: Activity<CAP>,
 }
 
 impl<const CAP: usize> Controller<CAP> {
@@ -50,11 +54,11 @@ impl<const CAP: usize> Controller<CAP> {
     pub fn new(weights: Weights<CAP>, oscillator: Oscillator) -> Self {
         let modules = weights.modules();
         Controller {
+            activity: Activity::new(modules),
             weights,
             oscillator,
             commands: Commands::default(),
             joint_limit: joint_limit(modules),
-            activity: Activity::new(modules),
         }
     }
 
@@ -171,8 +175,7 @@ impl<const CAP: usize> Controller<CAP> {
         let w = &self.weights;
         let arch = w.architecture();
         let (od, ov) = self.oscillator.output();
-        let osc = w.eff_osc();
-        let turn = w.eff_turn();
+        let limit = self.joint_limit;
         let prop = w.eff_prop();
         let ipsi = w.eff_ipsi();
         let contra = w.eff_contra();
@@ -180,47 +183,66 @@ impl<const CAP: usize> Controller<CAP> {
         // 1 − s is the AVB drive; only present when speed input is on.
         let stop = 1.0 - self.commands.speed;
 
-        // Zipped iterators instead of indexing: no bounds checks, so no
-        // panic path for the firmware's panic-never build.
-        let synapses = prop.iter().zip(ipsi).zip(contra).zip(speed);
-        let outputs = self.activity.units.iter_mut().zip(actions.iter_mut());
-        for (i, ((unit, action), (((prop, ipsi), contra), speed))) in
-            outputs.zip(synapses).enumerate()
-        {
-            // Inputs onto this module's B-neurons (paper eqs. for b_1 and b_i).
-            let (qd, qv, mut drive_d, mut drive_v) = if i == 0 {
-                let mut d = osc[0] * od;
-                let mut v = osc[1] * ov;
-                if arch.turn {
-                    d += turn[0] * self.commands.turn_right;
-                    v += turn[1] * self.commands.turn_left;
-                }
-                (0.0, 0.0, d, v)
-            } else {
-                // Module i senses joint i − 1 (nearer the head): the wave
-                // travels head to tail. Always present since i < n.
-                let q = joint_angles.get(i - 1).copied().unwrap_or(0.0);
-                let (qd, qv) = split(normalise(q, self.joint_limit));
-                (qd, qv, prop[0] * qd, prop[1] * qv)
-            };
-            if arch.speed {
-                drive_d += speed[0] * stop;
-                drive_v += speed[1] * stop;
+        // The loops below are specialised (head apart; speed on or off;
+        // shared weights held in registers) because this is the hot path on
+        // the MCU. Every variant evaluates the same expressions in the same
+        // order, so all give identical bits. Zipped iterators, no indexing:
+        // no bounds checks and no panic path.
+        let (Some((head_unit, body_units)), Some((head_action, body_actions))) = (
+            self.activity.units.split_first_mut(),
+            actions.split_first_mut(),
+        ) else {
+            return Ok(());
+        };
+
+        // Module 0: the oscillator (and turn signals) drive the B-neurons.
+        let osc = w.eff_osc();
+        let turn = w.eff_turn();
+        let mut d = osc[0] * od;
+        let mut v = osc[1] * ov;
+        if arch.turn {
+            d += turn[0] * self.commands.turn_right;
+            v += turn[1] * self.commands.turn_left;
+        }
+        if arch.speed {
+            d += speed[0][0] * stop;
+            v += speed[0][1] * stop;
+        }
+        *head_unit = module(0.0, 0.0, d, v, ipsi[0], contra[0]);
+        *head_action = head_unit.md - head_unit.mv;
+
+        // Modules 1..N: module i senses joint i − 1 (nearer the head), so the
+        // wave travels head to tail.
+        let body = body_units
+            .iter_mut()
+            .zip(body_actions.iter_mut())
+            .zip(joint_angles);
+        let per_module = prop.iter().zip(ipsi).zip(contra).zip(speed).skip(1);
+        if arch.speed {
+            for (((unit, action), &q), (((p, i), c), sp)) in body.zip(per_module) {
+                let (qd, qv) = proprioception(q, limit);
+                let d = p[0] * qd + sp[0] * stop;
+                let v = p[1] * qv + sp[1] * stop;
+                *unit = module(qd, qv, d, v, *i, *c);
+                *action = unit.md - unit.mv;
             }
-            let bd = f(drive_d);
-            let bv = f(drive_v);
-            // Ipsilateral excitation, contralateral inhibition (via D-neurons).
-            let md = f(ipsi[0] * bd + contra[0] * bv);
-            let mv = f(ipsi[1] * bv + contra[1] * bd);
-            *unit = ModuleActivity {
-                qd,
-                qv,
-                bd,
-                bv,
-                md,
-                mv,
+        } else if arch.sharing == Sharing::Shared {
+            // Every slot holds the same value: load the weights once.
+            let (p, i, c) = match (prop.get(1), ipsi.get(1), contra.get(1)) {
+                (Some(p), Some(i), Some(c)) => (*p, *i, *c),
+                _ => ([0.0; 2], [0.0; 2], [0.0; 2]),
             };
-            *action = md - mv;
+            for ((unit, action), &q) in body {
+                let (qd, qv) = proprioception(q, limit);
+                *unit = module(qd, qv, p[0] * qd, p[1] * qv, i, c);
+                *action = unit.md - unit.mv;
+            }
+        } else {
+            for (((unit, action), &q), (((p, i), c), _)) in body.zip(per_module) {
+                let (qd, qv) = proprioception(q, limit);
+                *unit = module(qd, qv, p[0] * qd, p[1] * qv, *i, *c);
+                *action = unit.md - unit.mv;
+            }
         }
         self.activity.modules = n;
         self.activity.step = self.oscillator.steps();
@@ -228,6 +250,31 @@ impl<const CAP: usize> Controller<CAP> {
         self.activity.ov = ov;
         self.oscillator.advance();
         Ok(())
+    }
+}
+
+/// One module from its B-neuron drives: B-neurons, then muscles with
+/// ipsilateral excitation and contralateral inhibition (via D-neurons).
+#[inline(always)]
+fn module(
+    qd: f32,
+    qv: f32,
+    drive_d: f32,
+    drive_v: f32,
+    ipsi: [f32; 2],
+    contra: [f32; 2],
+) -> ModuleActivity {
+    let bd = f(drive_d);
+    let bv = f(drive_v);
+    let md = f(ipsi[0] * bd + contra[0] * bv);
+    let mv = f(ipsi[1] * bv + contra[1] * bd);
+    ModuleActivity {
+        qd,
+        qv,
+        bd,
+        bv,
+        md,
+        mv,
     }
 }
 
@@ -243,7 +290,7 @@ fn check_command(input: CommandInput, v: f32) -> Result<f32, Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::weights::{Architecture, Sharing};
+    use crate::weights::Architecture;
 
     // A whole step worked by hand, N = 3, initial swim weights
     // (prop = osc = ipsi = 1, contra = -1). Joint limit 2π/4 = π/2.

@@ -69,7 +69,7 @@ pub enum Error {
         found: usize,
     },
     /// Oscillator period/width that do not describe two anti-phase waves
-    /// (square: `0 < width < period`; sine: `period >= 2`).
+    /// (square: `0 < width < period`; sine: `2 <= period <= 2^30`).
     Oscillator {
         /// The rejected period, in control steps.
         period: u32,

@@ -18,8 +18,8 @@
 //!   included — gives finite actions in `[-1, 1]`; non-finite weights and
 //!   out-of-range commands are rejected when set.
 //! * **Same bits everywhere.** Only IEEE `+ − × ÷` and comparisons in the
-//!   step (plus `libm::sinf` for the optional sine oscillator), so host and
-//!   Cortex-M produce identical actions.
+//!   step (the optional sine oscillator included), so host and Cortex-M
+//!   produce identical actions.
 //!
 //! ## Example
 //! ```

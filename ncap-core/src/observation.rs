@@ -48,6 +48,32 @@ pub fn split(qn: f32) -> (f32, f32) {
     }
 }
 
+/// [`normalise`] then [`split`] in one pass, as the controller uses it:
+/// `(q^d, q^v)` for a joint angle. NaN gives `(0, 0)`; `±∞` a fully bent side.
+#[inline(always)]
+pub fn proprioception(angle: f32, limit: f32) -> (f32, f32) {
+    let x = angle / limit;
+    let qd = if x > 0.0 {
+        if x < 1.0 {
+            x
+        } else {
+            1.0
+        }
+    } else {
+        0.0
+    };
+    let qv = if x < 0.0 {
+        if x > -1.0 {
+            -x
+        } else {
+            1.0
+        }
+    } else {
+        0.0
+    };
+    (qd, qv)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -76,6 +102,39 @@ mod tests {
         assert_eq!(normalise(f32::INFINITY, limit), 1.0);
         assert_eq!(normalise(f32::NEG_INFINITY, limit), -1.0);
         assert_eq!(normalise(f32::NAN, limit), 0.0);
+    }
+
+    #[test]
+    fn proprioception_is_normalise_then_split() {
+        let limit = joint_limit(5);
+        let mut x = -3.0f32;
+        while x < 3.0 {
+            let a = split(normalise(x, limit));
+            let b = proprioception(x, limit);
+            assert_eq!(
+                (a.0.to_bits(), a.1.to_bits()),
+                (b.0.to_bits(), b.1.to_bits()),
+                "{x}"
+            );
+            x += 0.0137;
+        }
+        for q in [
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            0.0,
+            -0.0,
+            limit,
+            -limit,
+        ] {
+            let a = split(normalise(q, limit));
+            let b = proprioception(q, limit);
+            assert_eq!(
+                (a.0.to_bits(), a.1.to_bits()),
+                (b.0.to_bits(), b.1.to_bits()),
+                "{q}"
+            );
+        }
     }
 
     #[test]

@@ -20,7 +20,7 @@ pub enum Waveform {
     /// Half-wave rectified sines in anti-phase: with `x = sin(2π·phase/period)`,
     /// `o^d = max(x, 0)` and `o^v = max(-x, 0)`. `width` is ignored; `o^d` is
     /// non-zero in the first half period, like the square wave with
-    /// `width = period / 2`. Uses `libm::sinf` on every target.
+    /// `width = period / 2`. See [`sine_of_phase`] for how `x` is computed.
     Sine,
 }
 
@@ -48,11 +48,12 @@ impl Oscillator {
     /// A new oscillator at phase 0.
     ///
     /// Square waves need `0 < width < period` (otherwise one side never
-    /// fires); sine waves need `period >= 2`. `width` is stored either way.
+    /// fires); sine waves need `2 <= period <= MAX_SINE_PERIOD`. `width` is
+    /// stored either way.
     pub const fn new(waveform: Waveform, period: u32, width: u32) -> Result<Self, Error> {
         let ok = match waveform {
             Waveform::Square => width > 0 && width < period,
-            Waveform::Sine => period >= 2,
+            Waveform::Sine => period >= 2 && period <= MAX_SINE_PERIOD,
         };
         if !ok {
             return Err(Error::Oscillator { period, width });
@@ -127,8 +128,7 @@ impl Oscillator {
                 }
             }
             Waveform::Sine => {
-                let angle = core::f32::consts::TAU * (self.phase as f32) / (self.period as f32);
-                let x = libm::sinf(angle);
+                let x = sine_of_phase(self.phase, self.period);
                 if x > 0.0 {
                     (x, 0.0)
                 } else if x < 0.0 {
@@ -138,6 +138,44 @@ impl Oscillator {
                 }
             }
         }
+    }
+}
+
+/// Longest sine period, in control steps (2³⁰: 1 year at 33 Hz is 2³⁰ steps).
+pub const MAX_SINE_PERIOD: u32 = 1 << 30;
+
+/// `sin(2π · phase / period)` in f32, from the integer phase.
+///
+/// The quadrant and the offset within it come from exact integer
+/// arithmetic, so the polynomial only sees angles in `[0, π/2]`, where the
+/// odd Taylor series to `x¹¹` is accurate to 6e-8 (below f32 rounding). Only
+/// `+ − ×  ÷` on f32: the same bits on every target, no f64 soft-float or
+/// range-reduction tables in the firmware (libm's `sinf` costs ~4 KB of flash
+/// on a Cortex-M4F).
+pub fn sine_of_phase(phase: u32, period: u32) -> f32 {
+    // u32 arithmetic (no 64-bit division routine on the MCU): periods are
+    // limited to MAX_SINE_PERIOD, so 4 · phase cannot overflow.
+    let period = period.clamp(1, MAX_SINE_PERIOD);
+    let four = 4 * phase.min(period - 1);
+    let quadrant = four / period;
+    let offset = four - quadrant * period; // in [0, period)
+                                           // Quadrants 1 and 3 run the quarter wave backwards.
+    let num = if quadrant % 2 == 0 {
+        offset
+    } else {
+        period - offset
+    };
+    let a = (num as f32 / period as f32) * core::f32::consts::FRAC_PI_2;
+    let a2 = a * a;
+    let s = a
+        * (1.0
+            + a2 * (-1.0 / 6.0
+                + a2 * (1.0 / 120.0
+                    + a2 * (-1.0 / 5040.0 + a2 * (1.0 / 362_880.0 - a2 / 39_916_800.0)))));
+    if quadrant >= 2 {
+        -s
+    } else {
+        s
     }
 }
 
@@ -181,6 +219,24 @@ mod tests {
     }
 
     #[test]
+    fn sine_of_phase_matches_f64_sin() {
+        for period in [2u32, 3, 4, 7, 60, 61, 1000, 65_537, MAX_SINE_PERIOD] {
+            for phase in (0..period).step_by((period as usize / 200).max(1)) {
+                let want = (core::f64::consts::TAU * phase as f64 / period as f64).sin();
+                let got = sine_of_phase(phase, period) as f64;
+                // f32 rounding of the angle and the polynomial: a few 1e-7.
+                assert!(
+                    (got - want).abs() < 4e-7,
+                    "{phase}/{period}: {got} vs {want}"
+                );
+            }
+        }
+        assert_eq!(sine_of_phase(0, 60), 0.0);
+        assert_eq!(sine_of_phase(30, 60), 0.0);
+        assert!((sine_of_phase(15, 60) - 1.0).abs() < 2e-7);
+    }
+
+    #[test]
     fn invalid_configurations_are_rejected() {
         for (p, w) in [(60, 0), (60, 60), (60, 61), (0, 0)] {
             assert_eq!(
@@ -193,6 +249,8 @@ mod tests {
         }
         assert!(Oscillator::new(Waveform::Sine, 1, 0).is_err());
         assert!(Oscillator::new(Waveform::Sine, 2, 0).is_ok());
+        assert!(Oscillator::new(Waveform::Sine, MAX_SINE_PERIOD, 0).is_ok());
+        assert!(Oscillator::new(Waveform::Sine, MAX_SINE_PERIOD + 1, 0).is_err());
     }
 
     #[test]

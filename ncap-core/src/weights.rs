@@ -242,6 +242,11 @@ impl<const CAP: usize> Slots<CAP> {
 
     /// Copy module `from`'s per-module weights into module `to`.
     const fn copy_module(&mut self, from: usize, to: usize, with_prop: bool) {
+        // Explicit guard (callers always pass in-range modules): it lets the
+        // compiler drop the bounds checks, so no panic path exists.
+        if from >= CAP || to >= CAP {
+            return;
+        }
         if with_prop {
             self.prop[to] = self.prop[from];
         }

@@ -1,0 +1,24 @@
+//! The controller alone: baked weights, 5 → 8 joints at run time, steps on
+//! inputs the compiler cannot see. Compare with `size-empty`.
+#![no_std]
+#![no_main]
+
+use core::hint::black_box;
+use cortex_m_rt::entry;
+
+#[cfg(feature = "panic-halt")]
+use panic_halt as _;
+#[cfg(feature = "panic-never")]
+use panic_never as _;
+
+#[entry]
+fn main() -> ! {
+    let mut c = ncap_firmware::baked_controller();
+    let mut a = [0.0f32; 8];
+    let q: [f32; 8] = black_box([0.1; 8]);
+    let mut ok = c.step(&q[..5], &mut a[..5]).is_ok();
+    ok &= c.set_modules(black_box(8)).is_ok();
+    ok &= c.step(&q, &mut a).is_ok();
+    black_box(&a);
+    ncap_firmware::hostio::exit(ok)
+}

@@ -1,0 +1,26 @@
+//! Firmware support for the NCAP controller on a Cortex-M4F: host I/O over
+//! semihosting, a line protocol for stepping the controller from the host,
+//! and the weights baked by `ncap bake`.
+//!
+//! Everything here is panic-free by construction (no indexing that can fail,
+//! no `core::fmt`), so the release build links with `panic-never`: any
+//! reachable panic would be a link error.
+#![no_std]
+#![deny(missing_docs)]
+
+pub mod hostio;
+pub mod mlp;
+pub mod probe;
+pub mod protocol;
+pub mod stack;
+pub mod text;
+#[allow(missing_docs)]
+pub mod weights;
+
+/// The firmware's controller: the baked weights' capacity.
+pub type Controller = ncap_core::Controller<{ weights::CAPACITY }>;
+
+/// The controller with the baked weights and oscillator.
+pub fn baked_controller() -> Controller {
+    ncap_core::Controller::new(weights::WEIGHTS, weights::OSCILLATOR)
+}

@@ -1,0 +1,149 @@
+//! The host ↔ firmware line protocol. Floats travel as the 8 hex digits of
+//! their IEEE bits, so every value — NaN and infinities included — crosses
+//! exactly. One request line, one reply line:
+//!
+//! | request | effect | reply |
+//! |---------|--------|-------|
+//! | `S q0 q1 …` | one controller step on N joint angles | `A a0 a1 …` |
+//! | `N n` | change the module count (and reset) | `OK` or `ERR module-count` |
+//! | `R` | reset (oscillator to step 0) | `OK` |
+//! | `T r l` | turn inputs | `OK` or `ERR turn` |
+//! | `V s` | speed input | `OK` or `ERR speed` |
+//! | `I` | identify | `NCAP capacity joints modules` |
+//! | `Q` | quit | (exit code 0) |
+//!
+//! Anything else gets `ERR …` and changes nothing.
+
+use crate::hostio::{HostIn, HostOut, Line, LINE};
+use crate::text::{parse_hex32, parse_u32, Text};
+use crate::Controller;
+
+/// Reply buffer size: `A` plus 16 × 9 bytes, with room to spare.
+const REPLY: usize = 8 + 9 * crate::weights::CAPACITY;
+
+/// Split on spaces into at most `MAX` fields.
+fn fields<const MAX: usize>(line: &[u8]) -> ([&[u8]; MAX], usize) {
+    let mut out: [&[u8]; MAX] = [&[]; MAX];
+    let mut n = 0;
+    for f in line.split(|&b| b == b' ').filter(|f| !f.is_empty()) {
+        if let Some(slot) = out.get_mut(n) {
+            *slot = f;
+        }
+        n += 1;
+    }
+    (out, n)
+}
+
+fn float(field: &[u8]) -> Option<f32> {
+    parse_hex32(field).map(f32::from_bits)
+}
+
+/// Handle one request; `None` means quit.
+pub fn handle(c: &mut Controller, line: &[u8], reply: &mut Text<REPLY>) -> Option<()> {
+    const MAX: usize = 2 + crate::weights::CAPACITY;
+    let (f, n) = fields::<MAX>(line);
+    let args = f.get(1..n.min(MAX)).unwrap_or(&[]);
+    match f.first().copied().unwrap_or(&[]) {
+        b"S" => {
+            let modules = c.modules();
+            let mut q = [0.0f32; crate::weights::CAPACITY];
+            let mut a = [0.0f32; crate::weights::CAPACITY];
+            if args.len() != modules || n > MAX {
+                reply.str("ERR observation-length");
+                return Some(());
+            }
+            for (slot, field) in q.iter_mut().zip(args) {
+                match float(field) {
+                    Some(v) => *slot = v,
+                    None => {
+                        reply.str("ERR bad-float");
+                        return Some(());
+                    }
+                }
+            }
+            let (Some(q), Some(a)) = (q.get(..modules), a.get_mut(..modules)) else {
+                reply.str("ERR observation-length");
+                return Some(());
+            };
+            match c.step(q, a) {
+                Ok(()) => {
+                    reply.str("A");
+                    for v in a.iter() {
+                        reply.str(" ").hex32(v.to_bits());
+                    }
+                }
+                Err(_) => {
+                    reply.str("ERR step");
+                }
+            }
+        }
+        b"N" => match args.first().and_then(|f| parse_u32(f)) {
+            Some(m) if args.len() == 1 && c.set_modules(m as usize).is_ok() => {
+                c.reset();
+                reply.str("OK");
+            }
+            _ => {
+                reply.str("ERR module-count");
+            }
+        },
+        b"R" => {
+            c.reset();
+            reply.str("OK");
+        }
+        b"T" => match (
+            args.first().and_then(|f| float(f)),
+            args.get(1).and_then(|f| float(f)),
+        ) {
+            (Some(r), Some(l)) if args.len() == 2 && c.set_turn(r, l).is_ok() => {
+                reply.str("OK");
+            }
+            _ => {
+                reply.str("ERR turn");
+            }
+        },
+        b"V" => match args.first().and_then(|f| float(f)) {
+            Some(s) if args.len() == 1 && c.set_speed(s).is_ok() => {
+                reply.str("OK");
+            }
+            _ => {
+                reply.str("ERR speed");
+            }
+        },
+        b"I" => {
+            reply
+                .str("NCAP ")
+                .u32(crate::weights::CAPACITY as u32)
+                .str(" ")
+                .u32(crate::weights::JOINTS as u32)
+                .str(" ")
+                .u32(c.modules() as u32);
+        }
+        b"Q" => return None,
+        _ => {
+            reply.str("ERR unknown-command");
+        }
+    }
+    Some(())
+}
+
+/// Serve requests from the host until `Q` or end of input. Returns whether
+/// the session ended cleanly.
+pub fn serve(c: &mut Controller, input: &mut HostIn, out: &mut HostOut) -> bool {
+    let mut line = [0u8; LINE];
+    loop {
+        let mut reply = Text::<REPLY>::new();
+        match input.read_line(&mut line) {
+            Line::Eof => return true,
+            Line::TooLong => {
+                reply.str("ERR line-too-long");
+            }
+            Line::Ok(len) => {
+                if handle(c, line.get(..len).unwrap_or(&[]), &mut reply).is_none() {
+                    return true;
+                }
+            }
+        }
+        reply.newline();
+        out.write(reply.as_bytes());
+    }
+}

@@ -1,0 +1,325 @@
+//! Firmware in the loop: the controller runs on the Cortex-M4F firmware
+//! under QEMU, MuJoCo runs here, and every observation and action crosses
+//! the semihosting console as exact f32 bits (the firmware's line protocol,
+//! `firmware-example/src/protocol.rs`).
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+
+use crate::policy::{ObservationKind, Policy, PolicyError};
+
+/// Where `make`/`cargo build --release` in `firmware-example/` puts the server.
+pub const DEFAULT_FIRMWARE: &str = "firmware-example/target/thumbv7em-none-eabihf/release/server";
+
+/// QEMU command line for the mps2-an386 (Cortex-M4F) with semihosting on stdio.
+pub fn qemu_command(elf: &Path) -> Command {
+    let mut c = Command::new("qemu-system-arm");
+    c.args([
+        "-machine",
+        "mps2-an386",
+        "-cpu",
+        "cortex-m4",
+        "-nographic",
+        "-monitor",
+        "none",
+        "-serial",
+        "none",
+        "-semihosting-config",
+        "enable=on,target=native",
+        "-kernel",
+    ])
+    .arg(elf);
+    c
+}
+
+/// Errors talking to the firmware.
+#[derive(Debug, thiserror::Error)]
+pub enum HilError {
+    /// The ELF is missing.
+    #[error(
+        "firmware {0} not found: build it with `cd firmware-example && cargo build --release`"
+    )]
+    Missing(PathBuf),
+    /// QEMU could not be started.
+    #[error("cannot start qemu-system-arm (apt-get install qemu-system-arm): {0}")]
+    Spawn(std::io::Error),
+    /// The pipe to or from QEMU failed, or QEMU exited.
+    #[error("firmware link broken: {0}")]
+    Link(String),
+    /// The firmware answered with an error or garbage.
+    #[error("firmware replied {reply:?} to {request:?}")]
+    Protocol {
+        /// What we sent.
+        request: String,
+        /// What came back.
+        reply: String,
+    },
+}
+
+impl From<HilError> for PolicyError {
+    fn from(e: HilError) -> Self {
+        PolicyError::Params(e.to_string())
+    }
+}
+
+/// A running firmware server in QEMU.
+pub struct Firmware {
+    child: Child,
+    stdin: ChildStdin,
+    stdout: BufReader<ChildStdout>,
+    capacity: usize,
+    modules: usize,
+}
+
+impl std::fmt::Debug for Firmware {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Firmware")
+            .field("capacity", &self.capacity)
+            .field("modules", &self.modules)
+            .finish()
+    }
+}
+
+/// Encode a float as the protocol's 8 hex digits.
+pub fn hex(v: f32) -> String {
+    format!("{:08x}", v.to_bits())
+}
+
+impl Firmware {
+    /// Start the server ELF under QEMU and wait for `READY`.
+    pub fn start(elf: &Path) -> Result<Firmware, HilError> {
+        if !elf.exists() {
+            return Err(HilError::Missing(elf.to_path_buf()));
+        }
+        let mut child = qemu_command(elf)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .map_err(HilError::Spawn)?;
+        let stdin = child
+            .stdin
+            .take()
+            .ok_or_else(|| HilError::Link("no stdin".into()))?;
+        let stdout = BufReader::new(
+            child
+                .stdout
+                .take()
+                .ok_or_else(|| HilError::Link("no stdout".into()))?,
+        );
+        let mut fw = Firmware {
+            child,
+            stdin,
+            stdout,
+            capacity: 0,
+            modules: 0,
+        };
+        let ready = fw.read_line()?;
+        if ready != "READY" {
+            return Err(HilError::Protocol {
+                request: "(start)".into(),
+                reply: ready,
+            });
+        }
+        let id = fw.request("I")?;
+        let f: Vec<&str> = id.split(' ').collect();
+        match f.as_slice() {
+            ["NCAP", cap, _joints, modules] => {
+                fw.capacity = cap.parse().map_err(|_| HilError::Protocol {
+                    request: "I".into(),
+                    reply: id.clone(),
+                })?;
+                fw.modules = modules.parse().map_err(|_| HilError::Protocol {
+                    request: "I".into(),
+                    reply: id.clone(),
+                })?;
+            }
+            _ => {
+                return Err(HilError::Protocol {
+                    request: "I".into(),
+                    reply: id,
+                })
+            }
+        }
+        Ok(fw)
+    }
+
+    fn read_line(&mut self) -> Result<String, HilError> {
+        let mut s = String::new();
+        let n = self
+            .stdout
+            .read_line(&mut s)
+            .map_err(|e| HilError::Link(e.to_string()))?;
+        if n == 0 {
+            return Err(HilError::Link(
+                "QEMU closed its output (firmware exited?)".into(),
+            ));
+        }
+        Ok(s.trim_end().to_owned())
+    }
+
+    /// Send one request line, return the reply line.
+    pub fn request(&mut self, line: &str) -> Result<String, HilError> {
+        writeln!(self.stdin, "{line}").map_err(|e| HilError::Link(e.to_string()))?;
+        self.stdin
+            .flush()
+            .map_err(|e| HilError::Link(e.to_string()))?;
+        self.read_line()
+    }
+
+    fn expect_ok(&mut self, line: &str) -> Result<(), HilError> {
+        let r = self.request(line)?;
+        if r == "OK" {
+            Ok(())
+        } else {
+            Err(HilError::Protocol {
+                request: line.into(),
+                reply: r,
+            })
+        }
+    }
+
+    /// The firmware controller's capacity.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// The current module count.
+    pub fn modules(&self) -> usize {
+        self.modules
+    }
+
+    /// Change the module count (the firmware also resets).
+    pub fn set_modules(&mut self, n: usize) -> Result<(), HilError> {
+        self.expect_ok(&format!("N {n}"))?;
+        self.modules = n;
+        Ok(())
+    }
+
+    /// Reset the controller (oscillator to step 0).
+    pub fn reset(&mut self) -> Result<(), HilError> {
+        self.expect_ok("R")
+    }
+
+    /// Set turn inputs.
+    pub fn set_turn(&mut self, r: f32, l: f32) -> Result<(), HilError> {
+        self.expect_ok(&format!("T {} {}", hex(r), hex(l)))
+    }
+
+    /// Set the speed input.
+    pub fn set_speed(&mut self, s: f32) -> Result<(), HilError> {
+        self.expect_ok(&format!("V {}", hex(s)))
+    }
+
+    /// One controller step on the firmware.
+    pub fn step(&mut self, joint_angles: &[f32]) -> Result<Vec<f32>, HilError> {
+        let mut line = String::with_capacity(2 + 9 * joint_angles.len());
+        line.push('S');
+        for q in joint_angles {
+            line.push(' ');
+            line.push_str(&hex(*q));
+        }
+        let reply = self.request(&line)?;
+        let bad = || HilError::Protocol {
+            request: line.clone(),
+            reply: reply.clone(),
+        };
+        let mut f = reply.split(' ');
+        if f.next() != Some("A") {
+            return Err(bad());
+        }
+        let actions: Vec<f32> = f
+            .map(|h| u32::from_str_radix(h, 16).map(f32::from_bits))
+            .collect::<Result<_, _>>()
+            .map_err(|_| bad())?;
+        if actions.len() != joint_angles.len() {
+            return Err(bad());
+        }
+        Ok(actions)
+    }
+
+    /// Ask the firmware to exit and wait for QEMU; returns whether it exited cleanly.
+    pub fn quit(mut self) -> Result<bool, HilError> {
+        let _ = writeln!(self.stdin, "Q");
+        let _ = self.stdin.flush();
+        let status = self
+            .child
+            .wait()
+            .map_err(|e| HilError::Link(e.to_string()))?;
+        Ok(status.success())
+    }
+}
+
+impl Drop for Firmware {
+    fn drop(&mut self) {
+        // If still running (e.g. after an error), do not leave QEMU behind.
+        if let Ok(None) = self.child.try_wait() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// The firmware as a [`Policy`]: observations go to QEMU, actions come back.
+#[derive(Debug)]
+pub struct FirmwarePolicy {
+    firmware: Firmware,
+}
+
+impl FirmwarePolicy {
+    /// Drive a `joints`-joint body with the firmware's controller.
+    pub fn new(mut firmware: Firmware, joints: usize) -> Result<Self, HilError> {
+        if firmware.modules() != joints {
+            firmware.set_modules(joints)?;
+        }
+        Ok(FirmwarePolicy { firmware })
+    }
+
+    /// Stop the firmware.
+    pub fn quit(self) -> Result<bool, HilError> {
+        self.firmware.quit()
+    }
+}
+
+impl Policy for FirmwarePolicy {
+    fn joints(&self) -> usize {
+        self.firmware.modules()
+    }
+
+    fn observation_kind(&self) -> ObservationKind {
+        ObservationKind::JointAngles
+    }
+
+    fn reset(&mut self) {
+        // A failed reset surfaces at the next step as a broken link.
+        let _ = self.firmware.reset();
+    }
+
+    fn act(&mut self, observation: &[f64], actions: &mut [f64]) -> Result<(), PolicyError> {
+        // The same f64 → f32 conversion as NcapPolicy, so both see equal inputs.
+        let q: Vec<f32> = observation.iter().map(|&x| x as f32).collect();
+        let a = self.firmware.step(&q)?;
+        if a.len() != actions.len() {
+            return Err(PolicyError::Length {
+                what: "actions",
+                expected: actions.len(),
+                found: a.len(),
+            });
+        }
+        for (out, v) in actions.iter_mut().zip(a) {
+            *out = f64::from(v);
+        }
+        Ok(())
+    }
+
+    fn params(&self) -> Vec<f32> {
+        Vec::new()
+    }
+
+    fn set_params(&mut self, _: &[f32]) -> Result<(), PolicyError> {
+        Err(PolicyError::Params(
+            "firmware weights are baked in; rebuild to change them".into(),
+        ))
+    }
+}

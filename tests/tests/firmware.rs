@@ -1,0 +1,260 @@
+//! The firmware on a real Cortex-M4F instruction set (QEMU mps2-an386)
+//! against ncap-core on the host, bit for bit; and the firmware swimming in
+//! the loop with MuJoCo.
+//!
+//! The firmware is built here (`cargo build --release` in firmware-example/,
+//! thumbv7em-none-eabihf, panic-never) so the test always checks the current
+//! sources.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+use host_sim::episode::run_episode;
+use host_sim::hil::{Firmware, FirmwarePolicy};
+use host_sim::policy::NcapPolicy;
+use host_sim::swimmer::{Start, SwimTask};
+use host_sim::weights_file::WeightsFile;
+use ncap_core::{Architecture, Controller, Oscillator, Weights};
+
+// The very constants the firmware links.
+#[path = "../../firmware-example/src/weights.rs"]
+#[allow(dead_code)]
+mod baked;
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// Build the firmware once per test process; the path of the server ELF.
+fn firmware() -> &'static Path {
+    static BUILT: OnceLock<PathBuf> = OnceLock::new();
+    BUILT.get_or_init(|| {
+        let dir = repo().join("firmware-example");
+        let status = Command::new(env!("CARGO"))
+            .args(["build", "--release", "--quiet"])
+            .current_dir(&dir)
+            // The host test's own flags must not leak into the thumbv7em build.
+            .env_remove("RUSTFLAGS")
+            .env_remove("CARGO_TARGET_DIR")
+            .env_remove("CARGO_BUILD_TARGET")
+            .status()
+            .expect("run cargo for the firmware");
+        assert!(
+            status.success(),
+            "firmware build failed (needs: rustup target add thumbv7em-none-eabihf)"
+        );
+        dir.join("target/thumbv7em-none-eabihf/release/server")
+    })
+}
+
+fn host_controller() -> Controller<{ baked::CAPACITY }> {
+    Controller::new(baked::WEIGHTS, baked::OSCILLATOR)
+}
+
+fn bits(v: &[f32]) -> Vec<u32> {
+    // NaN payloads differ between x86 and ARM; actions are never NaN, but
+    // compare NaN by class so a NaN would fail loudly rather than subtly.
+    v.iter()
+        .map(|x| if x.is_nan() { 0x7fc0_0000 } else { x.to_bits() })
+        .collect()
+}
+
+/// Joint-angle sequences the swimmer really produced: NCAP episodes on the host.
+fn recorded_sequences(joints: usize, seeds: &[u64], steps: usize) -> Vec<Vec<Vec<f32>>> {
+    let file = WeightsFile::read(&repo().join("firmware-example/weights.json")).unwrap();
+    let policy = file.policy().unwrap();
+    seeds
+        .iter()
+        .map(|&seed| {
+            let rec =
+                host_sim::recording::record(&policy, joints, Start::Seed(seed), steps).unwrap();
+            rec.steps
+                .iter()
+                .map(|s| s.joint_angles.iter().map(|&q| q as f32).collect())
+                .collect()
+        })
+        .collect()
+}
+
+fn edge_cases(joints: usize) -> Vec<Vec<f32>> {
+    let limit = ncap_core::observation::joint_limit(joints);
+    let specials = [
+        0.0,
+        -0.0,
+        limit,
+        -limit,
+        f32::from_bits(limit.to_bits() + 1),
+        f32::from_bits(limit.to_bits() - 1),
+        2.0 * limit,
+        -2.0 * limit,
+        1e30,
+        -1e30,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::NAN,
+        -f32::NAN,
+        1e-40,
+        -1e-40,
+        f32::MAX,
+        f32::MIN,
+    ];
+    let mut out = Vec::new();
+    for (k, &v) in specials.iter().enumerate() {
+        out.push(vec![v; joints]);
+        out.push(
+            (0..joints)
+                .map(|j| specials[(k + j) % specials.len()])
+                .collect(),
+        );
+    }
+    out
+}
+
+fn compare(
+    fw: &mut Firmware,
+    host: &mut Controller<{ baked::CAPACITY }>,
+    inputs: &[Vec<f32>],
+    what: &str,
+) {
+    let n = host.modules();
+    let mut want = vec![0.0f32; n];
+    for (t, q) in inputs.iter().enumerate() {
+        let got = fw.step(q).unwrap();
+        host.step(q, &mut want).unwrap();
+        assert_eq!(bits(&got), bits(&want), "{what}, step {t}, input {q:?}");
+    }
+}
+
+#[test]
+fn firmware_actions_equal_the_host_bit_for_bit() {
+    let mut fw = Firmware::start(firmware()).unwrap();
+    assert_eq!(fw.capacity(), baked::CAPACITY);
+    let mut host = host_controller();
+    let mut steps = 0;
+    for (joints, seeds) in [(5usize, &[0u64, 1, 2][..]), (8, &[3][..]), (3, &[4][..])] {
+        fw.set_modules(joints).unwrap();
+        host.set_modules(joints).unwrap();
+        for seq in recorded_sequences(joints, seeds, 400) {
+            fw.reset().unwrap();
+            host.reset();
+            compare(&mut fw, &mut host, &seq, &format!("recorded, N = {joints}"));
+            steps += seq.len();
+        }
+        fw.reset().unwrap();
+        host.reset();
+        let edges = edge_cases(joints);
+        compare(
+            &mut fw,
+            &mut host,
+            &edges,
+            &format!("edge cases, N = {joints}"),
+        );
+        steps += edges.len();
+    }
+    assert!(steps > 2000);
+    // Bad requests are refused by the firmware without changing its state.
+    assert!(fw.set_modules(0).is_err());
+    assert!(fw.set_modules(baked::CAPACITY + 1).is_err());
+    assert_eq!(fw.request("S 00000000").unwrap(), "ERR observation-length");
+    assert_eq!(fw.request("S zz zz zz").unwrap(), "ERR bad-float");
+    assert_eq!(fw.request("BOGUS").unwrap(), "ERR unknown-command");
+    assert!(
+        fw.set_speed(0.5).is_err(),
+        "the swim controller has no speed input"
+    );
+    assert!(fw.quit().unwrap(), "firmware exits cleanly");
+}
+
+#[test]
+fn turn_and_speed_inputs_match_the_host() {
+    // The baked swim controller has these inputs off; check the firmware
+    // refuses them, and check the host circuit with them on against the
+    // same constants (the firmware demo exercises them on the chip).
+    let mut fw = Firmware::start(firmware()).unwrap();
+    assert!(fw.set_turn(1.0, 0.0).is_err());
+    assert!(fw.quit().unwrap());
+    let arch = Architecture {
+        turn: true,
+        speed: true,
+        ..baked::ARCHITECTURE
+    };
+    let e = baked::EFFECTIVE;
+    let w = Weights::<{ baked::CAPACITY }>::from_effective(
+        arch,
+        5,
+        &[e[0], e[1], e[2], e[3], 1.0, -1.0],
+    )
+    .unwrap();
+    let mut c = Controller::new(w, Oscillator::SWIM);
+    c.set_speed(0.0).unwrap();
+    let mut a = [0.0f32; 5];
+    c.step(&[0.3; 5], &mut a).unwrap();
+    assert_eq!(a, [0.0; 5], "s = 0 stops every module");
+}
+
+#[test]
+fn the_firmware_demo_passes_its_own_checks() {
+    firmware();
+    let elf = repo().join("firmware-example/target/thumbv7em-none-eabihf/release/ncap-firmware");
+    let out = host_sim::hil::qemu_command(&elf).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    assert!(text.contains("all checks passed"), "{text}");
+    assert!(text.contains("N=8 step") && text.contains("N=3 step"));
+}
+
+fn hil_episode(joints: usize, start: Start) -> (f64, f64) {
+    let file = WeightsFile::read(&repo().join("firmware-example/weights.json")).unwrap();
+    let host_policy = match file.policy().unwrap() {
+        host_sim::weights_file::LoadedPolicy::Ncap(p) => p,
+        _ => panic!("NCAP weights expected"),
+    };
+    let mut host_policy: NcapPolicy = host_policy;
+    host_policy.controller_mut().set_modules(joints).unwrap();
+    let mut task = SwimTask::new(joints).unwrap();
+    let host = run_episode(&mut task, &mut host_policy, start, 1000, |_, _| {}).unwrap();
+    let mut fw = FirmwarePolicy::new(Firmware::start(firmware()).unwrap(), joints).unwrap();
+    let firm = run_episode(&mut task, &mut fw, start, 1000, |_, _| {}).unwrap();
+    assert!(fw.quit().unwrap());
+    (firm.episode_return, host.episode_return)
+}
+
+#[test]
+fn the_firmware_swims_in_the_loop_with_exactly_the_host_return() {
+    for (joints, start) in [(5, Start::Seed(0)), (5, Start::Zero), (8, Start::Seed(1))] {
+        let (firmware, host) = hil_episode(joints, start);
+        assert_eq!(
+            firmware.to_bits(),
+            host.to_bits(),
+            "N = {joints}, {start:?}: {firmware} vs {host}"
+        );
+        assert!(firmware > 500.0, "it swims: {firmware}");
+    }
+}
+
+#[test]
+fn baked_firmware_weights_are_not_stale() {
+    let rs = repo().join("firmware-example/src/weights.rs");
+    let committed = std::fs::read_to_string(&rs).unwrap();
+    let command = committed
+        .lines()
+        .next()
+        .and_then(|l| l.strip_prefix("//! @generated by `"))
+        .and_then(|l| l.split('`').next())
+        .unwrap()
+        .to_owned();
+    let input = "firmware-example/weights.json";
+    assert!(
+        command.starts_with(&format!(
+            "ncap bake {input} --out firmware-example/src/weights.rs"
+        )),
+        "{command}"
+    );
+    let file = WeightsFile::read(&repo().join(input)).unwrap();
+    let regenerated = host_sim::bake::bake(&file, input, &command, baked::CAPACITY).unwrap();
+    assert!(
+        regenerated == committed,
+        "firmware-example/src/weights.rs is stale: run `{command}` from the repository root"
+    );
+}
