@@ -138,7 +138,9 @@ pub fn bake(
         "\n/// The baked weights, validated by `Weights::from_effective` at compile time."
     );
     s.push_str(
-        "pub const WEIGHTS: Weights<CAPACITY> = match Weights::from_effective(ARCHITECTURE, JOINTS, &EFFECTIVE) {\n    Ok(w) => w,\n    Err(_) => panic!(\"baked weights are invalid\"),\n};\n",
+        // Laid out as rustfmt would, so formatting the tree never makes a
+        // committed baked file look stale.
+        "pub const WEIGHTS: Weights<CAPACITY> =\n    match Weights::from_effective(ARCHITECTURE, JOINTS, &EFFECTIVE) {\n        Ok(w) => w,\n        Err(_) => panic!(\"baked weights are invalid\"),\n    };\n",
     );
     Ok(s)
 }

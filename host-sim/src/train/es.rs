@@ -544,7 +544,8 @@ mod tests {
     #[test]
     fn centred_ranks_span_half_to_half() {
         let r = centred_ranks(&[3.0, 1.0, 2.0, f64::NAN]);
-        assert_eq!(r, vec![0.5, -1.0 / 6.0, 1.0 / 6.0, -0.5]);
+        // rank / (n - 1) - 0.5, exactly as computed.
+        assert_eq!(r, vec![0.5, 1.0 / 3.0 - 0.5, 2.0 / 3.0 - 0.5, -0.5]);
         let tie = centred_ranks(&[1.0, 1.0]);
         assert_eq!(tie, vec![-0.5, 0.5]);
     }
