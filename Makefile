@@ -8,7 +8,7 @@ deps:
 	./scripts/install-deps.sh
 
 ## make test: everything CI checks, from a fresh clone.
-test: deps fmt lint firmware unit core-targets hil
+test: deps fmt lint firmware unit core-targets hil mcu-cost
 
 fmt:
 	$(CARGO) fmt --all -- --check
@@ -44,7 +44,7 @@ hil: firmware
 	target/release/ncap hil --seed 0
 
 ## make mcu-cost: flash, RAM, stack and instructions per step on the Cortex-M4F.
-mcu-cost:
+mcu-cost: firmware
 	./scripts/mcu-cost.sh
 
 ## make demo: the main job (writes into out/; a few minutes on 2 cores).

@@ -8,6 +8,12 @@
 #![no_std]
 #![deny(missing_docs)]
 
+// The panic handler, chosen by feature, for every binary of the crate.
+#[cfg(feature = "panic-halt")]
+use panic_halt as _;
+#[cfg(feature = "panic-never")]
+use panic_never as _;
+
 pub mod hostio;
 pub mod mlp;
 pub mod probe;

@@ -11,10 +11,6 @@ use ncap_firmware::hostio::{exit, HostOut};
 use ncap_firmware::text::Text;
 use ncap_firmware::{baked_controller, stack, weights};
 
-#[cfg(feature = "panic-halt")]
-use panic_halt as _;
-#[cfg(feature = "panic-never")]
-use panic_never as _;
 // defmt frames go to the host over semihosting (decode with defmt-print).
 #[cfg(feature = "defmt")]
 use defmt_semihosting as _;

@@ -17,10 +17,6 @@ use ncap_firmware::probe::measure;
 use ncap_firmware::text::Text;
 use ncap_firmware::{baked_controller, mlp, stack, weights};
 
-#[cfg(feature = "panic-halt")]
-use panic_halt as _;
-#[cfg(feature = "panic-never")]
-use panic_never as _;
 
 #[entry]
 fn main() -> ! {

@@ -8,10 +8,6 @@ use cortex_m_rt::entry;
 use ncap_firmware::hostio::{exit, HostIn, HostOut};
 use ncap_firmware::{baked_controller, protocol};
 
-#[cfg(feature = "panic-halt")]
-use panic_halt as _;
-#[cfg(feature = "panic-never")]
-use panic_never as _;
 
 #[entry]
 fn main() -> ! {

@@ -6,10 +6,6 @@ use core::hint::black_box;
 use cortex_m_rt::entry;
 use ncap_firmware::mlp;
 
-#[cfg(feature = "panic-halt")]
-use panic_halt as _;
-#[cfg(feature = "panic-never")]
-use panic_never as _;
 
 #[entry]
 fn main() -> ! {
