@@ -43,6 +43,49 @@ pub enum Command {
     Bake(BakeArgs),
     /// Firmware in the loop: MuJoCo here, every action computed by the firmware in QEMU.
     Hil(HilArgs),
+    /// Plot the learning curves of training runs side by side.
+    Curves(CurvesArgs),
+}
+
+/// Arguments of `ncap curves`.
+#[derive(Debug, Args)]
+pub struct CurvesArgs {
+    /// Run directories (each with metrics.csv and weights.json).
+    #[arg(required = true, value_name = "RUN_DIR")]
+    pub runs: Vec<PathBuf>,
+    /// Output PNG.
+    #[arg(long, value_name = "FILE.png")]
+    pub out: PathBuf,
+    /// Plot title.
+    #[arg(long, default_value = "ES on the swimmer: mean-policy return")]
+    pub title: String,
+}
+
+/// `(env_steps, eval_return)` from a run's metrics.csv.
+fn read_curve(dir: &Path) -> Result<Vec<(f64, f64)>> {
+    let path = dir.join("metrics.csv");
+    let text = std::fs::read_to_string(&path).with_context(|| format!("{}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .with_context(|| format!("{}: no `{name}` column", path.display()))
+    };
+    let (xs, ys) = (col("env_steps")?, col("eval_return")?);
+    lines
+        .enumerate()
+        .map(|(k, l)| {
+            let f: Vec<&str> = l.split(',').collect();
+            let get = |i: usize| -> Result<f64> {
+                f.get(i)
+                    .and_then(|v| v.parse().ok())
+                    .with_context(|| format!("{} line {}: bad number", path.display(), k + 2))
+            };
+            Ok((get(xs)?, get(ys)?))
+        })
+        .collect()
 }
 
 /// Arguments of `ncap hil`.
@@ -769,6 +812,41 @@ pub fn run(cli: Cli) -> Result<()> {
             if !(equal && identical_actions) {
                 bail!("firmware and host disagree");
             }
+        }
+        Command::Curves(a) => {
+            let mut series = Vec::new();
+            for dir in &a.runs {
+                let curve = read_curve(dir)?;
+                let file = WeightsFile::read(&dir.join("weights.json"))?;
+                let label = match &file.policy {
+                    crate::weights_file::PolicySpec::Ncap { sharing, signs, .. } => {
+                        format!("NCAP {sharing:?}/{signs:?} ({} params)", file.params.len())
+                            .to_lowercase()
+                            .replacen("ncap", "NCAP", 1)
+                    }
+                    crate::weights_file::PolicySpec::Mlp {
+                        hidden, activation, ..
+                    } => {
+                        format!(
+                            "MLP{hidden:?} {activation:?} ({} params)",
+                            file.params.len()
+                        )
+                    }
+                };
+                series.push((label, curve));
+            }
+            let refs: Vec<(&str, Vec<(f64, f64)>)> = series
+                .iter()
+                .map(|(l, c)| (l.as_str(), c.clone()))
+                .collect();
+            crate::plot::curve_plot(
+                &refs,
+                &a.title,
+                "environment steps",
+                "episode return",
+                &a.out,
+            )?;
+            println!("{} curves: {}", refs.len(), a.out.display());
         }
         Command::Mjcf(a) => {
             let n = check_joints(a.joints, "--joints")?;

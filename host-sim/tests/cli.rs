@@ -173,3 +173,41 @@ fn render_writes_a_gif_and_an_activity_png() {
     let png = std::fs::read(dir.join("swim-activity.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
 }
+
+#[test]
+fn curves_plot_training_runs() {
+    let dir = scratch("curves");
+    let run = dir.join("run");
+    let o = ncap(&[
+        "train",
+        "es",
+        "--population",
+        "4",
+        "--generations",
+        "2",
+        "--episode-steps",
+        "50",
+        "--eval-episodes",
+        "1",
+        "--quiet",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let png = dir.join("c.png");
+    let o = ncap(&[
+        "curves",
+        run.to_str().unwrap(),
+        "--out",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    let o = ncap(&[
+        "curves",
+        dir.to_str().unwrap(),
+        "--out",
+        png.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success() && stderr(&o).contains("metrics.csv"));
+}
