@@ -17,7 +17,6 @@ use ncap_firmware::probe::measure;
 use ncap_firmware::text::Text;
 use ncap_firmware::{baked_controller, mlp, stack, weights};
 
-
 #[entry]
 fn main() -> ! {
     let mut out = HostOut::open();

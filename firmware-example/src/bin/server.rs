@@ -8,7 +8,6 @@ use cortex_m_rt::entry;
 use ncap_firmware::hostio::{exit, HostIn, HostOut};
 use ncap_firmware::{baked_controller, protocol};
 
-
 #[entry]
 fn main() -> ! {
     let mut out = HostOut::open();

@@ -7,7 +7,6 @@
 use core::hint::black_box;
 use cortex_m_rt::entry;
 
-
 #[entry]
 fn main() -> ! {
     let q: [f32; 5] = black_box([0.0; 5]);

@@ -6,7 +6,6 @@ use core::hint::black_box;
 use cortex_m_rt::entry;
 use ncap_firmware::mlp;
 
-
 #[entry]
 fn main() -> ! {
     let obs: [f32; mlp::INPUTS] = black_box([0.1; mlp::INPUTS]);

@@ -6,7 +6,6 @@
 use core::hint::black_box;
 use cortex_m_rt::entry;
 
-
 #[entry]
 fn main() -> ! {
     let mut c = ncap_firmware::baked_controller();
