@@ -2,8 +2,9 @@
 //!
 //! NCAP weights baked from `firmware-example/weights.json` for ncap-core: the effective
 //! (sign-constrained) values, bit-exact as `f32::from_bits`.
-//! Trained by: `/work/main/target/release/ncap train es --generations 3 --population 16 --out es1`
+//! Trained by: `/work/runs/ncap-b1634a0 train es --joints 5 --env-steps 5e7 --seed 0 --out /work/runs/ncap-es-n5`
 //! Seed: 0
+//! Git revision: b1634a0d2b62b71fbec88bfbdf0af5abef4e0ed1
 
 use ncap_core::{Architecture, Oscillator, Sharing, SignConstraint, Waveform, Weights};
 
@@ -25,10 +26,10 @@ pub const OSCILLATOR: Oscillator = match Oscillator::new(Waveform::Square, 60, 3
 };
 /// Effective weights in ncap-core's flat parameter order.
 pub const EFFECTIVE: [f32; 4] = [
-    f32::from_bits(0x3f83aba2), // prop = 1.0286753
-    f32::from_bits(0x3f7b850a), // osc = 0.98249876
-    f32::from_bits(0x3f83bb74), // ipsi = 1.0291581
-    f32::from_bits(0xbf80965b), // contra = -1.0045885
+    f32::from_bits(0x3fc8960a), // prop = 1.5670788
+    f32::from_bits(0x3ec26233), // osc = 0.37965545
+    f32::from_bits(0x3fc19abd), // ipsi = 1.5125347
+    f32::from_bits(0xbeda8f1c), // contra = -0.4268731
 ];
 
 // Compile-time sign checks: excitatory >= 0, inhibitory <= 0.
