@@ -28,13 +28,14 @@ core-targets:
 		$(CARGO) build -p ncap-core --release --target $$t --features defmt || exit 1; \
 	done
 
-# The firmware (thumbv7em, panic-never release build), its defmt variant,
-# and its lints. Built from inside the folder so its .cargo/config.toml applies.
-FW_DEFMT := --no-default-features --features defmt,panic-halt,mps2-an386
+# The firmware (thumbv7em, panic-never release build), its defmt variant
+# (run once: it must write defmt frames), the small-part layout, and lints. Built from inside the folder so its .cargo/config.toml applies.
 firmware:
-	cd firmware-example && $(CARGO) build --release $(FW_DEFMT)
+	cd firmware-example && $(CARGO) run --release --features defmt --bin ncap-firmware
+	test -s firmware-example/ncap-defmt.bin && rm firmware-example/ncap-defmt.bin
 	cd firmware-example && $(CARGO) build --release --no-default-features --features panic-never,small-mcu
 	cd firmware-example && $(CARGO) clippy --release -- -D warnings
+	cd firmware-example && $(CARGO) clippy --release --features defmt -- -D warnings
 	cd firmware-example && $(CARGO) build --release
 	cd firmware-example && $(CARGO) run --release --bin ncap-firmware
 

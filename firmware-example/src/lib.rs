@@ -14,6 +14,8 @@ use panic_halt as _;
 #[cfg(feature = "panic-never")]
 use panic_never as _;
 
+#[cfg(feature = "defmt")]
+mod defmt_logger;
 pub mod hostio;
 pub mod mlp;
 pub mod probe;

@@ -11,10 +11,6 @@ use ncap_firmware::hostio::{exit, HostOut};
 use ncap_firmware::text::Text;
 use ncap_firmware::{baked_controller, stack, weights};
 
-// defmt frames go to the host over semihosting (decode with defmt-print).
-#[cfg(feature = "defmt")]
-use defmt_semihosting as _;
-
 type Line = Text<200>;
 
 fn actions_line(label: &str, a: &[f32]) -> Line {
@@ -38,7 +34,7 @@ fn main() -> ! {
     let mut ok = true;
     out.write(b"ncap-firmware: NCAP on Cortex-M4F, weights baked by ncap bake\n");
     #[cfg(feature = "defmt")]
-    defmt::info!(
+    defmt::println!(
         "ncap-firmware: {} joints baked, capacity {}",
         weights::JOINTS,
         weights::CAPACITY
@@ -133,6 +129,6 @@ fn main() -> ! {
         b"CHECK FAILED\n"
     });
     #[cfg(feature = "defmt")]
-    defmt::info!("checks passed: {=bool}", ok);
+    defmt::println!("checks passed: {=bool}", ok);
     exit(ok)
 }
