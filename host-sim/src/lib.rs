@@ -2,10 +2,13 @@
 //!
 //! MuJoCo 2.2.2 through our own FFI ([`mujoco`]), the Control Suite swimmer
 //! and swim task ([`swimmer`]), policies ([`policy`]), the one episode loop
-//! ([`episode`]) and the `ncap` command built on them.
+//! ([`episode`]), evaluation and transfer ([`eval`]), ES training
+//! ([`train`]), baking weights into firmware constants ([`bake`]), the
+//! firmware in the loop ([`hil`]), and the `ncap` command ([`cli`]).
 //!
 //! Data flows one way: ncap-core (the circuit) → [`swimmer`] → [`policy`]
-//! → [`episode`] → evaluation, transfer, tracing and rendering.
+//! → [`episode`] → [`eval`] / [`train`] → [`weights_file`] → [`bake`] →
+//! firmware. Nothing outside [`mujoco`] touches a raw pointer.
 
 #![deny(missing_docs)]
 
