@@ -3,7 +3,8 @@
 # skipping whatever is already present (so repeated runs cost nothing).
 set -euo pipefail
 
-APT_PACKAGES=(libmujoco-dev qemu-system-arm binutils-arm-none-eabi fonts-dejavu-core)
+# gcc builds the QEMU instruction-counting plugin (scripts/mcu-cost.sh).
+APT_PACKAGES=(libmujoco-dev qemu-system-arm binutils-arm-none-eabi fonts-dejavu-core gcc)
 RUST_TARGETS=(thumbv7em-none-eabihf thumbv6m-none-eabi)
 
 missing=()
