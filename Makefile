@@ -51,7 +51,6 @@ mcu-cost: firmware
 ## make demo: the main job (writes into out/; a few minutes on 2 cores).
 demo: deps
 	./scripts/demo.sh
-	$(MAKE) --no-print-directory hil
 
 ## make bench: the benchmarks whose figures the README quotes.
 bench:

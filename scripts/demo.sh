@@ -34,8 +34,12 @@ echo "== 6. pictures and a full trace"
 $NCAP render --weights "$OUT/es/weights.json" --steps 333 --out "$OUT/swim.gif"
 $NCAP trace --weights "$OUT/es/weights.json" --out "$OUT/trace.csv"
 
-before=$(sed 's/.*"mean_return":\([0-9.]*\).*/\1/' "$OUT/eval-initial.json")
-after=$(sed 's/.*"mean_return":\([0-9.]*\).*/\1/' "$OUT/eval-trained.json")
+echo "== 7. the committed firmware (baked from the paper-budget run) in the loop, under QEMU"
+(cd firmware-example && cargo build --release -q)
+$NCAP hil --seed 0 | tee "$OUT/hil.txt"
+
+before=$(sed 's/.*"mean_return":\([0-9.]*\).*/\1/' "$OUT/eval-initial.json" | cut -c1-7)
+after=$(sed 's/.*"mean_return":\([0-9.]*\).*/\1/' "$OUT/eval-trained.json" | cut -c1-7)
 cat <<SUMMARY
 
 == summary
@@ -46,4 +50,5 @@ $OUT/weights.rs             the weights baked as ncap-core constants
 $OUT/transfer.png           return against body length (Figure 6)
 $OUT/swim.gif               top-down animation; $OUT/swim-activity.png unit activities
 $OUT/trace.csv              every step: angles, actions, reward, every unit
+$OUT/hil.txt                firmware-in-the-loop return vs host-only: $(tail -1 "$OUT/hil.txt" | sed 's/^ *//')
 SUMMARY
