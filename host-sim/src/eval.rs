@@ -3,9 +3,12 @@
 //! thread over a shared model; results are reduced in index order, so the
 //! report is identical for any thread count.
 
+use std::sync::Arc;
+
 use serde::Serialize;
 
 use crate::episode::{episode_return, EpisodeError};
+use crate::mujoco::Model;
 use crate::parallel::map_indexed;
 use crate::policy::{Policy, PolicyError};
 use crate::swimmer::{Start, SwimTask, EPISODE_STEPS};
@@ -93,11 +96,23 @@ pub fn evaluate(
 ) -> Result<EvalReport, EpisodeError> {
     let policy = adapt(policy, joints)?;
     let model = SwimTask::model(joints)?;
+    evaluate_on(&model, &policy, joints, config)
+}
+
+/// [`evaluate`] on an already compiled `joints`-joint swimmer model, with a
+/// policy that already drives that many joints (training reuses one model
+/// for every generation's evaluation).
+pub fn evaluate_on(
+    model: &Arc<Model>,
+    policy: &LoadedPolicy,
+    joints: usize,
+    config: &EvalConfig,
+) -> Result<EvalReport, EpisodeError> {
     let returns = map_indexed(
         config.episodes,
         config.threads,
         || -> Result<_, EpisodeError> {
-            Ok((SwimTask::with_model(&model, joints)?, policy.clone()))
+            Ok((SwimTask::with_model(model, joints)?, policy.clone()))
         },
         |(task, policy), k| {
             let start = if config.zero_state {

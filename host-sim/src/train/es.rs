@@ -23,6 +23,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::episode::{episode_return, EpisodeError};
+use crate::eval::{evaluate_on, EvalConfig};
 use crate::parallel::map_indexed;
 use crate::swimmer::{Start, SwimTask, TaskError};
 use crate::train::adam::Adam;
@@ -335,7 +336,8 @@ fn write_outputs(
     Ok(())
 }
 
-/// Evaluate parameters on the fixed evaluation seeds.
+/// Evaluate parameters on the fixed evaluation seeds (`ncap eval --seed
+/// 2^62 --episodes K` reproduces the logged value).
 fn evaluate_mean(
     model: &std::sync::Arc<crate::mujoco::Model>,
     base: &LoadedPolicy,
@@ -343,23 +345,15 @@ fn evaluate_mean(
     config: &EsConfig,
     threads: usize,
 ) -> Result<f64, EpisodeError> {
-    let policy = policy_with(base, theta)?;
-    let returns = map_indexed(
-        config.eval_episodes,
+    let eval = EvalConfig {
+        episodes: config.eval_episodes,
+        seed: EVAL_SEED_BASE,
+        zero_state: false,
+        steps: config.episode_steps,
         threads,
-        || -> Result<_, EpisodeError> {
-            Ok((SwimTask::with_model(model, config.joints)?, policy.clone()))
-        },
-        |(task, p), k| {
-            episode_return(
-                task,
-                p.as_policy(),
-                Start::Seed(EVAL_SEED_BASE + k as u64),
-                config.episode_steps,
-            )
-        },
-    )?;
-    Ok(returns.iter().sum::<f64>() / returns.len() as f64)
+    };
+    let report = evaluate_on(model, &policy_with(base, theta)?, config.joints, &eval)?;
+    Ok(report.mean_return)
 }
 
 fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
@@ -454,12 +448,14 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
         });
         // Checkpoint first: if we die after it, the outputs are rewritten on resume.
         write_checkpoint(dir, &ckpt)?;
-        write_outputs(dir, &ckpt, &base, ckpt.generation == total)?;
+        if ckpt.generation < total {
+            write_outputs(dir, &ckpt, &base, false)?;
+        }
         progress.update(&ckpt, config.steps_per_generation());
     }
-    if total == ckpt.generation {
-        write_outputs(dir, &ckpt, &base, true)?;
-    }
+    // Once, after the last generation, and also when resuming a run whose
+    // final checkpoint was written but whose outputs may not have been.
+    write_outputs(dir, &ckpt, &base, true)?;
     progress.finish();
     Ok(TrainSummary {
         dir: dir.to_path_buf(),
