@@ -127,16 +127,9 @@ impl Oscillator {
                     (0.0, 1.0)
                 }
             }
-            Waveform::Sine => {
-                let x = sine_of_phase(self.phase, self.period);
-                if x > 0.0 {
-                    (x, 0.0)
-                } else if x < 0.0 {
-                    (0.0, -x)
-                } else {
-                    (0.0, 0.0)
-                }
-            }
+            // Half-wave rectification into the two sides is the same split
+            // that turns a joint angle into dorsal and ventral bending.
+            Waveform::Sine => crate::observation::split(sine_of_phase(self.phase, self.period)),
         }
     }
 }

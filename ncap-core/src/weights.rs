@@ -408,10 +408,7 @@ impl<const CAP: usize> Weights<CAP> {
 
     /// What flat parameter `index` is.
     pub fn param_info(&self, index: usize) -> Result<ParamInfo, Error> {
-        let loc = self.locate(index).ok_or(Error::ParamIndex {
-            index,
-            count: self.param_count(),
-        })?;
+        let loc = self.locate_param(index)?;
         Ok(ParamInfo {
             synapse: loc.synapse,
             module: loc.slot.map(|(m, _)| m),
@@ -423,10 +420,7 @@ impl<const CAP: usize> Weights<CAP> {
 
     /// Raw parameter `index`.
     pub fn param(&self, index: usize) -> Result<f32, Error> {
-        let loc = self.locate(index).ok_or(Error::ParamIndex {
-            index,
-            count: self.param_count(),
-        })?;
+        let loc = self.locate_param(index)?;
         Ok(self
             .raw
             .get(loc.synapse, loc.slot_module(), loc.slot_side()))
@@ -434,10 +428,7 @@ impl<const CAP: usize> Weights<CAP> {
 
     /// Effective (constrained) value of parameter `index`.
     pub fn effective(&self, index: usize) -> Result<f32, Error> {
-        let loc = self.locate(index).ok_or(Error::ParamIndex {
-            index,
-            count: self.param_count(),
-        })?;
+        let loc = self.locate_param(index)?;
         Ok(self
             .effective
             .get(loc.synapse, loc.slot_module(), loc.slot_side()))
@@ -445,10 +436,7 @@ impl<const CAP: usize> Weights<CAP> {
 
     /// Set raw parameter `index`. Non-finite values are rejected (nothing changes).
     pub fn set_param(&mut self, index: usize, raw: f32) -> Result<(), Error> {
-        let loc = self.locate(index).ok_or(Error::ParamIndex {
-            index,
-            count: self.param_count(),
-        })?;
+        let loc = self.locate_param(index)?;
         if !raw.is_finite() {
             return Err(Error::NonFiniteWeight { index });
         }
@@ -547,6 +535,14 @@ impl<const CAP: usize> Weights<CAP> {
     /// Map a flat index to its slot, following the table in the module docs.
     const fn locate(&self, index: usize) -> Option<Location> {
         locate(self.arch, self.modules, index)
+    }
+
+    /// [`Self::locate`], with the out-of-range index as an error.
+    fn locate_param(&self, index: usize) -> Result<Location, Error> {
+        self.locate(index).ok_or(Error::ParamIndex {
+            index,
+            count: self.param_count(),
+        })
     }
 
     // The forward pass reads effective weights directly; these are crate-internal.
