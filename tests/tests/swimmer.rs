@@ -122,7 +122,9 @@ fn initial_ncap_swims_at_n5_far_above_random_actions() {
     let rand_return =
         episode_return(&mut task, &mut random, Start::Seed(0), EPISODE_STEPS).unwrap();
     // Measured here: NCAP ≈ 796, uniformly random actions ≈ 98 (printed with --nocapture).
-    println!("N = 5, seed 0: NCAP initial weights {ncap:.3}, uniformly random actions {rand_return:.3}");
+    println!(
+        "N = 5, seed 0: NCAP initial weights {ncap:.3}, uniformly random actions {rand_return:.3}"
+    );
     assert!(ncap > 700.0, "NCAP at initial weights: {ncap}");
     assert!(
         ncap > 4.0 * rand_return.max(1.0),
