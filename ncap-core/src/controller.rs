@@ -145,6 +145,14 @@ impl<const CAP: usize> Controller<CAP> {
         self.activity = Activity::new(self.modules());
     }
 
+    /// Put the oscillator at step `t` of an episode, as if `t` steps had
+    /// been taken since [`Controller::reset`] (e.g. to resume an episode in
+    /// progress). Activities are cleared; weights and commands are kept.
+    pub fn seek(&mut self, t: u64) {
+        self.oscillator.seek(t);
+        self.activity = Activity::new(self.modules());
+    }
+
     /// The unit activities of the last step.
     pub fn activity(&self) -> &Activity<CAP> {
         &self.activity

@@ -49,9 +49,13 @@
 //! * [`activity`] — every unit's activity after a step.
 //! * [`embedding`] — Appendix B: the same circuit as a sparse MLP.
 //! * [`rng`] — the seeded generator behind random initialisation.
+//! * [`names`] — the one spelling of every switch (`shared`, `square`, …),
+//!   for files and command lines.
 //!
 //! ## Features
 //! * `defmt` — derive `defmt::Format` for errors and configuration types.
+//! * `serde` — serialise the configuration enums by their [`Named`] names
+//!   (no `alloc` needed).
 #![cfg_attr(not(test), no_std)]
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
@@ -60,6 +64,7 @@ pub mod activity;
 pub mod controller;
 pub mod embedding;
 pub mod error;
+pub mod names;
 pub mod observation;
 pub mod oscillator;
 pub mod rng;
@@ -70,6 +75,7 @@ pub use activity::{Activity, ModuleActivity};
 pub use controller::{Commands, Controller};
 pub use embedding::{MlpEmbedding, SwimMlp5};
 pub use error::{CommandInput, Error};
+pub use names::{Named, UnknownName};
 pub use oscillator::{Oscillator, Waveform};
 pub use synapse::Sign;
 pub use weights::{Architecture, Init, ParamInfo, Sharing, Side, SignConstraint, Synapse, Weights};

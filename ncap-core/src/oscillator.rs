@@ -24,6 +24,11 @@ pub enum Waveform {
     Sine,
 }
 
+crate::names::named!(Waveform, "waveform", "square|sine", {
+    Square => "square",
+    Sine => "sine",
+});
+
 /// The oscillator unit: phase state plus its configuration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]

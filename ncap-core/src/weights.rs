@@ -43,6 +43,11 @@ pub enum Sharing {
     Unshared,
 }
 
+crate::names::named!(Sharing, "sharing", "shared|unshared", {
+    Shared => "shared",
+    Unshared => "unshared",
+});
+
 /// Whether effective weights are sign-constrained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -52,6 +57,11 @@ pub enum SignConstraint {
     /// Identity: raw weights are used as they are (ablation).
     Unconstrained,
 }
+
+crate::names::named!(SignConstraint, "sign constraint", "constrained|unconstrained", {
+    Constrained => "constrained",
+    Unconstrained => "unconstrained",
+});
 
 /// The architecture switches of the circuit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -179,6 +189,11 @@ pub enum Init {
     /// Magnitudes uniform in `[0, 1)` (ablation).
     Uniform,
 }
+
+crate::names::named!(Init, "initialisation", "constant|uniform", {
+    Constant => "constant",
+    Uniform => "uniform",
+});
 
 /// Magnitude-1 values with the correct sign, in [`Synapse::ALL`] order.
 const DEFAULT_UNITS: [f32; 6] = [1.0, 1.0, 1.0, -1.0, 1.0, -1.0];
