@@ -2,11 +2,15 @@
 //! for firmware. Deterministic: the same file and command give the same bytes.
 
 use std::fmt::Write as _;
+use std::path::Path;
 
 use ncap_core::{SignConstraint, Waveform, Weights};
 
-use crate::policy::HOST_CAPACITY;
-use crate::weights_file::{LoadedPolicy, WeightsFile};
+use crate::policy::{AnyPolicy, HOST_CAPACITY};
+use crate::weights_file::WeightsFile;
+
+/// The capacity `ncap bake` emits unless told otherwise.
+pub const DEFAULT_CAPACITY: usize = 16;
 
 /// Why baking failed. Nothing is written on error.
 #[derive(Debug, thiserror::Error)]
@@ -17,6 +21,14 @@ pub enum BakeError {
     /// Only NCAP weights can be baked into ncap-core constants.
     #[error("{0}: only NCAP weights can be baked (this file holds an MLP)")]
     NotNcap(String),
+    /// Writing the output failed (nothing was replaced).
+    #[error("--out {path}: {source}")]
+    Write {
+        /// The output path.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
     /// The capacity cannot hold the trained body.
     #[error("--capacity {capacity}: must be at least the trained joint count {joints} and at most {HOST_CAPACITY}")]
     Capacity {
@@ -25,6 +37,37 @@ pub enum BakeError {
         /// Trained joints.
         joints: usize,
     },
+}
+
+/// The command line that reproduces a bake, as written into its header.
+pub fn command_line(input: &Path, out: &Path, capacity: usize) -> String {
+    format!(
+        "ncap bake {} --out {}{}",
+        input.display(),
+        out.display(),
+        if capacity == DEFAULT_CAPACITY {
+            String::new()
+        } else {
+            format!(" --capacity {capacity}")
+        }
+    )
+}
+
+/// `ncap bake`: read `input`, render it and write `out` atomically; returns
+/// the file that was baked.
+pub fn bake_file(input: &Path, out: &Path, capacity: usize) -> Result<WeightsFile, BakeError> {
+    let file = WeightsFile::read(input)?;
+    let source = bake(
+        &file,
+        &input.display().to_string(),
+        &command_line(input, out, capacity),
+        capacity,
+    )?;
+    crate::atomic::write(out, source.as_bytes()).map_err(|source| BakeError::Write {
+        path: out.display().to_string(),
+        source,
+    })?;
+    Ok(file)
 }
 
 /// Render the Rust source for `file` (read from `input`), headed by `command`.
@@ -36,8 +79,8 @@ pub fn bake(
 ) -> Result<String, BakeError> {
     file.validate(input)?;
     let policy = match file.policy()? {
-        LoadedPolicy::Ncap(p) => p,
-        LoadedPolicy::Mlp(_) => return Err(BakeError::NotNcap(input.into())),
+        AnyPolicy::Ncap(p) => p,
+        AnyPolicy::Mlp(_) => return Err(BakeError::NotNcap(input.into())),
     };
     if capacity < file.joints || capacity > HOST_CAPACITY {
         return Err(BakeError::Capacity {

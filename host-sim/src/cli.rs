@@ -1,20 +1,25 @@
-//! The `ncap` command: parses and validates arguments, then calls the
-//! library. No logic lives only here, so tests can call the same functions.
+//! The `ncap` command: parses arguments and calls the library; the only
+//! logic here is turning flags into the library's validated configurations
+//! and printing what the library returns.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
+use ncap_core::{Init, Sharing, SignConstraint};
+use serde::Serialize;
+use serde_json::Value;
 
 use crate::eval::{self, EvalConfig};
-use crate::policy::NcapPolicy;
+use crate::policy::{Activation, AnyPolicy, NcapPolicy};
 use crate::recording;
 use crate::render::{self, GifConfig};
 use crate::swimmer::mjcf::{MAX_JOINTS, MIN_JOINTS};
 use crate::swimmer::{Start, EPISODE_STEPS};
-use crate::weights_file::{LoadedPolicy, WeightsFile};
+use crate::train::{self, PolicyConfig, RunOptions};
+use crate::weights_file::WeightsFile;
 
-/// NCAP swimmer: simulate, evaluate, transfer, trace and render.
+/// NCAP swimmer: simulate, evaluate, transfer, trace, render, train and bake.
 #[derive(Debug, Parser)]
 #[command(name = "ncap", version, about)]
 pub struct Cli {
@@ -24,6 +29,8 @@ pub struct Cli {
 }
 
 /// Subcommands.
+// Parsed once per process: the size difference between variants is irrelevant.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run episodes and print each return with mean and std.
@@ -43,9 +50,450 @@ pub enum Command {
     Bake(BakeArgs),
     /// Firmware in the loop: MuJoCo here, every action computed by the firmware in QEMU.
     Hil(HilArgs),
-    /// Plot the learning curves of training runs side by side.
+    /// Plot the learning curves of training runs (ES, PPO, DDPG) on one env-steps axis.
     Curves(CurvesArgs),
 }
+
+/// Training algorithms.
+#[derive(Debug, Subcommand)]
+pub enum TrainCommand {
+    /// OpenAI-ES as in the paper (population 256, σ 0.02, Adam lr 0.01, L2 0.005).
+    Es(EsArgs),
+    /// PPO with Tonic's defaults (segments of 4096 steps, 80 iterations, KL stop 0.015).
+    Ppo(PpoArgs),
+    /// DDPG with Tonic's defaults (replay 1e6, 50 batches of 100 every 50 steps).
+    Ddpg(DdpgArgs),
+}
+
+// ---------------------------------------------------------------------------
+// Training flags. Every algorithm flag is `Option`al and named like its
+// config field, so the flags that were given serialise to exactly the JSON
+// object that is laid over the config file (train::config::overlay).
+
+/// Policy choice and switches, shared by every trainer.
+#[derive(Debug, Default, Args)]
+pub struct PolicyFlags {
+    /// Policy to train: ncap or mlp.
+    #[arg(long, value_name = "ncap|mlp")]
+    pub policy: Option<PolicyKind>,
+    /// NCAP weight sharing.
+    #[arg(long, value_name = "shared|unshared")]
+    pub sharing: Option<Sharing>,
+    /// NCAP sign constraints.
+    #[arg(long, value_name = "constrained|unconstrained")]
+    pub signs: Option<SignConstraint>,
+    /// NCAP initialisation.
+    #[arg(long, value_name = "constant|uniform")]
+    pub init: Option<Init>,
+    /// MLP hidden widths, e.g. 64,64.
+    #[arg(long, value_name = "W,W")]
+    pub hidden: Option<Widths>,
+    /// MLP hidden activation.
+    #[arg(long, value_name = "tanh|relu")]
+    pub activation: Option<Activation>,
+}
+
+/// The two policy families.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PolicyKind {
+    /// The NCAP circuit.
+    Ncap,
+    /// An MLP.
+    Mlp,
+}
+
+impl std::str::FromStr for PolicyKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "ncap" => Ok(PolicyKind::Ncap),
+            "mlp" => Ok(PolicyKind::Mlp),
+            _ => Err(format!("unknown policy {s:?}: expected ncap or mlp")),
+        }
+    }
+}
+
+/// Layer widths on the command line, e.g. `64,64`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[serde(transparent)]
+pub struct Widths(pub Vec<usize>);
+
+impl std::str::FromStr for Widths {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        s.split(',')
+            .map(|w| {
+                w.trim()
+                    .parse::<usize>()
+                    .map_err(|_| format!("{w:?} is not a layer width"))
+            })
+            .collect::<Result<_, _>>()
+            .map(Widths)
+    }
+}
+
+impl PolicyFlags {
+    fn given(&self) -> bool {
+        self.policy.is_some()
+            || self.sharing.is_some()
+            || self.signs.is_some()
+            || self.init.is_some()
+            || self.hidden.is_some()
+            || self.activation.is_some()
+    }
+
+    /// The policy config: `base` (from the config file or the algorithm's
+    /// default) with these flags applied. Switching family starts from that
+    /// family's defaults (`default_mlp` for MLPs: each algorithm has its own).
+    pub fn apply(&self, base: PolicyConfig, default_mlp: PolicyConfig) -> Result<PolicyConfig> {
+        let ncap_flags = self.sharing.is_some() || self.signs.is_some() || self.init.is_some();
+        let mlp_flags = self.hidden.is_some() || self.activation.is_some();
+        let kind = self.policy.unwrap_or(match base {
+            PolicyConfig::Ncap { .. } => PolicyKind::Ncap,
+            PolicyConfig::Mlp { .. } => PolicyKind::Mlp,
+        });
+        Ok(match kind {
+            PolicyKind::Ncap => {
+                if mlp_flags {
+                    bail!("--hidden/--activation apply to --policy mlp only");
+                }
+                let (sharing, signs, init) = match base {
+                    PolicyConfig::Ncap {
+                        sharing,
+                        signs,
+                        init,
+                    } => (sharing, signs, init),
+                    PolicyConfig::Mlp { .. } => {
+                        (Sharing::Shared, SignConstraint::Constrained, Init::Constant)
+                    }
+                };
+                PolicyConfig::Ncap {
+                    sharing: self.sharing.unwrap_or(sharing),
+                    signs: self.signs.unwrap_or(signs),
+                    init: self.init.unwrap_or(init),
+                }
+            }
+            PolicyKind::Mlp => {
+                if ncap_flags {
+                    bail!("--sharing/--signs/--init apply to --policy ncap only");
+                }
+                let (hidden, activation) = match (base, default_mlp) {
+                    (PolicyConfig::Mlp { hidden, activation }, _)
+                    | (_, PolicyConfig::Mlp { hidden, activation }) => (hidden, activation),
+                    _ => (vec![64, 64], Activation::Tanh),
+                };
+                PolicyConfig::Mlp {
+                    hidden: self.hidden.clone().map_or(hidden, |w| w.0),
+                    activation: self.activation.unwrap_or(activation),
+                }
+            }
+        })
+    }
+}
+
+/// Where a run lives, and how to run it (none of it changes the result).
+#[derive(Debug, Args)]
+pub struct RunFlags {
+    /// JSON config file (fields as in weights.json's provenance.config); flags override it.
+    #[arg(long, value_name = "FILE.json")]
+    pub config: Option<PathBuf>,
+    /// Run directory (weights.json, metrics.csv, checkpoint, learning_curve.png).
+    #[arg(long, value_name = "DIR", required_unless_present = "resume")]
+    pub out: Option<PathBuf>,
+    /// Continue the run in DIR from its checkpoint (only --threads and --quiet may be given).
+    #[arg(long, value_name = "DIR", conflicts_with = "out")]
+    pub resume: Option<PathBuf>,
+    /// Worker threads (default: every core available; never changes the result).
+    #[arg(long, value_name = "T")]
+    pub threads: Option<usize>,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// ES settings (`train::EsConfig`).
+#[derive(Debug, Args, Serialize)]
+pub struct EsFlags {
+    /// Joints of the swimmer.
+    #[arg(long, value_name = "N")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub joints: Option<usize>,
+    /// Candidates per generation (even).
+    #[arg(long, value_name = "P")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub population: Option<usize>,
+    /// Noise standard deviation.
+    #[arg(long, value_name = "S")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sigma: Option<f64>,
+    /// Adam learning rate.
+    #[arg(long, value_name = "L")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lr: Option<f64>,
+    /// L2 weight decay.
+    #[arg(long, value_name = "W")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub l2: Option<f64>,
+    /// Budget in generations.
+    #[arg(long, value_name = "G", conflicts_with = "env_steps")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub generations: Option<usize>,
+    /// Budget in training environment steps, e.g. 5e7 (the paper's).
+    #[arg(long, value_name = "E")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub env_steps: Option<f64>,
+    /// Master seed.
+    #[arg(long, value_name = "S")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// Control steps per training episode.
+    #[arg(long, value_name = "K")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub episode_steps: Option<usize>,
+    /// Evaluation episodes of the mean policy per generation.
+    #[arg(long, value_name = "K")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub eval_episodes: Option<usize>,
+}
+
+/// Arguments of `ncap train es`.
+#[derive(Debug, Args)]
+pub struct EsArgs {
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub settings: EsFlags,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub policy: PolicyFlags,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub run: RunFlags,
+}
+
+/// Settings PPO and DDPG share.
+#[derive(Debug, Args, Serialize)]
+pub struct RlFlags {
+    /// Joints of the swimmer.
+    #[arg(long, value_name = "N")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub joints: Option<usize>,
+    /// Budget in environment steps (default 5e6, the paper's).
+    #[arg(long, value_name = "E")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub env_steps: Option<f64>,
+    /// Master seed.
+    #[arg(long, value_name = "S")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// Discount factor γ.
+    #[arg(long, value_name = "G")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub discount: Option<f64>,
+    /// Adam learning rate of the actor.
+    #[arg(long, value_name = "L")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub actor_lr: Option<f64>,
+    /// Adam learning rate of the critic.
+    #[arg(long, value_name = "L")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub critic_lr: Option<f64>,
+    /// Critic hidden widths, e.g. 64,64.
+    #[arg(long, value_name = "W,W")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub critic_hidden: Option<Widths>,
+    /// Critic hidden activation.
+    #[arg(long, value_name = "tanh|relu")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub critic_activation: Option<Activation>,
+    /// Control steps per episode (the time limit).
+    #[arg(long, value_name = "K")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub episode_steps: Option<usize>,
+    /// Environment steps between test evaluations.
+    #[arg(long, value_name = "K")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub epoch_steps: Option<u64>,
+    /// Test episodes of the deterministic policy per evaluation.
+    #[arg(long, value_name = "K")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub test_episodes: Option<usize>,
+}
+
+/// PPO-only settings (`train::rl::PpoConfig`).
+#[derive(Debug, Args, Serialize)]
+pub struct PpoFlags {
+    /// Environment steps per segment (on-policy batch).
+    #[arg(long, value_name = "K")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub segment: Option<usize>,
+    /// Iterations over the full segment per update.
+    #[arg(long, value_name = "K")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub batch_iterations: Option<usize>,
+    /// GAE λ.
+    #[arg(long, value_name = "L")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trace_decay: Option<f64>,
+    /// Ratio clip ε.
+    #[arg(long, value_name = "E")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ratio_clip: Option<f64>,
+    /// Approximate KL above which the actor stops for this update.
+    #[arg(long, value_name = "K")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kl_threshold: Option<f64>,
+    /// Fixed Gaussian action noise σ of the NCAP actor.
+    #[arg(long, value_name = "S")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ncap_action_noise: Option<f64>,
+}
+
+/// Arguments of `ncap train ppo`.
+#[derive(Debug, Args)]
+pub struct PpoArgs {
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub common: RlFlags,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub settings: PpoFlags,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub policy: PolicyFlags,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub run: RunFlags,
+}
+
+/// DDPG-only settings (`train::rl::DdpgConfig`).
+#[derive(Debug, Args, Serialize)]
+pub struct DdpgFlags {
+    /// Replay buffer capacity (transitions).
+    #[arg(long, value_name = "K")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub replay_size: Option<usize>,
+    /// Transitions per batch.
+    #[arg(long, value_name = "K")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub batch_size: Option<usize>,
+    /// Batches per update.
+    #[arg(long, value_name = "K")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub batch_iterations: Option<usize>,
+    /// Environment steps before the first update.
+    #[arg(long, value_name = "K")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub steps_before_batches: Option<u64>,
+    /// Environment steps between updates.
+    #[arg(long, value_name = "K")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub steps_between_batches: Option<u64>,
+    /// Polyak coefficient τ of the target networks.
+    #[arg(long, value_name = "T")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub target_coeff: Option<f64>,
+    /// Gaussian exploration noise σ.
+    #[arg(long, value_name = "S")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub exploration_noise: Option<f64>,
+    /// Uniformly random actions for this many steps first.
+    #[arg(long, value_name = "K")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub random_steps: Option<u64>,
+}
+
+/// Arguments of `ncap train ddpg`.
+#[derive(Debug, Args)]
+pub struct DdpgArgs {
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub common: RlFlags,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub settings: DdpgFlags,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub policy: PolicyFlags,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub run: RunFlags,
+}
+
+/// Serialise flag structs into one JSON object of the given fields.
+fn flags_json(parts: &[Value]) -> Value {
+    let mut out = serde_json::Map::new();
+    for p in parts {
+        if let Value::Object(m) = p {
+            out.extend(m.clone());
+        }
+    }
+    Value::Object(out)
+}
+
+/// A trainer's configuration from its defaults, the `--config` file and the
+/// given flags (flags win); `default_mlp` is what `--policy mlp` starts from.
+fn build_config<C>(
+    run: &RunFlags,
+    flags: Value,
+    policy: &PolicyFlags,
+    default_mlp: PolicyConfig,
+) -> Result<C>
+where
+    C: Default + Serialize + serde::de::DeserializeOwned,
+{
+    // A config file may omit fields: every config type fills them with
+    // its defaults (`#[serde(default)]`).
+    let base: C = match &run.config {
+        Some(p) => {
+            let text = crate::files::read_text(p, crate::files::CONFIG_LIMIT)
+                .with_context(|| format!("--config {}", p.display()))?;
+            train::config::overlay(
+                serde_json::from_str::<Value>(&text)
+                    .with_context(|| format!("--config {}: not JSON", p.display()))?,
+                Value::Object(Default::default()),
+            )
+            .map_err(|e| anyhow::anyhow!("--config {}: {e}", p.display()))?
+        }
+        None => C::default(),
+    };
+    let mut value = serde_json::to_value(&base)?;
+    if policy.given() {
+        let current: PolicyConfig = serde_json::from_value(value["policy"].take())?;
+        value["policy"] = serde_json::to_value(policy.apply(current, default_mlp)?)?;
+    }
+    train::config::overlay(value, flags).map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+fn run_options(run: &RunFlags) -> Result<RunOptions> {
+    Ok(RunOptions {
+        threads: threads(run.threads)?,
+        progress: !run.quiet,
+    })
+}
+
+/// `--resume DIR` takes its configuration from the checkpoint.
+fn refuse_settings_on_resume(
+    dir: &Path,
+    run: &RunFlags,
+    flags: &Value,
+    policy: &PolicyFlags,
+) -> Result<()> {
+    let given = run.config.is_some()
+        || run.out.is_some()
+        || policy.given()
+        || flags.as_object().is_some_and(|m| !m.is_empty());
+    if given {
+        bail!(
+            "--resume {}: the run's configuration is in its checkpoint; only --threads and --quiet may be given",
+            dir.display()
+        );
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------
+// Running policies.
 
 /// Arguments of `ncap curves`.
 #[derive(Debug, Args)]
@@ -57,35 +505,11 @@ pub struct CurvesArgs {
     #[arg(long, value_name = "FILE.png")]
     pub out: PathBuf,
     /// Plot title.
-    #[arg(long, default_value = "ES on the swimmer: mean-policy return")]
+    #[arg(
+        long,
+        default_value = "swimmer: test return of the deterministic policy"
+    )]
     pub title: String,
-}
-
-/// `(env_steps, eval_return)` from a run's metrics.csv.
-fn read_curve(dir: &Path) -> Result<Vec<(f64, f64)>> {
-    let path = dir.join("metrics.csv");
-    let text = std::fs::read_to_string(&path).with_context(|| format!("{}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| *h == name)
-            .with_context(|| format!("{}: no `{name}` column", path.display()))
-    };
-    let (xs, ys) = (col("env_steps")?, col("eval_return")?);
-    lines
-        .enumerate()
-        .map(|(k, l)| {
-            let f: Vec<&str> = l.split(',').collect();
-            let get = |i: usize| -> Result<f64> {
-                f.get(i)
-                    .and_then(|v| v.parse().ok())
-                    .with_context(|| format!("{} line {}: bad number", path.display(), k + 2))
-            };
-            Ok((get(xs)?, get(ys)?))
-        })
-        .collect()
 }
 
 /// Arguments of `ncap hil`.
@@ -118,117 +542,6 @@ pub struct HilArgs {
     pub json: bool,
 }
 
-/// Training algorithms.
-#[derive(Debug, Subcommand)]
-pub enum TrainCommand {
-    /// OpenAI-ES as in the paper (population 256, σ 0.02, Adam lr 0.01, L2 0.005).
-    Es(EsArgs),
-}
-
-/// Policy kinds for training.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum PolicyKind {
-    /// The NCAP circuit.
-    Ncap,
-    /// An MLP on joint angles and body velocities.
-    Mlp,
-}
-
-/// Arguments of `ncap train es`. Flags override a `--config` file's fields.
-#[derive(Debug, Args)]
-pub struct EsArgs {
-    /// JSON config file (fields as in weights.json's provenance.config).
-    #[arg(long, value_name = "FILE.json")]
-    pub config: Option<PathBuf>,
-    /// Joints of the swimmer.
-    #[arg(long, value_name = "N")]
-    pub joints: Option<usize>,
-    /// Candidates per generation (even).
-    #[arg(long, value_name = "P")]
-    pub population: Option<usize>,
-    /// Noise standard deviation.
-    #[arg(long, value_name = "S")]
-    pub sigma: Option<f64>,
-    /// Adam learning rate.
-    #[arg(long, value_name = "L")]
-    pub lr: Option<f64>,
-    /// L2 weight decay.
-    #[arg(long, value_name = "W")]
-    pub l2: Option<f64>,
-    /// Budget in generations.
-    #[arg(long, value_name = "G", conflicts_with = "env_steps")]
-    pub generations: Option<usize>,
-    /// Budget in training environment steps, e.g. 5e7 (the paper's).
-    #[arg(long, value_name = "E")]
-    pub env_steps: Option<f64>,
-    /// Master seed.
-    #[arg(long, value_name = "S")]
-    pub seed: Option<u64>,
-    /// Worker threads (default: every core available; never changes the result).
-    #[arg(long, value_name = "T")]
-    pub threads: Option<usize>,
-    /// Run directory (weights.json, metrics.csv, checkpoint.json, learning_curve.png).
-    #[arg(long, value_name = "DIR", required_unless_present = "resume")]
-    pub out: Option<PathBuf>,
-    /// Continue the run in DIR from its checkpoint (other flags but --threads are refused).
-    #[arg(long, value_name = "DIR")]
-    pub resume: Option<PathBuf>,
-    /// Policy to train.
-    #[arg(long, value_enum)]
-    pub policy: Option<PolicyKind>,
-    /// NCAP weight sharing.
-    #[arg(long, value_enum)]
-    pub sharing: Option<SharingArg>,
-    /// NCAP sign constraints.
-    #[arg(long, value_enum)]
-    pub signs: Option<SignsArg>,
-    /// NCAP initialisation.
-    #[arg(long, value_enum)]
-    pub init: Option<crate::train::InitName>,
-    /// MLP hidden widths, e.g. 64,64.
-    #[arg(long, value_name = "W,W")]
-    pub hidden: Option<String>,
-    /// MLP hidden activation.
-    #[arg(long, value_enum)]
-    pub activation: Option<ActivationArg>,
-    /// Control steps per training episode.
-    #[arg(long, value_name = "K")]
-    pub episode_steps: Option<usize>,
-    /// Evaluation episodes of the mean policy per generation.
-    #[arg(long, value_name = "K")]
-    pub eval_episodes: Option<usize>,
-    /// No progress output.
-    #[arg(long)]
-    pub quiet: bool,
-}
-
-/// `--sharing` values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum SharingArg {
-    /// One weight per synapse type.
-    Shared,
-    /// A weight per module and side.
-    Unshared,
-}
-
-/// `--signs` values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum SignsArg {
-    /// Excitatory ≥ 0, inhibitory ≤ 0.
-    Constrained,
-    /// No sign constraints (ablation).
-    Unconstrained,
-}
-
-/// `--activation` values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum ActivationArg {
-    /// tanh.
-    Tanh,
-    /// ReLU.
-    Relu,
-}
-
 /// Arguments of `ncap bake`.
 #[derive(Debug, Args)]
 pub struct BakeArgs {
@@ -238,126 +551,8 @@ pub struct BakeArgs {
     #[arg(long, value_name = "FILE.rs")]
     pub out: PathBuf,
     /// Module capacity of the emitted `WEIGHTS` constant.
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = crate::bake::DEFAULT_CAPACITY)]
     pub capacity: usize,
-}
-
-/// The ES configuration from a config file and flags (flags win).
-pub fn es_config(a: &EsArgs) -> Result<crate::train::EsConfig> {
-    use crate::train::{EsConfig, InitName, PolicyConfig};
-    use crate::weights_file::{SharingName, SignsName};
-    let mut c = match &a.config {
-        Some(p) => {
-            let text =
-                std::fs::read_to_string(p).with_context(|| format!("--config {}", p.display()))?;
-            serde_json::from_str::<EsConfig>(&text)
-                .with_context(|| format!("--config {}: malformed ES config", p.display()))?
-        }
-        None => EsConfig::default(),
-    };
-    if let Some(v) = a.joints {
-        c.joints = v;
-    }
-    if let Some(v) = a.population {
-        c.population = v;
-    }
-    if let Some(v) = a.sigma {
-        c.sigma = v;
-    }
-    if let Some(v) = a.lr {
-        c.lr = v;
-    }
-    if let Some(v) = a.l2 {
-        c.l2 = v;
-    }
-    if let Some(v) = a.seed {
-        c.seed = v;
-    }
-    if let Some(v) = a.episode_steps {
-        c.episode_steps = v;
-    }
-    if let Some(v) = a.eval_episodes {
-        c.eval_episodes = v;
-    }
-    if let Some(g) = a.generations {
-        c.generations = Some(g);
-        c.env_steps = None;
-    }
-    if let Some(e) = a.env_steps {
-        c.env_steps = Some(e);
-        c.generations = None;
-    }
-    let kind = a.policy.unwrap_or(match c.policy {
-        PolicyConfig::Ncap { .. } => PolicyKind::Ncap,
-        PolicyConfig::Mlp { .. } => PolicyKind::Mlp,
-    });
-    match kind {
-        PolicyKind::Ncap => {
-            if a.hidden.is_some() || a.activation.is_some() {
-                bail!("--hidden/--activation apply to --policy mlp only");
-            }
-            let (mut sharing, mut signs, mut init) = match c.policy {
-                PolicyConfig::Ncap {
-                    sharing,
-                    signs,
-                    init,
-                } => (sharing, signs, init),
-                PolicyConfig::Mlp { .. } => (
-                    SharingName::Shared,
-                    SignsName::Constrained,
-                    InitName::Constant,
-                ),
-            };
-            if let Some(s) = a.sharing {
-                sharing = match s {
-                    SharingArg::Shared => SharingName::Shared,
-                    SharingArg::Unshared => SharingName::Unshared,
-                };
-            }
-            if let Some(s) = a.signs {
-                signs = match s {
-                    SignsArg::Constrained => SignsName::Constrained,
-                    SignsArg::Unconstrained => SignsName::Unconstrained,
-                };
-            }
-            if let Some(i) = a.init {
-                init = i;
-            }
-            c.policy = PolicyConfig::Ncap {
-                sharing,
-                signs,
-                init,
-            };
-        }
-        PolicyKind::Mlp => {
-            if a.sharing.is_some() || a.signs.is_some() || a.init.is_some() {
-                bail!("--sharing/--signs/--init apply to --policy ncap only");
-            }
-            let (mut hidden, mut activation) = match &c.policy {
-                PolicyConfig::Mlp { hidden, activation } => (hidden.clone(), *activation),
-                PolicyConfig::Ncap { .. } => (vec![64, 64], crate::policy::Activation::Tanh),
-            };
-            if let Some(h) = &a.hidden {
-                hidden = h
-                    .split(',')
-                    .map(|w| {
-                        w.trim()
-                            .parse::<usize>()
-                            .with_context(|| format!("--hidden {h:?}: {w:?} is not a width"))
-                    })
-                    .collect::<Result<_>>()?;
-            }
-            if let Some(act) = a.activation {
-                activation = match act {
-                    ActivationArg::Tanh => crate::policy::Activation::Tanh,
-                    ActivationArg::Relu => crate::policy::Activation::Relu,
-                };
-            }
-            c.policy = PolicyConfig::Mlp { hidden, activation };
-        }
-    }
-    c.validate()?;
-    Ok(c)
 }
 
 /// Arguments of `ncap mjcf`.
@@ -522,7 +717,7 @@ pub fn parse_joint_list(s: &str) -> Result<Vec<usize>> {
 }
 
 /// Load the policy: from a weights file, or NCAP's initial weights at `joints`.
-pub fn load_policy(weights: Option<&Path>, joints: Option<usize>) -> Result<(LoadedPolicy, usize)> {
+pub fn load_policy(weights: Option<&Path>, joints: Option<usize>) -> Result<(AnyPolicy, usize)> {
     match weights {
         Some(path) => {
             let file = WeightsFile::read(path)?;
@@ -535,7 +730,7 @@ pub fn load_policy(weights: Option<&Path>, joints: Option<usize>) -> Result<(Loa
         }
         None => {
             let n = check_joints(joints.unwrap_or(5), "--joints")?;
-            Ok((LoadedPolicy::Ncap(NcapPolicy::swim(n)?), n))
+            Ok((AnyPolicy::Ncap(NcapPolicy::swim(n)?), n))
         }
     }
 }
@@ -556,87 +751,25 @@ fn start(seed: u64, zero: bool) -> Start {
     }
 }
 
+fn command_line() -> String {
+    std::env::args().collect::<Vec<_>>().join(" ")
+}
+
+fn print_summary(s: &train::TrainSummary) {
+    println!(
+        "trained {} ({} env steps): final test return {:.3}; outputs in {}",
+        s.progress,
+        s.env_steps,
+        s.final_return,
+        s.dir.display()
+    );
+}
+
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Eval(a) => {
-            if a.episodes == 0 {
-                bail!("--episodes 0: need at least one episode");
-            }
-            let (policy, joints) = load_policy(a.policy.weights.as_deref(), a.joints)?;
-            let config = EvalConfig {
-                episodes: a.episodes,
-                seed: a.seed,
-                zero_state: a.zero_state,
-                steps: a.steps,
-                threads: threads(a.threads)?,
-            };
-            let report = eval::evaluate(&policy, joints, &config)?;
-            if a.json {
-                println!("{}", serde_json::to_string(&report)?);
-            } else {
-                for (k, r) in report.returns.iter().enumerate() {
-                    let label = if a.zero_state {
-                        "zero".to_string()
-                    } else {
-                        format!("seed {}", a.seed + k as u64)
-                    };
-                    println!("episode {k:>3} ({label}): return {r:.3}");
-                }
-                println!(
-                    "N = {joints}: mean return {:.3} ± {:.3} (std) over {} episodes",
-                    report.mean_return, report.std_return, a.episodes
-                );
-            }
-        }
-        Command::Transfer(a) => {
-            if a.episodes == 0 {
-                bail!("--episodes 0: need at least one episode");
-            }
-            let list = parse_joint_list(&a.joints)?;
-            let (policy, trained) = load_policy(a.policy.weights.as_deref(), None)?;
-            let config = EvalConfig {
-                episodes: a.episodes,
-                seed: a.seed,
-                zero_state: a.zero_state,
-                steps: EPISODE_STEPS,
-                threads: threads(a.threads)?,
-            };
-            let rows = eval::transfer(&policy, list, &config)?;
-            let title = match &a.policy.weights {
-                Some(w) => format!(
-                    "zero-shot transfer of {} (trained N = {trained})",
-                    w.display()
-                ),
-                None => format!("zero-shot transfer, NCAP initial weights (N = {trained} marked)"),
-            };
-            crate::plot::transfer_plot(&rows, trained, &title, &a.plot)?;
-            if a.json {
-                let out = serde_json::json!({
-                    "trained_joints": trained,
-                    "episodes": a.episodes,
-                    "seed": a.seed,
-                    "zero_state": a.zero_state,
-                    "rows": rows,
-                    "plot": a.plot,
-                });
-                println!("{out}");
-            } else {
-                println!("{:>6} {:>12} {:>10}", "joints", "mean return", "std");
-                for r in &rows {
-                    let mark = match (&a.policy.weights, r.joints == trained) {
-                        (Some(_), true) => "  (trained on)",
-                        (None, true) => "  (standard body)",
-                        _ => "",
-                    };
-                    println!(
-                        "{:>6} {:>12.3} {:>10.3}{mark}",
-                        r.joints, r.mean_return, r.std_return
-                    );
-                }
-                println!("plot: {}", a.plot.display());
-            }
-        }
+        Command::Eval(a) => eval_cmd(a),
+        Command::Transfer(a) => transfer_cmd(a),
         Command::Trace(a) => {
             let e = &a.episode;
             let (policy, joints) = load_policy(e.policy.weights.as_deref(), e.joints)?;
@@ -649,204 +782,104 @@ pub fn run(cli: Cli) -> Result<()> {
                 rec.episode_return,
                 a.out.display()
             );
+            Ok(())
         }
-        Command::Render(a) => {
-            let e = &a.episode;
-            if a.size < 64 {
-                bail!("--size {}: frames need at least 64 pixels", a.size);
-            }
-            let (policy, joints) = load_policy(e.policy.weights.as_deref(), e.joints)?;
-            let rec = recording::record(&policy, joints, start(e.seed, e.zero_state), a.steps)?;
-            let config = GifConfig {
-                size: a.size,
-                ..GifConfig::default()
-            };
-            render::gif(&rec, &config, &a.out)?;
-            let activity = a.activity.clone().unwrap_or_else(|| {
-                let stem = a
-                    .out
-                    .file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_default();
-                a.out.with_file_name(format!("{stem}-activity.png"))
-            });
-            render::activity_png(&rec, &activity)?;
-            println!(
-                "{} steps, return {:.3}: {} and {}",
-                rec.steps.len(),
-                rec.episode_return,
-                a.out.display(),
-                activity.display()
-            );
-        }
+        Command::Render(a) => render_cmd(a),
         Command::Train(TrainCommand::Es(a)) => {
-            let opts = crate::train::RunOptions {
-                threads: threads(a.threads)?,
-                progress: !a.quiet,
-            };
-            let summary = match &a.resume {
+            let flags = flags_json(&[es_budget(&a.settings)?]);
+            let opts = run_options(&a.run)?;
+            let summary = match &a.run.resume {
                 Some(dir) => {
-                    let given_config = a.config.is_some()
-                        || a.joints.is_some()
-                        || a.population.is_some()
-                        || a.sigma.is_some()
-                        || a.lr.is_some()
-                        || a.l2.is_some()
-                        || a.generations.is_some()
-                        || a.env_steps.is_some()
-                        || a.seed.is_some()
-                        || a.policy.is_some()
-                        || a.sharing.is_some()
-                        || a.signs.is_some()
-                        || a.init.is_some()
-                        || a.hidden.is_some()
-                        || a.activation.is_some()
-                        || a.episode_steps.is_some()
-                        || a.eval_episodes.is_some()
-                        || a.out.is_some();
-                    if given_config {
-                        bail!("--resume {}: the run's configuration is in its checkpoint; only --threads and --quiet may be given", dir.display());
-                    }
-                    crate::train::resume(dir, &opts)?
+                    refuse_settings_on_resume(dir, &a.run, &flags, &a.policy)?;
+                    train::resume(dir, &opts)?
                 }
                 None => {
-                    let config = es_config(&a)?;
-                    let out = a.out.clone().context("--out DIR is required")?;
-                    let command = std::env::args().collect::<Vec<_>>().join(" ");
-                    crate::train::train(config, &out, command, &opts)?
+                    let config: train::EsConfig = build_config(
+                        &a.run,
+                        flags,
+                        &a.policy,
+                        PolicyConfig::mlp(&[64, 64], Activation::Tanh),
+                    )?;
+                    config.validate()?;
+                    let out = a.run.out.clone().context("--out DIR is required")?;
+                    train::train(config, &out, command_line(), &opts)?
                 }
             };
-            println!(
-                "trained {} generations ({} env steps): final mean-policy return {:.3}; outputs in {}",
-                summary.generations,
-                summary.env_steps,
-                summary.final_return,
-                summary.dir.display()
-            );
+            print_summary(&summary);
+            Ok(())
+        }
+        Command::Train(TrainCommand::Ppo(a)) => {
+            let flags = flags_json(&[
+                serde_json::to_value(&a.common)?,
+                serde_json::to_value(&a.settings)?,
+            ]);
+            let opts = run_options(&a.run)?;
+            let summary = match &a.run.resume {
+                Some(dir) => {
+                    refuse_settings_on_resume(dir, &a.run, &flags, &a.policy)?;
+                    train::rl::ppo::resume(dir, &opts)?
+                }
+                None => {
+                    let config: train::rl::PpoConfig = build_config(
+                        &a.run,
+                        flags,
+                        &a.policy,
+                        PolicyConfig::mlp(&[64, 64], Activation::Tanh),
+                    )?;
+                    config.validate()?;
+                    let out = a.run.out.clone().context("--out DIR is required")?;
+                    train::rl::ppo::train(config, &out, command_line(), &opts)?
+                }
+            };
+            print_summary(&summary);
+            Ok(())
+        }
+        Command::Train(TrainCommand::Ddpg(a)) => {
+            let flags = flags_json(&[
+                serde_json::to_value(&a.common)?,
+                serde_json::to_value(&a.settings)?,
+            ]);
+            let opts = run_options(&a.run)?;
+            let summary = match &a.run.resume {
+                Some(dir) => {
+                    refuse_settings_on_resume(dir, &a.run, &flags, &a.policy)?;
+                    train::rl::ddpg::resume(dir, &opts)?
+                }
+                None => {
+                    let config: train::rl::DdpgConfig = build_config(
+                        &a.run,
+                        flags,
+                        &a.policy,
+                        PolicyConfig::mlp(&[256, 256], Activation::Relu),
+                    )?;
+                    config.validate()?;
+                    let out = a.run.out.clone().context("--out DIR is required")?;
+                    train::rl::ddpg::train(config, &out, command_line(), &opts)?
+                }
+            };
+            print_summary(&summary);
+            Ok(())
         }
         Command::Bake(a) => {
-            let input = a.weights.display().to_string();
-            let file = WeightsFile::read(&a.weights)?;
-            let command = format!(
-                "ncap bake {} --out {}{}",
-                input,
-                a.out.display(),
-                if a.capacity == 16 {
-                    String::new()
-                } else {
-                    format!(" --capacity {}", a.capacity)
-                }
-            );
-            let source = crate::bake::bake(&file, &input, &command, a.capacity)?;
-            crate::atomic::write(&a.out, source.as_bytes())
-                .with_context(|| format!("--out {}", a.out.display()))?;
+            let baked = crate::bake::bake_file(&a.weights, &a.out, a.capacity)?;
             println!(
                 "baked {} ({} joints) into {}",
-                input,
-                file.joints,
+                a.weights.display(),
+                baked.joints,
                 a.out.display()
             );
+            Ok(())
         }
-        Command::Hil(a) => {
-            let (policy, joints) = load_policy(Some(&a.weights), a.joints)?;
-            let start = start(a.seed, a.zero_state);
-            let host = recording::record(&policy, joints, start, a.steps)?;
-            let firmware = crate::hil::Firmware::start(&a.firmware)?;
-            let capacity = firmware.capacity();
-            let mut fw = crate::hil::FirmwarePolicy::new(firmware, joints)?;
-            let mut task = crate::swimmer::SwimTask::new(joints)?;
-            let t = std::time::Instant::now();
-            let mut fw_actions: Vec<Vec<f64>> = Vec::with_capacity(a.steps);
-            let episode =
-                crate::episode::run_episode(&mut task, &mut fw, start, a.steps, |v, _| {
-                    fw_actions.push(v.actions.to_vec())
-                })?;
-            let secs = t.elapsed().as_secs_f64();
-            let clean = fw.quit()?;
-            let identical_actions = host.steps.iter().zip(&fw_actions).all(|(h, f)| {
-                h.actions
-                    .iter()
-                    .zip(f)
-                    .all(|(x, y)| x.to_bits() == y.to_bits())
-            }) && host.steps.len() == fw_actions.len();
-            let equal = episode.episode_return.to_bits() == host.episode_return.to_bits();
-            if a.json {
-                println!(
-                    "{}",
-                    serde_json::json!({
-                        "joints": joints,
-                        "steps": a.steps,
-                        "firmware_return": episode.episode_return,
-                        "host_return": host.episode_return,
-                        "returns_equal": equal,
-                        "actions_identical": identical_actions,
-                        "firmware_capacity": capacity,
-                        "seconds": secs,
-                    })
-                );
-            } else {
-                println!(
-                    "firmware in the loop, N = {joints}, {} control steps ({secs:.2} s)",
-                    a.steps
-                );
-                println!(
-                    "  return, actions from the firmware in QEMU: {:.6}",
-                    episode.episode_return
-                );
-                println!(
-                    "  return, host-only ncap-core:               {:.6}",
-                    host.episode_return
-                );
-                println!(
-                    "  {}",
-                    if equal && identical_actions {
-                        "bit-identical: every action and the return"
-                    } else {
-                        "DIFFERENT"
-                    }
-                );
-            }
-            if !clean {
-                bail!("the firmware did not exit cleanly");
-            }
-            if !(equal && identical_actions) {
-                bail!("firmware and host disagree");
-            }
-        }
+        Command::Hil(a) => hil_cmd(a),
         Command::Curves(a) => {
-            let mut series = Vec::new();
-            for dir in &a.runs {
-                let curve = read_curve(dir)?;
-                let file = WeightsFile::read(&dir.join("weights.json"))?;
-                let label = match &file.policy {
-                    crate::weights_file::PolicySpec::Ncap { sharing, signs, .. } => {
-                        format!("NCAP {sharing:?}/{signs:?} ({} params)", file.params.len())
-                            .to_lowercase()
-                            .replacen("ncap", "NCAP", 1)
-                    }
-                    crate::weights_file::PolicySpec::Mlp {
-                        hidden, activation, ..
-                    } => {
-                        format!(
-                            "MLP{hidden:?} {activation:?} ({} params)",
-                            file.params.len()
-                        )
-                    }
-                };
-                series.push((label, curve));
-            }
-            let refs: Vec<(&str, Vec<(f64, f64)>)> = series
+            let runs = a
+                .runs
                 .iter()
-                .map(|(l, c)| (l.as_str(), c.clone()))
-                .collect();
-            crate::plot::curve_plot(
-                &refs,
-                &a.title,
-                "environment steps",
-                "episode return",
-                &a.out,
-            )?;
-            println!("{} curves: {}", refs.len(), a.out.display());
+                .map(|d| crate::curves::load(d))
+                .collect::<Result<Vec<_>, _>>()?;
+            crate::curves::plot(&runs, &a.title, &a.out)?;
+            println!("{} curves: {}", runs.len(), a.out.display());
+            Ok(())
         }
         Command::Mjcf(a) => {
             let n = check_joints(a.joints, "--joints")?;
@@ -859,7 +892,174 @@ pub fn run(cli: Cli) -> Result<()> {
                     .with_context(|| format!("--out {}", p.display()))?,
                 None => print!("{xml}"),
             }
+            Ok(())
         }
+    }
+}
+
+/// ES budget flags: `--generations` and `--env-steps` each clear the other.
+fn es_budget(f: &EsFlags) -> Result<Value> {
+    let mut v = serde_json::to_value(f)?;
+    if f.generations.is_some() {
+        v["env_steps"] = Value::Null;
+    }
+    if f.env_steps.is_some() {
+        v["generations"] = Value::Null;
+    }
+    Ok(v)
+}
+
+fn eval_cmd(a: EvalArgs) -> Result<()> {
+    if a.episodes == 0 {
+        bail!("--episodes 0: need at least one episode");
+    }
+    let (policy, joints) = load_policy(a.policy.weights.as_deref(), a.joints)?;
+    let config = EvalConfig {
+        episodes: a.episodes,
+        seed: a.seed,
+        zero_state: a.zero_state,
+        steps: a.steps,
+        threads: threads(a.threads)?,
+    };
+    let report = eval::evaluate(&policy, joints, &config)?;
+    if a.json {
+        println!("{}", serde_json::to_string(&report)?);
+        return Ok(());
+    }
+    for (k, r) in report.returns.iter().enumerate() {
+        let label = if a.zero_state {
+            "zero".to_string()
+        } else {
+            format!("seed {}", a.seed + k as u64)
+        };
+        println!("episode {k:>3} ({label}): return {r:.3}");
+    }
+    println!(
+        "N = {joints}: mean return {:.3} ± {:.3} (std) over {} episodes",
+        report.mean_return, report.std_return, a.episodes
+    );
+    Ok(())
+}
+
+fn transfer_cmd(a: TransferArgs) -> Result<()> {
+    if a.episodes == 0 {
+        bail!("--episodes 0: need at least one episode");
+    }
+    let list = parse_joint_list(&a.joints)?;
+    let (policy, trained) = load_policy(a.policy.weights.as_deref(), None)?;
+    let config = EvalConfig {
+        episodes: a.episodes,
+        seed: a.seed,
+        zero_state: a.zero_state,
+        steps: EPISODE_STEPS,
+        threads: threads(a.threads)?,
+    };
+    let rows = eval::transfer(&policy, list, &config)?;
+    let title = match &a.policy.weights {
+        Some(w) => format!(
+            "zero-shot transfer of {} (trained N = {trained})",
+            w.display()
+        ),
+        None => format!("zero-shot transfer, NCAP initial weights (N = {trained} marked)"),
+    };
+    crate::plot::transfer_plot(&rows, trained, &title, &a.plot)?;
+    if a.json {
+        let out = serde_json::json!({
+            "trained_joints": trained,
+            "episodes": a.episodes,
+            "seed": a.seed,
+            "zero_state": a.zero_state,
+            "rows": rows,
+            "plot": a.plot,
+        });
+        println!("{out}");
+        return Ok(());
+    }
+    println!("{:>6} {:>12} {:>10}", "joints", "mean return", "std");
+    for r in &rows {
+        let mark = match (&a.policy.weights, r.joints == trained) {
+            (Some(_), true) => "  (trained on)",
+            (None, true) => "  (standard body)",
+            _ => "",
+        };
+        println!(
+            "{:>6} {:>12.3} {:>10.3}{mark}",
+            r.joints, r.mean_return, r.std_return
+        );
+    }
+    println!("plot: {}", a.plot.display());
+    Ok(())
+}
+
+fn render_cmd(a: RenderArgs) -> Result<()> {
+    let e = &a.episode;
+    if a.size < 64 {
+        bail!("--size {}: frames need at least 64 pixels", a.size);
+    }
+    let (policy, joints) = load_policy(e.policy.weights.as_deref(), e.joints)?;
+    let rec = recording::record(&policy, joints, start(e.seed, e.zero_state), a.steps)?;
+    let config = GifConfig {
+        size: a.size,
+        ..GifConfig::default()
+    };
+    render::gif(&rec, &config, &a.out)?;
+    let activity = a.activity.clone().unwrap_or_else(|| {
+        let stem = a
+            .out
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        a.out.with_file_name(format!("{stem}-activity.png"))
+    });
+    render::activity_png(&rec, &activity)?;
+    println!(
+        "{} steps, return {:.3}: {} and {}",
+        rec.steps.len(),
+        rec.episode_return,
+        a.out.display(),
+        activity.display()
+    );
+    Ok(())
+}
+
+fn hil_cmd(a: HilArgs) -> Result<()> {
+    let (policy, joints) = load_policy(Some(&a.weights), a.joints)?;
+    let report = crate::hil::compare(
+        &a.firmware,
+        &policy,
+        joints,
+        start(a.seed, a.zero_state),
+        a.steps,
+    )?;
+    if a.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!(
+            "firmware in the loop, N = {joints}, {} control steps ({:.2} s)",
+            a.steps, report.seconds
+        );
+        println!(
+            "  return, actions from the firmware in QEMU: {:.6}",
+            report.firmware_return
+        );
+        println!(
+            "  return, host-only ncap-core:               {:.6}",
+            report.host_return
+        );
+        println!(
+            "  {}",
+            if report.returns_equal && report.actions_identical {
+                "bit-identical: every action and the return"
+            } else {
+                "DIFFERENT"
+            }
+        );
+    }
+    if !report.clean_exit {
+        bail!("the firmware did not exit cleanly");
+    }
+    if !(report.returns_equal && report.actions_identical) {
+        bail!("firmware and host disagree");
     }
     Ok(())
 }

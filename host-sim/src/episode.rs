@@ -68,7 +68,7 @@ pub fn run_episode<P: Policy + ?Sized>(
     task.reset(start)?;
     policy.reset();
     let kind = policy.observation_kind();
-    let mut observation = Vec::with_capacity(task.full_observation_len());
+    let mut observation = Vec::with_capacity(kind.len(task.joints()));
     let mut actions = vec![0.0; task.joints()];
     let mut episode_return = 0.0;
     for step in 0..steps {
@@ -77,7 +77,12 @@ pub fn run_episode<P: Policy + ?Sized>(
                 observation.clear();
                 observation.extend_from_slice(task.joint_angles());
             }
-            ObservationKind::Full => task.full_observation(&mut observation),
+            ObservationKind::Full { time } => {
+                task.full_observation(&mut observation);
+                if let Some(t) = time {
+                    observation.push(t.value(step));
+                }
+            }
         }
         policy.act(&observation, &mut actions)?;
         let reward = task.step(&actions)?;

@@ -10,9 +10,8 @@ use serde::Serialize;
 use crate::episode::{episode_return, EpisodeError};
 use crate::mujoco::Model;
 use crate::parallel::map_indexed;
-use crate::policy::{Policy, PolicyError};
+use crate::policy::AnyPolicy;
 use crate::swimmer::{Start, SwimTask, EPISODE_STEPS};
-use crate::weights_file::LoadedPolicy;
 
 /// How to run an evaluation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -71,30 +70,13 @@ pub fn mean_std(xs: &[f64]) -> (f64, f64) {
     (mean, var.sqrt())
 }
 
-/// The policy for a body with `joints` joints: NCAP adds or removes modules
-/// (weights unchanged when shared); an MLP cannot change its input size.
-pub fn adapt(policy: &LoadedPolicy, joints: usize) -> Result<LoadedPolicy, PolicyError> {
-    match policy {
-        LoadedPolicy::Ncap(p) => {
-            let mut p = p.clone();
-            p.controller_mut().set_modules(joints)?;
-            Ok(LoadedPolicy::Ncap(p))
-        }
-        LoadedPolicy::Mlp(p) if p.joints() == joints => Ok(LoadedPolicy::Mlp(p.clone())),
-        LoadedPolicy::Mlp(p) => Err(PolicyError::Params(format!(
-            "an MLP trained for {} joints cannot drive {joints} (its input and output sizes are fixed)",
-            p.joints()
-        ))),
-    }
-}
-
 /// Evaluate `policy` on the `joints`-joint swimmer.
 pub fn evaluate(
-    policy: &LoadedPolicy,
+    policy: &AnyPolicy,
     joints: usize,
     config: &EvalConfig,
 ) -> Result<EvalReport, EpisodeError> {
-    let policy = adapt(policy, joints)?;
+    let policy = policy.adapt(joints)?;
     let model = SwimTask::model(joints)?;
     evaluate_on(&model, &policy, joints, config)
 }
@@ -104,7 +86,7 @@ pub fn evaluate(
 /// for every generation's evaluation).
 pub fn evaluate_on(
     model: &Arc<Model>,
-    policy: &LoadedPolicy,
+    policy: &AnyPolicy,
     joints: usize,
     config: &EvalConfig,
 ) -> Result<EvalReport, EpisodeError> {
@@ -150,7 +132,7 @@ pub struct TransferRow {
 
 /// Zero-shot transfer: evaluate the same controller on each body length.
 pub fn transfer(
-    policy: &LoadedPolicy,
+    policy: &AnyPolicy,
     joints: impl IntoIterator<Item = usize>,
     config: &EvalConfig,
 ) -> Result<Vec<TransferRow>, EpisodeError> {

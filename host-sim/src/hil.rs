@@ -59,7 +59,7 @@ pub enum HilError {
 
 impl From<HilError> for PolicyError {
     fn from(e: HilError) -> Self {
-        PolicyError::Params(e.to_string())
+        PolicyError::Device(e.to_string())
     }
 }
 
@@ -312,14 +312,81 @@ impl Policy for FirmwarePolicy {
         }
         Ok(())
     }
+}
 
-    fn params(&self) -> Vec<f32> {
-        Vec::new()
-    }
+/// The outcome of one episode with the firmware in the loop, beside the same
+/// episode run by ncap-core on the host.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct HilReport {
+    /// Joints of the body.
+    pub joints: usize,
+    /// Control steps.
+    pub steps: usize,
+    /// Return with every action from the firmware.
+    pub firmware_return: f64,
+    /// Return with ncap-core on the host.
+    pub host_return: f64,
+    /// The two returns are equal to the bit.
+    pub returns_equal: bool,
+    /// Every action is equal to the bit.
+    pub actions_identical: bool,
+    /// The firmware's module capacity.
+    pub firmware_capacity: usize,
+    /// QEMU exited with status 0 after `Q`.
+    pub clean_exit: bool,
+    /// Wall time of the firmware episode, s.
+    pub seconds: f64,
+}
 
-    fn set_params(&mut self, _: &[f32]) -> Result<(), PolicyError> {
-        Err(PolicyError::Params(
-            "firmware weights are baked in; rebuild to change them".into(),
-        ))
-    }
+/// Errors of [`compare`].
+#[derive(Debug, thiserror::Error)]
+pub enum HilRunError {
+    /// The firmware link.
+    #[error(transparent)]
+    Hil(#[from] HilError),
+    /// The simulation or a policy.
+    #[error(transparent)]
+    Episode(#[from] crate::episode::EpisodeError),
+}
+
+/// Run one episode with the firmware `elf` computing every action, and the
+/// same episode with `policy` on the host, and compare them bit for bit.
+pub fn compare(
+    elf: &Path,
+    policy: &crate::policy::AnyPolicy,
+    joints: usize,
+    start: crate::swimmer::Start,
+    steps: usize,
+) -> Result<HilReport, HilRunError> {
+    let host = crate::recording::record(policy, joints, start, steps)?;
+    let firmware = Firmware::start(elf)?;
+    let capacity = firmware.capacity();
+    let mut fw = FirmwarePolicy::new(firmware, joints)?;
+    let mut task =
+        crate::swimmer::SwimTask::new(joints).map_err(crate::episode::EpisodeError::from)?;
+    let t = std::time::Instant::now();
+    let mut fw_actions: Vec<Vec<f64>> = Vec::with_capacity(steps);
+    let episode = crate::episode::run_episode(&mut task, &mut fw, start, steps, |v, _| {
+        fw_actions.push(v.actions.to_vec())
+    })?;
+    let seconds = t.elapsed().as_secs_f64();
+    let clean_exit = fw.quit()?;
+    let actions_identical = host.steps.len() == fw_actions.len()
+        && host.steps.iter().zip(&fw_actions).all(|(h, f)| {
+            h.actions
+                .iter()
+                .zip(f)
+                .all(|(x, y)| x.to_bits() == y.to_bits())
+        });
+    Ok(HilReport {
+        joints,
+        steps,
+        firmware_return: episode.episode_return,
+        host_return: host.episode_return,
+        returns_equal: episode.episode_return.to_bits() == host.episode_return.to_bits(),
+        actions_identical,
+        firmware_capacity: capacity,
+        clean_exit,
+        seconds,
+    })
 }

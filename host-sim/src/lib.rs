@@ -15,8 +15,10 @@
 pub mod atomic;
 pub mod bake;
 pub mod cli;
+pub mod curves;
 pub mod episode;
 pub mod eval;
+pub mod files;
 pub mod hil;
 pub mod mujoco;
 pub mod parallel;

@@ -4,8 +4,8 @@
 use ncap_core::ModuleActivity;
 
 use crate::episode::{run_episode, EpisodeError, StepView};
+use crate::policy::AnyPolicy;
 use crate::swimmer::{Start, SwimTask};
-use crate::weights_file::LoadedPolicy;
 
 /// One control step.
 #[derive(Debug, Clone, PartialEq)]
@@ -77,23 +77,23 @@ fn base_record(v: &StepView<'_>) -> StepRecord {
 
 /// Run and record one episode of `steps` control steps.
 pub fn record(
-    policy: &LoadedPolicy,
+    policy: &AnyPolicy,
     joints: usize,
     start: Start,
     steps: usize,
 ) -> Result<Recording, EpisodeError> {
-    let mut policy = crate::eval::adapt(policy, joints)?;
+    let mut policy = policy.adapt(joints)?;
     let mut task = SwimTask::new(joints)?;
     let mut out = Vec::with_capacity(steps);
     let episode = match &mut policy {
-        LoadedPolicy::Ncap(p) => run_episode(&mut task, p, start, steps, |v, p| {
+        AnyPolicy::Ncap(p) => run_episode(&mut task, p, start, steps, |v, p| {
             let mut r = base_record(v);
             let act = p.controller().activity();
             r.oscillator = Some(act.oscillator());
             r.units = act.modules_iter().copied().collect();
             out.push(r);
         })?,
-        LoadedPolicy::Mlp(p) => {
+        AnyPolicy::Mlp(p) => {
             run_episode(&mut task, p, start, steps, |v, _| out.push(base_record(v)))?
         }
     };

@@ -3,7 +3,7 @@
 //! training and bake.
 //!
 //! ```json
-//! { "format": "ncap-weights", "version": 1, "joints": 5,
+//! { "format": "ncap-weights", "version": 2, "joints": 5,
 //!   "policy": { "kind": "ncap", "sharing": "shared", "signs": "constrained",
 //!               "turn": false, "speed": false,
 //!               "oscillator": { "waveform": "square", "period": 60, "width": 30 } },
@@ -14,18 +14,26 @@
 //! ```
 //! `params` are the raw values a trainer moves; `effective` are the values
 //! the forward pass uses (sign-constrained), checked against `params` on load.
+//! An MLP's `policy` is `{ "kind": "mlp", "inputs", "hidden", "activation" }`
+//! plus, when trained by PPO or DDPG, the `time_feature` it reads and the
+//! frozen observation `normaliser` (`mean`, `std`), so every consumer runs it
+//! exactly as it was trained.
 
 use std::path::Path;
 
 use ncap_core::{Architecture, Oscillator, Sharing, SignConstraint, Waveform, Weights};
 use serde::{Deserialize, Serialize};
 
-use crate::policy::{Activation, MlpPolicy, NcapPolicy, Policy, HOST_CAPACITY};
+use crate::policy::{
+    Activation, AnyPolicy, MlpPolicy, NcapPolicy, Normaliser, ObservationKind, Parametric, Policy,
+    TimeFeature, HOST_CAPACITY,
+};
 
 /// The `format` field's value.
 pub const FORMAT: &str = "ncap-weights";
-/// The current `version`.
-pub const VERSION: u32 = 1;
+/// The current `version`. Version 2 added the MLP's `time_feature` and
+/// `normaliser` (RL-trained MLPs); version 1 files read unchanged.
+pub const VERSION: u32 = 2;
 
 /// A weights file that cannot be used; the message names the field.
 #[derive(Debug, thiserror::Error)]
@@ -63,30 +71,17 @@ pub enum WeightsFileError {
 #[serde(deny_unknown_fields)]
 pub struct OscillatorSpec {
     /// `"square"` or `"sine"`.
-    pub waveform: WaveformName,
+    pub waveform: Waveform,
     /// Period in control steps.
     pub period: u32,
     /// Width in control steps.
     pub width: u32,
 }
 
-/// Waveform names in files.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum WaveformName {
-    /// Square wave.
-    Square,
-    /// Rectified sine.
-    Sine,
-}
-
 impl From<&Oscillator> for OscillatorSpec {
     fn from(o: &Oscillator) -> Self {
         OscillatorSpec {
-            waveform: match o.waveform() {
-                Waveform::Square => WaveformName::Square,
-                Waveform::Sine => WaveformName::Sine,
-            },
+            waveform: o.waveform(),
             period: o.period(),
             width: o.width(),
         }
@@ -100,9 +95,9 @@ pub enum PolicySpec {
     /// The NCAP circuit.
     Ncap {
         /// `"shared"` or `"unshared"`.
-        sharing: SharingName,
+        sharing: Sharing,
         /// `"constrained"` or `"unconstrained"`.
-        signs: SignsName,
+        signs: SignConstraint,
         /// Turn inputs present.
         turn: bool,
         /// Speed input present.
@@ -118,32 +113,21 @@ pub enum PolicySpec {
         hidden: Vec<usize>,
         /// Hidden activation.
         activation: Activation,
+        /// Tonic's time feature as the last input (RL-trained MLPs).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        time_feature: Option<TimeFeature>,
+        /// Frozen observation normaliser (RL-trained MLPs).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        normaliser: Option<Normaliser>,
     },
-}
-
-/// Sharing names in files.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum SharingName {
-    /// Shared.
-    Shared,
-    /// Unshared.
-    Unshared,
-}
-
-/// Sign-constraint names in files.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum SignsName {
-    /// Constrained.
-    Constrained,
-    /// Unconstrained.
-    Unconstrained,
 }
 
 /// Where a weights file came from.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Provenance {
+    /// The training algorithm (`es`, `ppo`, `ddpg`), if trained.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub algorithm: Option<String>,
     /// The command line that produced it.
     #[serde(default)]
     pub command: String,
@@ -182,49 +166,6 @@ pub struct WeightsFile {
     pub provenance: Provenance,
 }
 
-/// A policy built from a weights file.
-// NCAP is the large variant (fixed arrays, no heap) and the common one;
-// boxing it would only add an indirection to every step.
-#[allow(clippy::large_enum_variant)]
-#[derive(Debug, Clone)]
-pub enum LoadedPolicy {
-    /// NCAP.
-    Ncap(NcapPolicy),
-    /// An MLP.
-    Mlp(MlpPolicy),
-}
-
-impl LoadedPolicy {
-    /// As a policy trait object.
-    pub fn as_policy(&mut self) -> &mut dyn Policy {
-        match self {
-            LoadedPolicy::Ncap(p) => p,
-            LoadedPolicy::Mlp(p) => p,
-        }
-    }
-}
-
-/// NCAP architecture switches from their file names.
-pub fn architecture(
-    sharing: SharingName,
-    signs: SignsName,
-    turn: bool,
-    speed: bool,
-) -> Architecture {
-    Architecture {
-        sharing: match sharing {
-            SharingName::Shared => Sharing::Shared,
-            SharingName::Unshared => Sharing::Unshared,
-        },
-        signs: match signs {
-            SignsName::Constrained => SignConstraint::Constrained,
-            SignsName::Unconstrained => SignConstraint::Unconstrained,
-        },
-        turn,
-        speed,
-    }
-}
-
 /// A name for each NCAP flat parameter, e.g. `prop`, `ipsi[v]@3`.
 pub fn ncap_param_names(w: &Weights<HOST_CAPACITY>) -> Vec<String> {
     (0..w.param_count())
@@ -246,8 +187,15 @@ pub fn ncap_param_names(w: &Weights<HOST_CAPACITY>) -> Vec<String> {
 }
 
 impl WeightsFile {
-    /// Describe an NCAP policy.
-    pub fn from_ncap(policy: &NcapPolicy, provenance: Provenance) -> WeightsFile {
+    /// Describe a policy.
+    pub fn from_policy(policy: &AnyPolicy, provenance: Provenance) -> WeightsFile {
+        match policy {
+            AnyPolicy::Ncap(p) => Self::from_ncap(p, provenance),
+            AnyPolicy::Mlp(p) => Self::from_mlp(p, provenance),
+        }
+    }
+
+    fn from_ncap(policy: &NcapPolicy, provenance: Provenance) -> WeightsFile {
         let c = policy.controller();
         let w = c.weights();
         let a = w.architecture();
@@ -261,14 +209,8 @@ impl WeightsFile {
             version: VERSION,
             joints: w.modules(),
             policy: PolicySpec::Ncap {
-                sharing: match a.sharing {
-                    Sharing::Shared => SharingName::Shared,
-                    Sharing::Unshared => SharingName::Unshared,
-                },
-                signs: match a.signs {
-                    SignConstraint::Constrained => SignsName::Constrained,
-                    SignConstraint::Unconstrained => SignsName::Unconstrained,
-                },
+                sharing: a.sharing,
+                signs: a.signs,
                 turn: a.turn,
                 speed: a.speed,
                 oscillator: OscillatorSpec::from(c.oscillator()),
@@ -280,8 +222,7 @@ impl WeightsFile {
         }
     }
 
-    /// Describe an MLP policy.
-    pub fn from_mlp(policy: &MlpPolicy, provenance: Provenance) -> WeightsFile {
+    fn from_mlp(policy: &MlpPolicy, provenance: Provenance) -> WeightsFile {
         let sizes = policy.sizes();
         let params = policy.params();
         WeightsFile {
@@ -292,6 +233,8 @@ impl WeightsFile {
                 inputs: sizes[0],
                 hidden: sizes[1..sizes.len() - 1].to_vec(),
                 activation: policy.activation(),
+                time_feature: policy.time_feature(),
+                normaliser: policy.normaliser().cloned(),
             },
             param_names: Vec::new(),
             effective: params.clone(),
@@ -323,10 +266,13 @@ impl WeightsFile {
     /// Read and validate a file.
     pub fn read(path: &Path) -> Result<WeightsFile, WeightsFileError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| WeightsFileError::Io {
-            path: p.clone(),
-            source,
-        })?;
+        let text =
+            crate::files::read_text(path, crate::files::WEIGHTS_LIMIT).map_err(|source| {
+                WeightsFileError::Io {
+                    path: p.clone(),
+                    source,
+                }
+            })?;
         Self::parse(&text, &p)
     }
 
@@ -364,11 +310,11 @@ impl WeightsFile {
                 format!("expected {FORMAT:?}, found {:?}", self.format),
             ));
         }
-        if self.version != VERSION {
+        if !(1..=VERSION).contains(&self.version) {
             return Err(bad(
                 "version",
                 format!(
-                    "unsupported version {} (this build reads {VERSION})",
+                    "unsupported version {} (this build reads 1..={VERSION})",
                     self.version
                 ),
             ));
@@ -403,11 +349,11 @@ impl WeightsFile {
     }
 
     /// The policy these weights describe, at the file's joint count.
-    pub fn policy(&self) -> Result<LoadedPolicy, WeightsFileError> {
+    pub fn policy(&self) -> Result<AnyPolicy, WeightsFileError> {
         self.build_policy("weights")
     }
 
-    fn build_policy(&self, path: &str) -> Result<LoadedPolicy, WeightsFileError> {
+    fn build_policy(&self, path: &str) -> Result<AnyPolicy, WeightsFileError> {
         let bad = |field: &str, msg: String| Self::invalid(path, field, msg);
         match &self.policy {
             PolicySpec::Ncap {
@@ -417,12 +363,13 @@ impl WeightsFile {
                 speed,
                 oscillator,
             } => {
-                let arch = architecture(*sharing, *signs, *turn, *speed);
-                let waveform = match oscillator.waveform {
-                    WaveformName::Square => Waveform::Square,
-                    WaveformName::Sine => Waveform::Sine,
+                let arch = Architecture {
+                    sharing: *sharing,
+                    signs: *signs,
+                    turn: *turn,
+                    speed: *speed,
                 };
-                let osc = Oscillator::new(waveform, oscillator.period, oscillator.width)
+                let osc = Oscillator::new(oscillator.waveform, oscillator.period, oscillator.width)
                     .map_err(|e| bad("policy.oscillator", e.to_string()))?;
                 let mut w = Weights::<HOST_CAPACITY>::constant(arch, self.joints)
                     .map_err(|e| bad("joints", e.to_string()))?;
@@ -443,7 +390,7 @@ impl WeightsFile {
                 let _ = w.read_effective(&mut eff);
                 for (i, (want, got)) in eff.iter().zip(&self.effective).enumerate() {
                     let info = w.param_info(i).ok();
-                    if let (Some(info), SignsName::Constrained) = (info, signs) {
+                    if let (Some(info), SignConstraint::Constrained) = (info, signs) {
                         if !info.synapse.sign().admits(*got) {
                             return Err(bad(
                                 &format!("effective[{i}]"),
@@ -462,15 +409,41 @@ impl WeightsFile {
                         ));
                     }
                 }
-                Ok(LoadedPolicy::Ncap(NcapPolicy::new(w, osc)))
+                Ok(AnyPolicy::Ncap(NcapPolicy::new(w, osc)))
             }
             PolicySpec::Mlp {
                 inputs,
                 hidden,
                 activation,
+                time_feature,
+                normaliser,
             } => {
+                let observed = ObservationKind::Full {
+                    time: *time_feature,
+                }
+                .len(self.joints);
+                if *inputs != observed {
+                    return Err(bad(
+                        "policy.inputs",
+                        format!(
+                            "{inputs}, but a {}-joint swimmer's observation has {observed} values",
+                            self.joints
+                        ),
+                    ));
+                }
+                if let Some(t) = time_feature {
+                    if t.horizon == 0 {
+                        return Err(bad(
+                            "policy.time_feature.horizon",
+                            "must be at least 1".into(),
+                        ));
+                    }
+                }
                 let mut p = MlpPolicy::new(*inputs, hidden, self.joints, *activation, 0)
-                    .map_err(|e| bad("policy", e.to_string()))?;
+                    .map_err(|e| bad("policy", e.to_string()))?
+                    .with_time_feature(*time_feature)
+                    .with_normaliser(normaliser.clone())
+                    .map_err(|e| bad("policy.normaliser", e.to_string()))?;
                 p.set_params(&self.params)
                     .map_err(|e| bad("params", e.to_string()))?;
                 if self.effective != self.params {
@@ -479,7 +452,7 @@ impl WeightsFile {
                         "an MLP's effective values must equal params".into(),
                     ));
                 }
-                Ok(LoadedPolicy::Mlp(p))
+                Ok(AnyPolicy::Mlp(p))
             }
         }
     }

@@ -1,12 +1,12 @@
 //! The weights file: round trips, and rejection of bad files naming the field.
 
-use host_sim::policy::{NcapPolicy, Policy};
-use host_sim::weights_file::{LoadedPolicy, Provenance, WeightsFile, WeightsFileError};
+use host_sim::policy::{AnyPolicy, NcapPolicy, Parametric};
+use host_sim::weights_file::{Provenance, WeightsFile, WeightsFileError};
 
 fn sample() -> WeightsFile {
     let mut p = NcapPolicy::swim(5).unwrap();
     p.set_params(&[0.8, 1.3, -0.2, -0.7]).unwrap();
-    WeightsFile::from_ncap(&p, Provenance::default())
+    WeightsFile::from_policy(&AnyPolicy::Ncap(p), Provenance::default())
 }
 
 fn message(text: &str) -> String {
@@ -29,8 +29,8 @@ fn round_trip_keeps_raw_and_effective() {
     let back = WeightsFile::read(&path).unwrap();
     assert_eq!(back, f);
     match back.policy().unwrap() {
-        LoadedPolicy::Ncap(p) => assert_eq!(p.params(), f.params),
-        LoadedPolicy::Mlp(_) => panic!("NCAP expected"),
+        AnyPolicy::Ncap(p) => assert_eq!(p.params(), f.params),
+        AnyPolicy::Mlp(_) => panic!("NCAP expected"),
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

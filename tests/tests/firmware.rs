@@ -207,7 +207,7 @@ fn the_firmware_demo_passes_its_own_checks() {
 fn hil_episode(joints: usize, start: Start) -> (f64, f64) {
     let file = WeightsFile::read(&repo().join("firmware-example/weights.json")).unwrap();
     let host_policy = match file.policy().unwrap() {
-        host_sim::weights_file::LoadedPolicy::Ncap(p) => p,
+        host_sim::policy::AnyPolicy::Ncap(p) => p,
         _ => panic!("NCAP weights expected"),
     };
     let mut host_policy: NcapPolicy = host_policy;

@@ -3,9 +3,10 @@
 use host_sim::episode::{episode_return, run_episode, EpisodeError};
 use host_sim::eval::{evaluate, EvalConfig};
 use host_sim::mujoco::{self, MjError, Model, Warning};
-use host_sim::policy::{Activation, MlpPolicy, NcapPolicy, ObservationKind, Policy, PolicyError};
+use host_sim::policy::{
+    Activation, AnyPolicy, MlpPolicy, NcapPolicy, ObservationKind, Parametric, Policy, PolicyError,
+};
 use host_sim::swimmer::{mjcf, Start, SwimTask, TaskError, EPISODE_STEPS};
-use host_sim::weights_file::LoadedPolicy;
 use ncap_core::rng::SplitMix64;
 
 /// Uniformly random actions in [−1, 1]: the "random actions" baseline.
@@ -26,12 +27,6 @@ impl Policy for RandomPolicy {
         for a in actions {
             *a = f64::from(self.rng.next_unit_f32()) * 2.0 - 1.0;
         }
-        Ok(())
-    }
-    fn params(&self) -> Vec<f32> {
-        Vec::new()
-    }
-    fn set_params(&mut self, _: &[f32]) -> Result<(), PolicyError> {
         Ok(())
     }
 }
@@ -59,12 +54,6 @@ impl Policy for NanAt {
             actions[1] = f64::NAN;
         }
         self.t += 1;
-        Ok(())
-    }
-    fn params(&self) -> Vec<f32> {
-        Vec::new()
-    }
-    fn set_params(&mut self, _: &[f32]) -> Result<(), PolicyError> {
         Ok(())
     }
 }
@@ -138,7 +127,7 @@ fn initial_ncap_swims_forward_at_every_n_from_3_to_13() {
         episodes: 2,
         ..EvalConfig::default()
     };
-    let policy = LoadedPolicy::Ncap(NcapPolicy::swim(5).unwrap());
+    let policy = AnyPolicy::Ncap(NcapPolicy::swim(5).unwrap());
     for n in 3..=13 {
         let r = evaluate(&policy, n, &config).unwrap();
         // Measured here: 339 at N = 3 rising to 917 at N = 13.
@@ -148,7 +137,7 @@ fn initial_ncap_swims_forward_at_every_n_from_3_to_13() {
 
 #[test]
 fn evaluation_is_identical_for_any_thread_count() {
-    let policy = LoadedPolicy::Ncap(NcapPolicy::swim(5).unwrap());
+    let policy = AnyPolicy::Ncap(NcapPolicy::swim(5).unwrap());
     let one = EvalConfig {
         episodes: 5,
         steps: 200,

@@ -2,15 +2,21 @@
 //! a tanh output squashing actions into [−1, 1], and one flat f32 parameter
 //! vector (layer by layer: weights row-major `[out][in]`, then biases).
 //!
+//! An MLP trained by PPO or DDPG also reads Tonic's time feature and
+//! normalises its observation with the statistics it was trained with
+//! ([`Normaliser`]); both are part of the policy, so a weights file runs
+//! exactly as trained.
+//!
 //! f32 throughout and `libm::tanhf` (not std's), so the same forward pass on a
 //! microcontroller gives the same bits.
 
 use rand::SeedableRng;
+use serde::{Deserialize, Serialize};
 
-use super::{ObservationKind, Policy, PolicyError};
+use super::{ObservationKind, Parametric, Policy, PolicyError, TimeFeature};
 
 /// Hidden-layer nonlinearity.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Activation {
     /// `tanh` (the PPO baseline's choice).
@@ -20,7 +26,19 @@ pub enum Activation {
 }
 
 impl Activation {
-    fn apply(self, x: f32) -> f32 {
+    /// Every activation, for help texts.
+    pub const ALL: [Activation; 2] = [Activation::Tanh, Activation::Relu];
+
+    /// The name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Activation::Tanh => "tanh",
+            Activation::Relu => "relu",
+        }
+    }
+
+    /// The activation applied in f32 (`libm::tanhf`, so host and MCU agree).
+    pub fn apply(self, x: f32) -> f32 {
         match self {
             Activation::Tanh => libm::tanhf(x),
             Activation::Relu => {
@@ -34,6 +52,80 @@ impl Activation {
     }
 }
 
+impl std::fmt::Display for Activation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Activation {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Activation::ALL
+            .into_iter()
+            .find(|a| a.name() == s)
+            .ok_or_else(|| format!("unknown activation {s:?}: expected tanh or relu"))
+    }
+}
+
+/// Tonic's `MeanStd` observation normaliser as the policy applies it:
+/// `(x − mean) / std` per component, in f32. The statistics are learnt
+/// during training ([`crate::train::rl::normaliser`]) and frozen here.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Normaliser {
+    /// Per-component mean.
+    pub mean: Vec<f32>,
+    /// Per-component standard deviation (Tonic floors it at 0.01).
+    pub std: Vec<f32>,
+}
+
+impl Normaliser {
+    /// Check lengths and values: finite means, finite positive deviations.
+    pub fn validate(&self, inputs: usize) -> Result<(), PolicyError> {
+        if self.mean.len() != inputs || self.std.len() != inputs {
+            return Err(PolicyError::Params(format!(
+                "normaliser has {} means and {} deviations for {inputs} inputs",
+                self.mean.len(),
+                self.std.len()
+            )));
+        }
+        if let Some(i) = self.mean.iter().position(|m| !m.is_finite()) {
+            return Err(PolicyError::Params(format!(
+                "normaliser mean {i} is not finite"
+            )));
+        }
+        if let Some(i) = self.std.iter().position(|s| !(s.is_finite() && *s > 0.0)) {
+            return Err(PolicyError::Params(format!(
+                "normaliser std {i} must be finite and > 0"
+            )));
+        }
+        Ok(())
+    }
+
+    /// Normalise one value (component `i`).
+    #[inline]
+    pub fn apply(&self, i: usize, x: f32) -> f32 {
+        (x - self.mean[i]) / self.std[i]
+    }
+}
+
+/// Parameters of an MLP with these layer widths, initialised like PyTorch's
+/// `nn.Linear` (weights and biases uniform in ±1/√fan_in), layer by layer in
+/// the flat order (weights row-major `[out][in]`, then biases), from `seed`.
+pub fn linear_init(sizes: &[usize], seed: u64) -> Vec<f32> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut params = Vec::with_capacity(MlpPolicy::param_count_for(sizes));
+    for w in sizes.windows(2) {
+        let bound = 1.0 / (w[0] as f64).sqrt();
+        for _ in 0..(w[0] * w[1] + w[1]) {
+            let u = crate::random::unit_f64(&mut rng);
+            params.push(((2.0 * u - 1.0) * bound) as f32);
+        }
+    }
+    params
+}
+
 /// A multi-layer perceptron policy.
 #[derive(Debug, Clone)]
 pub struct MlpPolicy {
@@ -42,6 +134,8 @@ pub struct MlpPolicy {
     sizes: Vec<usize>,
     activation: Activation,
     params: Vec<f32>,
+    time: Option<TimeFeature>,
+    normaliser: Option<Normaliser>,
     scratch: [Vec<f32>; 2],
 }
 
@@ -69,23 +163,43 @@ impl MlpPolicy {
         let mut sizes = vec![inputs];
         sizes.extend_from_slice(hidden);
         sizes.push(joints);
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let mut params = Vec::with_capacity(Self::param_count_for(&sizes));
-        for w in sizes.windows(2) {
-            let bound = 1.0 / (w[0] as f64).sqrt();
-            for _ in 0..(w[0] * w[1] + w[1]) {
-                let u = crate::random::unit_f64(&mut rng);
-                params.push(((2.0 * u - 1.0) * bound) as f32);
-            }
-        }
+        let params = linear_init(&sizes, seed);
         let widest = sizes.iter().copied().max().unwrap_or(0);
         Ok(MlpPolicy {
             joints,
             sizes,
             activation,
             params,
+            time: None,
+            normaliser: None,
             scratch: [vec![0.0; widest], vec![0.0; widest]],
         })
+    }
+
+    /// Read Tonic's time feature as the last observation component (RL
+    /// policies); the input width must already count it.
+    pub fn with_time_feature(mut self, time: Option<TimeFeature>) -> Self {
+        self.time = time;
+        self
+    }
+
+    /// Normalise observations with frozen statistics (RL policies).
+    pub fn with_normaliser(mut self, normaliser: Option<Normaliser>) -> Result<Self, PolicyError> {
+        if let Some(n) = &normaliser {
+            n.validate(self.sizes[0])?;
+        }
+        self.normaliser = normaliser;
+        Ok(self)
+    }
+
+    /// The time feature it reads, if any.
+    pub fn time_feature(&self) -> Option<TimeFeature> {
+        self.time
+    }
+
+    /// The observation normaliser, if any.
+    pub fn normaliser(&self) -> Option<&Normaliser> {
+        self.normaliser.as_ref()
     }
 
     /// Layer widths, input first.
@@ -105,7 +219,7 @@ impl Policy for MlpPolicy {
     }
 
     fn observation_kind(&self) -> ObservationKind {
-        ObservationKind::Full
+        ObservationKind::Full { time: self.time }
     }
 
     fn reset(&mut self) {}
@@ -127,8 +241,13 @@ impl Policy for MlpPolicy {
             });
         }
         let [a, b] = &mut self.scratch;
-        for (x, &o) in a.iter_mut().zip(observation) {
-            *x = o as f32;
+        for (i, (x, &o)) in a.iter_mut().zip(observation).enumerate() {
+            // The observation reaches the network as f32 (as in Tonic, which
+            // stores observations in float32), then is normalised in f32.
+            *x = match &self.normaliser {
+                Some(n) => n.apply(i, o as f32),
+                None => o as f32,
+            };
         }
         let mut offset = 0;
         let layers = self.sizes.len() - 1;
@@ -160,7 +279,9 @@ impl Policy for MlpPolicy {
         }
         Ok(())
     }
+}
 
+impl Parametric for MlpPolicy {
     fn params(&self) -> Vec<f32> {
         self.params.clone()
     }

@@ -1,20 +1,22 @@
-//! One policy interface for every controller the paper compares: NCAP
-//! (wrapping ncap-core) and MLPs (the baselines).
+//! Every controller the paper compares, behind two small interfaces:
+//!
+//! * [`Policy`] — acting: which observation it reads, reset at an episode's
+//!   start, observation → actions. Evaluation, tracing, rendering, the
+//!   firmware in the loop and the trainers' rollouts all drive this.
+//! * [`Parametric`] — a flat raw parameter vector, as ES moves it.
+//!
+//! [`AnyPolicy`] is the one enum of loadable policies (NCAP and MLPs); the
+//! weights file ([`crate::weights_file`]) stores and restores it. The
+//! differentiable forms that PPO and DDPG train live in
+//! [`crate::train::rl`], and convert to and from these.
 
 pub mod mlp;
 pub mod ncap;
+pub mod observation;
 
-pub use mlp::{Activation, MlpPolicy};
+pub use mlp::{Activation, MlpPolicy, Normaliser};
 pub use ncap::{NcapPolicy, HOST_CAPACITY};
-
-/// What a policy reads from the task.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ObservationKind {
-    /// The N joint angles only (NCAP: it has its own oscillator).
-    JointAngles,
-    /// Joint angles, then each body's local (vx, vy, ωz): N + 3(N + 1) values.
-    Full,
-}
+pub use observation::{ObservationKind, TimeFeature};
 
 /// Errors a policy can raise.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -35,6 +37,9 @@ pub enum PolicyError {
     /// A parameter vector of the wrong length or with non-finite values.
     #[error("bad parameters: {0}")]
     Params(String),
+    /// The controller behind the policy failed (e.g. the firmware link).
+    #[error("{0}")]
+    Device(String),
 }
 
 impl From<ncap_core::Error> for PolicyError {
@@ -43,7 +48,7 @@ impl From<ncap_core::Error> for PolicyError {
     }
 }
 
-/// A deterministic controller stepped once per control step.
+/// A controller stepped once per control step.
 pub trait Policy {
     /// Number of actions (joints).
     fn joints(&self) -> usize;
@@ -53,8 +58,100 @@ pub trait Policy {
     fn reset(&mut self);
     /// Map an observation to actions in [−1, 1].
     fn act(&mut self, observation: &[f64], actions: &mut [f64]) -> Result<(), PolicyError>;
-    /// The flat parameter vector (raw values, as a trainer moves them).
+}
+
+/// A policy whose behaviour is a flat vector of raw parameters (what ES moves).
+pub trait Parametric {
+    /// The flat parameter vector.
     fn params(&self) -> Vec<f32>;
     /// Replace the flat parameter vector; on error nothing changes.
     fn set_params(&mut self, params: &[f32]) -> Result<(), PolicyError>;
+}
+
+/// Every policy a weights file can hold.
+// NCAP is the large variant (fixed arrays, no heap) and the common one;
+// boxing it would only add an indirection to every step.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone)]
+pub enum AnyPolicy {
+    /// The NCAP circuit.
+    Ncap(NcapPolicy),
+    /// An MLP baseline.
+    Mlp(MlpPolicy),
+}
+
+impl AnyPolicy {
+    /// As an acting policy.
+    pub fn as_policy(&mut self) -> &mut dyn Policy {
+        match self {
+            AnyPolicy::Ncap(p) => p,
+            AnyPolicy::Mlp(p) => p,
+        }
+    }
+
+    /// As a flat parameter vector.
+    pub fn as_parametric(&mut self) -> &mut dyn Parametric {
+        match self {
+            AnyPolicy::Ncap(p) => p,
+            AnyPolicy::Mlp(p) => p,
+        }
+    }
+
+    /// The flat raw parameters.
+    pub fn params(&self) -> Vec<f32> {
+        match self {
+            AnyPolicy::Ncap(p) => p.params(),
+            AnyPolicy::Mlp(p) => p.params(),
+        }
+    }
+
+    /// Joints it drives.
+    pub fn joints(&self) -> usize {
+        match self {
+            AnyPolicy::Ncap(p) => p.joints(),
+            AnyPolicy::Mlp(p) => p.joints(),
+        }
+    }
+
+    /// A short description for plots and logs, e.g. `NCAP shared/constrained
+    /// (4 params)` or `MLP [64, 64] tanh (6 021 params)`.
+    pub fn label(&self) -> String {
+        match self {
+            AnyPolicy::Ncap(p) => {
+                let a = p.controller().weights().architecture();
+                format!(
+                    "NCAP {}/{} ({} params)",
+                    a.sharing,
+                    a.signs,
+                    p.params().len()
+                )
+            }
+            AnyPolicy::Mlp(p) => {
+                let s = p.sizes();
+                format!(
+                    "MLP {:?} {} ({} params)",
+                    &s[1..s.len() - 1],
+                    p.activation(),
+                    p.params().len()
+                )
+            }
+        }
+    }
+
+    /// The same policy for a body with `joints` joints: NCAP adds or removes
+    /// modules (shared weights unchanged); an MLP's sizes are fixed.
+    pub fn adapt(&self, joints: usize) -> Result<AnyPolicy, PolicyError> {
+        match self {
+            AnyPolicy::Ncap(p) => {
+                let mut p = p.clone();
+                p.controller_mut().set_modules(joints)?;
+                Ok(AnyPolicy::Ncap(p))
+            }
+            AnyPolicy::Mlp(p) if p.joints() == joints => Ok(AnyPolicy::Mlp(p.clone())),
+            AnyPolicy::Mlp(p) => Err(PolicyError::Params(format!(
+                "an MLP trained for {} joints cannot drive {joints} (its input and output sizes are fixed)",
+                p.joints()
+            ))),
+        }
+    }
 }

@@ -2,7 +2,7 @@
 
 use ncap_core::{Controller, Oscillator, Weights};
 
-use super::{ObservationKind, Policy, PolicyError};
+use super::{ObservationKind, Parametric, Policy, PolicyError};
 
 /// Module capacity of host-side controllers: every body the MJCF generator makes.
 pub const HOST_CAPACITY: usize = 64;
@@ -81,7 +81,9 @@ impl Policy for NcapPolicy {
         }
         Ok(())
     }
+}
 
+impl Parametric for NcapPolicy {
     fn params(&self) -> Vec<f32> {
         let w = self.controller.weights();
         let mut p = vec![0.0; w.param_count()];

@@ -43,6 +43,17 @@ impl Adam {
     /// `ascent` (ES maximises return): Adam minimises `−objective`, whose
     /// gradient is `−ascent + weight_decay · θ`.
     pub fn ascend(&mut self, theta: &mut [f32], ascent: &[f32]) {
+        self.step(theta, ascent, -1.0);
+    }
+
+    /// One step that *decreases* a loss whose gradient is `gradient` (PPO
+    /// and DDPG): `torch.optim.Adam.step()` after `loss.backward()`.
+    pub fn descend(&mut self, theta: &mut [f32], gradient: &[f32]) {
+        self.step(theta, gradient, 1.0);
+    }
+
+    /// PyTorch's Adam update on the loss gradient `sign · g + wd · θ`, in f32.
+    fn step(&mut self, theta: &mut [f32], g: &[f32], sign: f32) {
         self.t += 1;
         let (b1, b2) = (self.beta1 as f32, self.beta2 as f32);
         let bias1 = 1.0 - self.beta1.powi(self.t as i32);
@@ -50,13 +61,8 @@ impl Adam {
         let step = (self.lr / bias1) as f32;
         let bias2_sqrt = bias2.sqrt() as f32;
         let (wd, eps) = (self.weight_decay as f32, self.eps as f32);
-        for (((p, g), m), v) in theta
-            .iter_mut()
-            .zip(ascent)
-            .zip(&mut self.m)
-            .zip(&mut self.v)
-        {
-            let grad = -g + wd * *p;
+        for (((p, g), m), v) in theta.iter_mut().zip(g).zip(&mut self.m).zip(&mut self.v) {
+            let grad = sign * g + wd * *p;
             *m = b1 * *m + (1.0 - b1) * grad;
             *v = b2 * *v + (1.0 - b2) * grad * grad;
             let denom = v.sqrt() / bias2_sqrt + eps;
@@ -77,6 +83,42 @@ mod tests {
         a.ascend(&mut theta, &[0.5, -0.25]);
         assert!((theta[0] - 1.01).abs() < 1e-6, "{}", theta[0]);
         assert!((theta[1] + 1.01).abs() < 1e-6, "{}", theta[1]);
+    }
+
+    #[test]
+    fn descent_mirrors_ascent() {
+        let (mut a, mut b) = (Adam::new(2, 0.01, 0.0), Adam::new(2, 0.01, 0.0));
+        let (mut x, mut y) = ([0.3f32, -0.7], [0.3f32, -0.7]);
+        for k in 0..5 {
+            let g = [0.5 - k as f32 * 0.1, 0.25 * k as f32];
+            a.ascend(&mut x, &g);
+            b.descend(&mut y, &[-g[0], -g[1]]);
+        }
+        assert_eq!(x, y);
+    }
+
+    /// Three steps of `torch.optim.Adam(lr=0.1)` on the loss `x²` from x = 1,
+    /// worked by hand in f64: the gradient is 2x.
+    #[test]
+    fn matches_pytorch_on_a_parabola() {
+        let mut a = Adam::new(1, 0.1, 0.0);
+        let mut x = [1.0f32];
+        let (mut m, mut v, mut xr) = (0.0f64, 0.0f64, 1.0f64);
+        for t in 1..=3 {
+            let g = 2.0 * xr;
+            m = 0.9 * m + 0.1 * g;
+            v = 0.999 * v + 0.001 * g * g;
+            let denom = v.sqrt() / (1.0 - 0.999f64.powi(t)).sqrt() + 1e-8;
+            xr -= 0.1 / (1.0 - 0.9f64.powi(t)) * m / denom;
+            let grad = [2.0 * x[0]];
+            a.descend(&mut x, &grad);
+            // f32 state against an f64 reference: agreement to f32 rounding.
+            assert!(
+                (f64::from(x[0]) - xr).abs() < 1e-5,
+                "step {t}: {} vs {xr}",
+                x[0]
+            );
+        }
     }
 
     #[test]

@@ -14,8 +14,7 @@
 //! a generation can be recomputed exactly after an interruption, and workers
 //! write results by index, so the run is bit-identical for any thread count.
 
-use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use rand::{RngExt, SeedableRng};
@@ -25,63 +24,16 @@ use serde::{Deserialize, Serialize};
 use crate::episode::{episode_return, EpisodeError};
 use crate::eval::{evaluate_on, EvalConfig};
 use crate::parallel::map_indexed;
+use crate::policy::AnyPolicy;
 use crate::swimmer::{Start, SwimTask, TaskError};
 use crate::train::adam::Adam;
-use crate::train::config::{ConfigError, EsConfig};
-use crate::weights_file::{LoadedPolicy, Provenance, WeightsFile, WeightsFileError};
-
-/// File names inside a run directory.
-pub const CHECKPOINT: &str = "checkpoint.json";
-/// Final (and, during the run, current) mean policy.
-pub const WEIGHTS: &str = "weights.json";
-/// One row per generation.
-pub const METRICS: &str = "metrics.csv";
-/// Learning curve.
-pub const CURVE: &str = "learning_curve.png";
+use crate::train::es_config::EsConfig;
+use crate::train::run::{
+    self, derive_seed, git_revision, io, Progress, RunOptions, TrainError, TrainSummary,
+    EVAL_SEED_BASE,
+};
 
 const CHECKPOINT_FORMAT: &str = "ncap-es-checkpoint";
-/// Seeds of the evaluation episodes: far from any training start seed.
-const EVAL_SEED_BASE: u64 = 1 << 62;
-
-/// Why training stopped.
-#[derive(Debug, thiserror::Error)]
-pub enum TrainError {
-    /// Invalid configuration (nothing was run).
-    #[error(transparent)]
-    Config(#[from] ConfigError),
-    /// The simulation failed outside a candidate episode.
-    #[error(transparent)]
-    Episode(#[from] EpisodeError),
-    /// Reading or writing the run directory.
-    #[error("{path}: {message}")]
-    Io {
-        /// File or directory.
-        path: String,
-        /// What failed.
-        message: String,
-    },
-    /// Weights file problem.
-    #[error(transparent)]
-    Weights(#[from] WeightsFileError),
-    /// A fresh run into a directory that already holds one.
-    #[error("{0} already holds a training run (checkpoint.json); use --resume {0} to continue it, or choose another --out")]
-    Exists(String),
-    /// The mean policy's evaluation went unstable: the run cannot be trusted.
-    #[error("generation {generation}: the mean policy's evaluation failed: {source}")]
-    Evaluation {
-        /// Generation.
-        generation: usize,
-        /// Why.
-        source: EpisodeError,
-    },
-}
-
-fn io(path: &Path, e: impl std::fmt::Display) -> TrainError {
-    TrainError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    }
-}
 
 /// One row of `metrics.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -126,38 +78,6 @@ pub struct Checkpoint {
     pub metrics: Vec<MetricsRow>,
 }
 
-/// How to run (none of this changes the result).
-#[derive(Debug, Clone)]
-pub struct RunOptions {
-    /// Worker threads.
-    pub threads: usize,
-    /// Print a progress bar (terminal) or log lines.
-    pub progress: bool,
-}
-
-/// A finished run.
-#[derive(Debug, Clone)]
-pub struct TrainSummary {
-    /// The run directory.
-    pub dir: PathBuf,
-    /// Generations completed.
-    pub generations: usize,
-    /// Training environment steps.
-    pub env_steps: u64,
-    /// Final evaluation return.
-    pub final_return: f64,
-    /// The trained parameters.
-    pub theta: Vec<f32>,
-}
-
-/// Mix a seed with two indices into an independent stream seed.
-pub fn derive_seed(seed: u64, a: u64, b: u64) -> u64 {
-    let mut r = ncap_core::rng::SplitMix64::new(seed ^ a.wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    let x = r.next_u64();
-    let mut r = ncap_core::rng::SplitMix64::new(x ^ b.wrapping_mul(0xD1B5_4A32_D192_ED03));
-    r.next_u64()
-}
-
 /// The noise vector `ε_j ~ N(0, σ²)` of pair `j` in generation `g`.
 fn noise(config: &EsConfig, g: usize, j: usize, dim: usize) -> Vec<f32> {
     let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(config.seed, 1 + g as u64, j as u64));
@@ -199,13 +119,6 @@ pub fn centred_ranks(fitness: &[f64]) -> Vec<f64> {
     shaped
 }
 
-/// The git revision this binary was built from (`-dirty` if the tree had
-/// uncommitted changes), recorded by the build script; `None` outside git.
-pub fn git_revision() -> Option<String> {
-    let rev = env!("NCAP_GIT_REVISION");
-    (!rev.is_empty()).then(|| rev.to_owned())
-}
-
 /// Start a fresh run in `dir` (which must not already hold one).
 pub fn train(
     config: EsConfig,
@@ -214,12 +127,9 @@ pub fn train(
     opts: &RunOptions,
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
-    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
-    if dir.join(CHECKPOINT).exists() {
-        return Err(TrainError::Exists(dir.display().to_string()));
-    }
-    let mut policy = config.initial_policy().map_err(EpisodeError::from)?;
-    let theta = policy.as_policy().params();
+    run::create_fresh(dir)?;
+    let policy = config.initial_policy().map_err(EpisodeError::from)?;
+    let theta = policy.params();
     let ckpt = Checkpoint {
         format: CHECKPOINT_FORMAT.into(),
         adam: Adam::new(theta.len(), config.lr, config.l2),
@@ -230,22 +140,15 @@ pub fn train(
         theta,
         metrics: Vec::new(),
     };
-    write_checkpoint(dir, &ckpt)?;
+    run::write_checkpoint(dir, &ckpt)?;
     run(ckpt, dir, opts)
 }
 
 /// Continue the run in `dir` from its last checkpoint.
 pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
-    let path = dir.join(CHECKPOINT);
-    let text = std::fs::read_to_string(&path).map_err(|e| io(&path, e))?;
+    let path = dir.join(run::CHECKPOINT);
     let ckpt: Checkpoint =
-        serde_json::from_str(&text).map_err(|e| io(&path, format!("malformed checkpoint: {e}")))?;
-    if ckpt.format != CHECKPOINT_FORMAT {
-        return Err(io(
-            &path,
-            format!("not an ES checkpoint (format {:?})", ckpt.format),
-        ));
-    }
+        run::read_checkpoint(dir, CHECKPOINT_FORMAT, |c: &Checkpoint| &c.format)?;
     ckpt.config.validate()?;
     if ckpt.theta.len() != ckpt.config.param_count().map_err(EpisodeError::from)?
         || ckpt.theta.iter().any(|t| !t.is_finite())
@@ -258,57 +161,56 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError>
     run(ckpt, dir, opts)
 }
 
-fn write_checkpoint(dir: &Path, ckpt: &Checkpoint) -> Result<(), TrainError> {
-    let path = dir.join(CHECKPOINT);
-    let text = serde_json::to_string(ckpt).map_err(|e| io(&path, e))?;
-    crate::atomic::write(&path, text.as_bytes()).map_err(|e| io(&path, e))
+const METRICS_HEADER: [&str; 8] = [
+    "generation",
+    "env_steps",
+    "wall_seconds",
+    "eval_return",
+    "population_mean",
+    "population_min",
+    "population_max",
+    "unstable",
+];
+
+fn metrics_rows(rows: &[MetricsRow]) -> Vec<Vec<String>> {
+    rows.iter()
+        .map(|r| {
+            vec![
+                r.generation.to_string(),
+                r.env_steps.to_string(),
+                format!("{:.3}", r.wall_seconds),
+                r.eval_return.to_string(),
+                r.population_mean.to_string(),
+                r.population_min.to_string(),
+                r.population_max.to_string(),
+                r.unstable.to_string(),
+            ]
+        })
+        .collect()
 }
 
-fn metrics_csv(rows: &[MetricsRow]) -> String {
-    let mut s = String::from("generation,env_steps,wall_seconds,eval_return,population_mean,population_min,population_max,unstable\n");
-    for r in rows {
-        s.push_str(&format!(
-            "{},{},{:.3},{},{},{},{},{}\n",
-            r.generation,
-            r.env_steps,
-            r.wall_seconds,
-            r.eval_return,
-            r.population_mean,
-            r.population_min,
-            r.population_max,
-            r.unstable
-        ));
-    }
-    s
-}
-
-fn policy_with(base: &LoadedPolicy, theta: &[f32]) -> Result<LoadedPolicy, EpisodeError> {
+fn policy_with(base: &AnyPolicy, theta: &[f32]) -> Result<AnyPolicy, EpisodeError> {
     let mut p = base.clone();
-    p.as_policy().set_params(theta)?;
+    p.as_parametric().set_params(theta)?;
     Ok(p)
 }
 
 fn write_outputs(
     dir: &Path,
     ckpt: &Checkpoint,
-    base: &LoadedPolicy,
+    base: &AnyPolicy,
     final_run: bool,
 ) -> Result<(), TrainError> {
-    let mut policy = policy_with(base, &ckpt.theta)?;
-    let provenance = Provenance {
-        command: ckpt.command.clone(),
-        seed: Some(ckpt.config.seed),
-        git_revision: ckpt.git_revision.clone(),
-        config: serde_json::to_value(&ckpt.config).unwrap_or_default(),
-    };
-    let file = match &mut policy {
-        LoadedPolicy::Ncap(p) => WeightsFile::from_ncap(p, provenance),
-        LoadedPolicy::Mlp(p) => WeightsFile::from_mlp(p, provenance),
-    };
-    file.write(&dir.join(WEIGHTS))?;
-    let metrics = dir.join(METRICS);
-    crate::atomic::write(&metrics, metrics_csv(&ckpt.metrics).as_bytes())
-        .map_err(|e| io(&metrics, e))?;
+    let policy = policy_with(base, &ckpt.theta)?;
+    let provenance = run::provenance(
+        "es",
+        &ckpt.command,
+        ckpt.config.seed,
+        &ckpt.git_revision,
+        &ckpt.config,
+    );
+    run::write_weights(dir, &policy, provenance)?;
+    run::write_metrics(dir, &METRICS_HEADER, &metrics_rows(&ckpt.metrics))?;
     if final_run || ckpt.generation % 10 == 0 {
         let curve: Vec<(f64, f64)> = ckpt
             .metrics
@@ -324,14 +226,11 @@ fn write_outputs(
             "ES, N = {} joints, population {}, σ {}",
             ckpt.config.joints, ckpt.config.population, ckpt.config.sigma
         );
-        crate::plot::curve_plot(
-            &[("mean policy (eval)", curve), ("population mean", pop)],
+        run::write_curve(
+            dir,
             &title,
-            "environment steps",
-            "episode return",
-            &dir.join(CURVE),
-        )
-        .map_err(|e| io(&dir.join(CURVE), e))?;
+            &[("mean policy (eval)", curve), ("population mean", pop)],
+        )?;
     }
     Ok(())
 }
@@ -340,7 +239,7 @@ fn write_outputs(
 /// 2^62 --episodes K` reproduces the logged value).
 fn evaluate_mean(
     model: &std::sync::Arc<crate::mujoco::Model>,
-    base: &LoadedPolicy,
+    base: &AnyPolicy,
     theta: &[f32],
     config: &EsConfig,
     threads: usize,
@@ -365,7 +264,8 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
     let pairs = config.population / 2;
     let session = Instant::now();
     let wall0 = ckpt.metrics.last().map(|m| m.wall_seconds).unwrap_or(0.0);
-    let mut progress = Progress::new(opts.progress, total, ckpt.generation);
+    let mut progress = Progress::new(opts.progress, "gen", total as u64, ckpt.generation as u64);
+    let first_generation = ckpt.generation;
 
     while ckpt.generation < total {
         let g = ckpt.generation;
@@ -387,7 +287,7 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
                 for ((p, t), e) in params.iter_mut().zip(&theta).zip(&eps[j]) {
                     *p = t + sign * e;
                 }
-                policy.as_policy().set_params(params)?;
+                policy.as_parametric().set_params(params)?;
                 match episode_return(
                     task,
                     policy.as_policy(),
@@ -422,7 +322,7 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
         }
         let eval_return = evaluate_mean(&model, &base, &ckpt.theta, &config, opts.threads)
             .map_err(|source| TrainError::Evaluation {
-                generation: g + 1,
+                at: format!("generation {}", g + 1),
                 source,
             })?;
         let stable: Vec<f64> = fitness.iter().copied().filter(|f| f.is_finite()).collect();
@@ -447,11 +347,17 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
             unstable: fitness.len() - stable.len(),
         });
         // Checkpoint first: if we die after it, the outputs are rewritten on resume.
-        write_checkpoint(dir, &ckpt)?;
+        run::write_checkpoint(dir, &ckpt)?;
         if ckpt.generation < total {
             write_outputs(dir, &ckpt, &base, false)?;
         }
-        progress.update(&ckpt, config.steps_per_generation());
+        let m = &ckpt.metrics[ckpt.metrics.len() - 1];
+        progress.update(
+            ckpt.generation as u64,
+            (ckpt.generation - first_generation) as u64 * config.steps_per_generation(),
+            m.eval_return,
+            &format!("pop_mean {:.3}", m.population_mean),
+        );
     }
     // Once, after the last generation, and also when resuming a run whose
     // final checkpoint was written but whose outputs may not have been.
@@ -459,6 +365,7 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
     progress.finish();
     Ok(TrainSummary {
         dir: dir.to_path_buf(),
+        progress: format!("{} generations", ckpt.generation),
         generations: ckpt.generation,
         env_steps: ckpt.generation as u64 * config.steps_per_generation(),
         final_return: ckpt
@@ -468,69 +375,6 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
             .unwrap_or(f64::NAN),
         theta: ckpt.theta,
     })
-}
-
-/// A progress bar on a terminal, plain log lines otherwise (both on stderr).
-struct Progress {
-    enabled: bool,
-    tty: bool,
-    total: usize,
-    start_gen: usize,
-    start: Instant,
-}
-
-impl Progress {
-    fn new(enabled: bool, total: usize, start_gen: usize) -> Self {
-        Progress {
-            enabled,
-            tty: std::io::stderr().is_terminal(),
-            total,
-            start_gen,
-            start: Instant::now(),
-        }
-    }
-
-    fn update(&mut self, ckpt: &Checkpoint, steps_per_gen: u64) {
-        if !self.enabled {
-            return;
-        }
-        let Some(m) = ckpt.metrics.last() else { return };
-        let done = ckpt.generation - self.start_gen;
-        let secs = self.start.elapsed().as_secs_f64().max(1e-9);
-        let rate = (done as u64 * steps_per_gen) as f64 / secs;
-        let eta = (self.total - ckpt.generation) as f64 * secs / done.max(1) as f64;
-        if self.tty {
-            let width = 30;
-            let filled = width * ckpt.generation / self.total.max(1);
-            eprint!(
-                "\r[{}{}] gen {}/{} | return {:7.2} | {:6.0} steps/s | ETA {:5.0} s ",
-                "#".repeat(filled),
-                "-".repeat(width - filled),
-                ckpt.generation,
-                self.total,
-                m.eval_return,
-                rate,
-                eta
-            );
-        } else {
-            eprintln!(
-                "gen {}/{} env_steps {} eval_return {:.3} pop_mean {:.3} steps/s {:.0} eta_s {:.0}",
-                ckpt.generation,
-                self.total,
-                m.env_steps,
-                m.eval_return,
-                m.population_mean,
-                rate,
-                eta
-            );
-        }
-    }
-
-    fn finish(&self) {
-        if self.enabled && self.tty {
-            eprintln!();
-        }
-    }
 }
 
 #[cfg(test)]
@@ -544,14 +388,5 @@ mod tests {
         assert_eq!(r, vec![0.5, 1.0 / 3.0 - 0.5, 2.0 / 3.0 - 0.5, -0.5]);
         let tie = centred_ranks(&[1.0, 1.0]);
         assert_eq!(tie, vec![-0.5, 0.5]);
-    }
-
-    #[test]
-    fn derived_seeds_differ() {
-        let a = derive_seed(0, 1, 0);
-        assert_ne!(a, derive_seed(0, 1, 1));
-        assert_ne!(a, derive_seed(0, 2, 0));
-        assert_ne!(a, derive_seed(1, 1, 0));
-        assert_eq!(a, derive_seed(0, 1, 0));
     }
 }

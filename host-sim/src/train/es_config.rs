@@ -1,54 +1,12 @@
-//! ES training configuration: the paper's defaults, every field settable from
-//! a flag or a JSON config file, validated before a run starts.
+//! ES training configuration: the paper's defaults (SWIMMER.md §5), every
+//! field settable from a flag or a JSON config file, validated before a run
+//! starts.
 
 use serde::{Deserialize, Serialize};
 
-use crate::policy::{Activation, MlpPolicy, NcapPolicy, HOST_CAPACITY};
-use crate::swimmer::mjcf::{MAX_JOINTS, MIN_JOINTS};
+use crate::policy::{AnyPolicy, ObservationKind};
 use crate::swimmer::EPISODE_STEPS;
-use crate::weights_file::{architecture, LoadedPolicy, SharingName, SignsName};
-
-/// NCAP initialisation names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum InitName {
-    /// Magnitude 1 with correct signs (the paper's default).
-    Constant,
-    /// Magnitudes uniform in [0, 1).
-    Uniform,
-}
-
-/// Which policy to train.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
-pub enum PolicyConfig {
-    /// NCAP with its ablation switches.
-    Ncap {
-        /// Weight sharing.
-        sharing: SharingName,
-        /// Sign constraints.
-        signs: SignsName,
-        /// Initialisation.
-        init: InitName,
-    },
-    /// An MLP on the full observation (joint angles + body velocities).
-    Mlp {
-        /// Hidden widths.
-        hidden: Vec<usize>,
-        /// Hidden activation.
-        activation: Activation,
-    },
-}
-
-impl Default for PolicyConfig {
-    fn default() -> Self {
-        PolicyConfig::Ncap {
-            sharing: SharingName::Shared,
-            signs: SignsName::Constrained,
-            init: InitName::Constant,
-        }
-    }
-}
+use crate::train::config::{bad, check_joints, positive, ConfigError, PolicyConfig};
 
 /// OpenAI-ES settings (SWIMMER.md §5). Defaults are the paper's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -98,32 +56,10 @@ impl Default for EsConfig {
     }
 }
 
-/// A configuration value that cannot be used.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("invalid ES configuration: `{field}` {message}")]
-pub struct ConfigError {
-    /// The field (as flag and config key).
-    pub field: &'static str,
-    /// What is wrong.
-    pub message: String,
-}
-
-fn bad(field: &'static str, message: impl Into<String>) -> ConfigError {
-    ConfigError {
-        field,
-        message: message.into(),
-    }
-}
-
 impl EsConfig {
     /// Check every field before a long run starts.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        if !(MIN_JOINTS..=MAX_JOINTS.min(HOST_CAPACITY)).contains(&self.joints) {
-            return Err(bad(
-                "joints",
-                format!("= {} is outside {MIN_JOINTS}..={MAX_JOINTS}", self.joints),
-            ));
-        }
+        check_joints(self.joints)?;
         if self.population < 2 || self.population % 2 != 0 {
             return Err(bad(
                 "population",
@@ -133,13 +69,6 @@ impl EsConfig {
                 ),
             ));
         }
-        let positive = |field, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(bad(field, format!("= {v} must be a finite number > 0")))
-            }
-        };
         positive("sigma", self.sigma)?;
         positive("lr", self.lr)?;
         if !(self.l2.is_finite() && self.l2 >= 0.0) {
@@ -168,15 +97,7 @@ impl EsConfig {
             }
             (None, None) => return Err(bad("generations", "or `env-steps` must be given")),
         }
-        if let PolicyConfig::Mlp { hidden, .. } = &self.policy {
-            if hidden.is_empty() || hidden.contains(&0) {
-                return Err(bad(
-                    "hidden",
-                    format!("= {hidden:?} needs one or more positive widths"),
-                ));
-            }
-        }
-        Ok(())
+        self.policy.validate()
     }
 
     /// Generations the budget allows.
@@ -195,38 +116,16 @@ impl EsConfig {
         (self.population * self.episode_steps) as u64
     }
 
-    /// The initial policy, from the seed.
-    pub fn initial_policy(&self) -> Result<LoadedPolicy, crate::policy::PolicyError> {
-        match &self.policy {
-            PolicyConfig::Ncap {
-                sharing,
-                signs,
-                init,
-            } => {
-                let arch = architecture(*sharing, *signs, false, false);
-                let init = match init {
-                    InitName::Constant => ncap_core::Init::Constant,
-                    InitName::Uniform => ncap_core::Init::Uniform,
-                };
-                let w =
-                    ncap_core::Weights::<HOST_CAPACITY>::new(arch, self.joints, init, self.seed)?;
-                Ok(LoadedPolicy::Ncap(NcapPolicy::new(
-                    w,
-                    ncap_core::Oscillator::SWIM,
-                )))
-            }
-            PolicyConfig::Mlp { hidden, activation } => {
-                let inputs = self.joints + 3 * (self.joints + 1);
-                let p = MlpPolicy::new(inputs, hidden, self.joints, *activation, self.seed)?;
-                Ok(LoadedPolicy::Mlp(p))
-            }
-        }
+    /// The initial policy, from the seed. ES MLPs read joint angles and
+    /// body velocities, without time feature or normaliser.
+    pub fn initial_policy(&self) -> Result<AnyPolicy, crate::policy::PolicyError> {
+        self.policy
+            .initial_policy(self.joints, ObservationKind::Full { time: None }, self.seed)
     }
 
     /// Number of trainable parameters.
     pub fn param_count(&self) -> Result<usize, crate::policy::PolicyError> {
-        let mut p = self.initial_policy()?;
-        Ok(p.as_policy().params().len())
+        Ok(self.initial_policy()?.params().len())
     }
 }
 
@@ -322,7 +221,7 @@ mod tests {
         );
         let mlp = PolicyConfig::Mlp {
             hidden: vec![],
-            activation: Activation::Tanh,
+            activation: crate::policy::Activation::Tanh,
         };
         assert_eq!(
             field(EsConfig {

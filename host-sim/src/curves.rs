@@ -1,0 +1,95 @@
+//! Learning curves of training runs: the test return against environment
+//! steps from each run's `metrics.csv`, labelled from its `weights.json`, on
+//! one plot. ES, PPO and DDPG write the same two columns, so any mix of runs
+//! shares one env-steps axis.
+
+use std::path::Path;
+
+use crate::weights_file::WeightsFile;
+
+/// One run's curve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunCurve {
+    /// e.g. `PPO · NCAP shared/constrained (4 params)`.
+    pub label: String,
+    /// `(env_steps, test return)` in file order.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// Why a run could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum CurveError {
+    /// Reading a file failed.
+    #[error("{path}: {message}")]
+    Read {
+        /// The file.
+        path: String,
+        /// What failed.
+        message: String,
+    },
+    /// The weights file.
+    #[error(transparent)]
+    Weights(#[from] crate::weights_file::WeightsFileError),
+    /// Plotting.
+    #[error(transparent)]
+    Plot(#[from] crate::plot::PlotError),
+}
+
+/// The algorithm that trained a weights file, upper case (`ES` for files
+/// from before the field existed: only ES wrote them).
+pub fn algorithm(file: &WeightsFile) -> String {
+    file.provenance
+        .algorithm
+        .clone()
+        .unwrap_or_else(|| "es".into())
+        .to_uppercase()
+}
+
+/// The `(env_steps, eval_return)` columns of a metrics CSV.
+pub fn read_metrics(path: &Path) -> Result<Vec<(f64, f64)>, CurveError> {
+    let err = |message: String| CurveError::Read {
+        path: path.display().to_string(),
+        message,
+    };
+    let text = crate::files::read_text(path, crate::files::CHECKPOINT_LIMIT)
+        .map_err(|e| err(e.to_string()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| err(format!("no `{name}` column")))
+    };
+    let (xs, ys) = (col("env_steps")?, col("eval_return")?);
+    lines
+        .enumerate()
+        .map(|(k, l)| {
+            let f: Vec<&str> = l.split(',').collect();
+            let get = |i: usize| -> Result<f64, CurveError> {
+                f.get(i)
+                    .and_then(|v| v.parse().ok())
+                    .ok_or_else(|| err(format!("line {}: bad number", k + 2)))
+            };
+            Ok((get(xs)?, get(ys)?))
+        })
+        .collect()
+}
+
+/// Read the run in `dir` (`metrics.csv` and `weights.json`).
+pub fn load(dir: &Path) -> Result<RunCurve, CurveError> {
+    let points = read_metrics(&dir.join("metrics.csv"))?;
+    let file = WeightsFile::read(&dir.join("weights.json"))?;
+    let label = format!("{} · {}", algorithm(&file), file.policy()?.label());
+    Ok(RunCurve { label, points })
+}
+
+/// Draw the curves on one env-steps axis.
+pub fn plot(runs: &[RunCurve], title: &str, out: &Path) -> Result<(), CurveError> {
+    let series: Vec<(&str, Vec<(f64, f64)>)> = runs
+        .iter()
+        .map(|r| (r.label.as_str(), r.points.clone()))
+        .collect();
+    crate::plot::curve_plot(&series, title, "environment steps", "episode return", out)?;
+    Ok(())
+}

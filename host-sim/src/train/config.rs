@@ -1,0 +1,234 @@
+//! What every trainer's configuration shares: the policy to train, the
+//! validation error type, and the way flags override a JSON config file.
+//!
+//! Each algorithm's settings are one serde struct with the paper's defaults
+//! (`EsConfig`, `PpoConfig`, `DdpgConfig`). A `--config FILE.json` fills it,
+//! then the flags that were given are laid over it as a JSON object with the
+//! same field names ([`overlay`]), and the result validates itself before
+//! anything runs. So a flag and a config field can never mean two things.
+
+use ncap_core::{Architecture, Init, Oscillator, Sharing, SignConstraint, Weights};
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+use crate::policy::{
+    Activation, AnyPolicy, MlpPolicy, NcapPolicy, ObservationKind, PolicyError, HOST_CAPACITY,
+};
+use crate::swimmer::mjcf::{MAX_JOINTS, MIN_JOINTS};
+
+/// A configuration value that cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("invalid configuration: `{field}` {message}")]
+pub struct ConfigError {
+    /// The field (as flag and config key).
+    pub field: &'static str,
+    /// What is wrong.
+    pub message: String,
+}
+
+/// A [`ConfigError`] for `field`.
+pub fn bad(field: &'static str, message: impl Into<String>) -> ConfigError {
+    ConfigError {
+        field,
+        message: message.into(),
+    }
+}
+
+/// `v` must be a finite number > 0.
+pub fn positive(field: &'static str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(bad(field, format!("= {v} must be a finite number > 0")))
+    }
+}
+
+/// `v` must lie in `[lo, hi]` (finite).
+pub fn within(field: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(bad(field, format!("= {v} must lie in [{lo}, {hi}]")))
+    }
+}
+
+/// A joint count the swimmer generator and the host controller both support.
+pub fn check_joints(joints: usize) -> Result<(), ConfigError> {
+    let max = MAX_JOINTS.min(HOST_CAPACITY);
+    if (MIN_JOINTS..=max).contains(&joints) {
+        Ok(())
+    } else {
+        Err(bad(
+            "joints",
+            format!("= {joints} is outside {MIN_JOINTS}..={max}"),
+        ))
+    }
+}
+
+/// Which policy to train, with its switches.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum PolicyConfig {
+    /// NCAP with its ablation switches.
+    Ncap {
+        /// Weight sharing.
+        sharing: Sharing,
+        /// Sign constraints.
+        signs: SignConstraint,
+        /// Initialisation.
+        init: Init,
+    },
+    /// An MLP on joint angles and body velocities (and, for RL, the time
+    /// feature, normalised).
+    Mlp {
+        /// Hidden widths.
+        hidden: Vec<usize>,
+        /// Hidden activation.
+        activation: Activation,
+    },
+}
+
+impl Default for PolicyConfig {
+    fn default() -> Self {
+        PolicyConfig::Ncap {
+            sharing: Sharing::Shared,
+            signs: SignConstraint::Constrained,
+            init: Init::Constant,
+        }
+    }
+}
+
+impl PolicyConfig {
+    /// An MLP with these widths and activation.
+    pub fn mlp(hidden: &[usize], activation: Activation) -> Self {
+        PolicyConfig::Mlp {
+            hidden: hidden.to_vec(),
+            activation,
+        }
+    }
+
+    /// Check the switches.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if let PolicyConfig::Mlp { hidden, .. } = self {
+            if hidden.is_empty() || hidden.contains(&0) {
+                return Err(bad(
+                    "hidden",
+                    format!("= {hidden:?} needs one or more positive widths"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The initial policy for a `joints`-joint swimmer. NCAP reads joint
+    /// angles (its oscillator counts steps itself); an MLP reads
+    /// `observation` and is initialised like PyTorch's `nn.Linear` from `seed`.
+    pub fn initial_policy(
+        &self,
+        joints: usize,
+        observation: ObservationKind,
+        seed: u64,
+    ) -> Result<AnyPolicy, PolicyError> {
+        match self {
+            PolicyConfig::Ncap {
+                sharing,
+                signs,
+                init,
+            } => {
+                let arch = Architecture {
+                    sharing: *sharing,
+                    signs: *signs,
+                    turn: false,
+                    speed: false,
+                };
+                let w = Weights::<HOST_CAPACITY>::new(arch, joints, *init, seed)?;
+                Ok(AnyPolicy::Ncap(NcapPolicy::new(w, Oscillator::SWIM)))
+            }
+            PolicyConfig::Mlp { hidden, activation } => {
+                let ObservationKind::Full { time } = observation else {
+                    return Err(PolicyError::Params(
+                        "an MLP reads the full observation".into(),
+                    ));
+                };
+                let inputs = observation.len(joints);
+                let p = MlpPolicy::new(inputs, hidden, joints, *activation, seed)?
+                    .with_time_feature(time);
+                Ok(AnyPolicy::Mlp(p))
+            }
+        }
+    }
+}
+
+/// Lay the JSON object `flags` (only the fields that were given) over the
+/// JSON object `base`, recursively, and deserialise the result. Unknown
+/// fields are refused by the target type, with the field named.
+pub fn overlay<T: DeserializeOwned>(
+    base: serde_json::Value,
+    flags: serde_json::Value,
+) -> Result<T, String> {
+    fn merge(into: &mut serde_json::Value, from: serde_json::Value) {
+        match (into, from) {
+            (serde_json::Value::Object(a), serde_json::Value::Object(b)) => {
+                for (k, v) in b {
+                    match a.get_mut(&k) {
+                        Some(slot) if slot.is_object() && v.is_object() => merge(slot, v),
+                        _ => {
+                            a.insert(k, v);
+                        }
+                    }
+                }
+            }
+            (slot, v) => *slot = v,
+        }
+    }
+    let mut value = base;
+    merge(&mut value, flags);
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let field = e.path().to_string();
+        if field == "." {
+            e.into_inner().to_string()
+        } else {
+            format!("field `{field}`: {}", e.into_inner())
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, Deserialize, Serialize, PartialEq)]
+    #[serde(deny_unknown_fields)]
+    struct Demo {
+        a: u32,
+        b: f64,
+        policy: PolicyConfig,
+    }
+
+    #[test]
+    fn flags_win_and_nest() {
+        let base = serde_json::json!({"a": 1, "b": 2.0, "policy": {"kind": "ncap", "sharing": "shared", "signs": "constrained", "init": "constant"}});
+        let flags = serde_json::json!({"b": 3.5, "policy": {"signs": "unconstrained"}});
+        let d: Demo = overlay(base, flags).unwrap();
+        assert_eq!(d.a, 1);
+        assert_eq!(d.b, 3.5);
+        assert_eq!(
+            d.policy,
+            PolicyConfig::Ncap {
+                sharing: Sharing::Shared,
+                signs: SignConstraint::Unconstrained,
+                init: Init::Constant
+            }
+        );
+    }
+
+    #[test]
+    fn unknown_fields_are_named() {
+        let base = serde_json::json!({"a": 1, "b": 2.0, "policy": {"kind": "mlp", "hidden": [2], "activation": "tanh"}});
+        let err = overlay::<Demo>(base, serde_json::json!({"c": 1})).unwrap_err();
+        assert!(err.contains("unknown field `c`"), "{err}");
+        let base = serde_json::json!({"a": 1, "b": 2.0, "policy": {"kind": "mlp", "hidden": [2], "activation": "sigmoid"}});
+        let err = overlay::<Demo>(base, serde_json::json!({})).unwrap_err();
+        assert!(err.contains("policy"), "{err}");
+    }
+}

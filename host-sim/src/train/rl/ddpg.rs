@@ -1,0 +1,690 @@
+//! DDPG (Lillicrap et al. 2016) as Tonic runs it (SWIMMER.md §5, §7).
+//!
+//! At global step `k` (0-based):
+//! 1. The action is uniform in [−1, 1] while `k ≤ random_steps`, then the
+//!    deterministic actor plus N(0, σ²) noise, clipped to [−1, 1].
+//! 2. The transition goes into the replay; the observation is recorded for
+//!    the normaliser.
+//! 3. From `k = steps_before_batches` on, every `steps_between_batches`
+//!    steps: `batch_iterations` batches of `batch_size`, each a critic step
+//!    on `r + γ·Q'(s', μ'(s'))`, an actor step on `−Q(s, μ(s))` through the
+//!    just-updated critic, and a Polyak update of both target networks;
+//!    then the normaliser folds in the recorded observations.
+//! 4. Every `epoch_steps` steps the deterministic actor is tested on the
+//!    fixed evaluation seeds and the run is checkpointed.
+//!
+//! Determinism and resumption: every random number is a function of (seed,
+//! stream, index) — the exploration of step `k`, the batches of update `u`,
+//! the start of episode `e`. The replay is not stored: every action taken is
+//! appended to `actions.bin` (little-endian f32), and on resume the episodes
+//! that the replay window covers are re-simulated from their seeded starts
+//! with those actions, which rebuilds the replay and the episode in progress
+//! bit for bit. The checkpoint holds the networks, the target networks, the
+//! optimiser moments and the normaliser.
+
+use std::io::Write;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+use candle_core::Tensor;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::actor::ActorNet;
+use super::ddpg_config::DdpgConfig;
+use super::env::{TrainEnv, Transition};
+use super::nn::{matrix, scalar, single_threaded, MlpLayout, Output, DEVICE};
+use super::normaliser::{normalise_batch, MeanStd};
+use super::replay::{Replay, TransitionRef};
+use super::{evaluate_policy, EvalStats};
+use crate::mujoco::Model;
+use crate::policy::{AnyPolicy, Normaliser, ObservationKind, TimeFeature};
+use crate::swimmer::SwimTask;
+use crate::train::adam::Adam;
+use crate::train::run::{
+    self, derive_seed, git_revision, io, Progress, RunOptions, TrainError, TrainSummary,
+};
+
+const CHECKPOINT_FORMAT: &str = "ncap-ddpg-checkpoint";
+/// The action log of a run directory.
+pub const ACTIONS: &str = "actions.bin";
+const EXPLORE_STREAM: u64 = 0x4558_504c_4f52_4544;
+const REPLAY_STREAM: u64 = 0x5245_504c_4159_4444;
+const CRITIC_STREAM: u64 = 0x4352_4954_4943_4444;
+
+/// One row of `metrics.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DdpgMetrics {
+    /// Environment steps so far.
+    pub env_steps: u64,
+    /// Wall time so far (summed over resumed sessions), s.
+    pub wall_seconds: f64,
+    /// Mean test return on the fixed evaluation seeds.
+    pub eval_return: f64,
+    /// Lowest test return.
+    pub eval_min: f64,
+    /// Highest test return.
+    pub eval_max: f64,
+    /// Updates (groups of batches) so far.
+    pub updates: u64,
+    /// Training episodes finished since the previous row.
+    pub train_episodes: u64,
+    /// Their mean return (NaN if none).
+    pub train_return: f64,
+    /// Mean critic loss over the batches since the previous row.
+    pub critic_loss: f64,
+    /// Mean actor loss (−Q) over those batches.
+    pub actor_loss: f64,
+    /// Mean Q of the replayed actions over those batches.
+    pub q: f64,
+    /// Training episodes ended by an unstable simulation since the previous row.
+    pub unstable: u64,
+}
+
+/// Sums since the last metrics row.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct EpochSums {
+    episodes: u64,
+    return_sum: f64,
+    unstable: u64,
+    batches: u64,
+    critic_loss: f64,
+    actor_loss: f64,
+    q: f64,
+}
+
+/// Everything needed to continue a run exactly (with `actions.bin`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DdpgCheckpoint {
+    /// Always `ncap-ddpg-checkpoint`.
+    pub format: String,
+    /// The configuration.
+    pub config: DdpgConfig,
+    /// The command line of the fresh run.
+    pub command: String,
+    /// Revision of the binary that started the run.
+    pub git_revision: Option<String>,
+    /// Environment steps taken.
+    pub env_steps: u64,
+    /// Updates done.
+    pub updates: u64,
+    /// Step index of the last update (Tonic's `last_steps`; 0 before any).
+    pub last_update: u64,
+    /// Start step of every episode begun so far.
+    pub episode_starts: Vec<u64>,
+    /// Actor parameters.
+    pub actor: Vec<f32>,
+    /// Its optimiser.
+    pub actor_adam: Adam,
+    /// Critic parameters.
+    pub critic: Vec<f32>,
+    /// Its optimiser.
+    pub critic_adam: Adam,
+    /// Target actor.
+    pub target_actor: Vec<f32>,
+    /// Target critic.
+    pub target_critic: Vec<f32>,
+    /// Observation statistics.
+    pub normaliser: MeanStd,
+    /// Metrics so far.
+    pub metrics: Vec<DdpgMetrics>,
+    /// Sums since the last metrics row.
+    pub epoch: EpochSums,
+    /// Wall time of all sessions so far, s.
+    pub wall_seconds: f64,
+}
+
+/// The networks of a run.
+#[derive(Debug, Clone)]
+pub struct Networks {
+    /// The deterministic actor.
+    pub actor: ActorNet,
+    /// Q(s, a).
+    pub critic: MlpLayout,
+    /// Observation length.
+    pub dim: usize,
+}
+
+impl Networks {
+    /// The networks for `config` and their initial parameters.
+    pub fn new(config: &DdpgConfig) -> Result<(Networks, Vec<f32>, Vec<f32>), TrainError> {
+        let time = TimeFeature {
+            horizon: config.episode_steps,
+        };
+        let (actor, actor_params) =
+            ActorNet::new(&config.policy, config.joints, time, config.seed)?;
+        let dim = ObservationKind::Full { time: Some(time) }.len(config.joints);
+        let mut sizes = vec![dim + config.joints];
+        sizes.extend_from_slice(&config.critic_hidden);
+        sizes.push(1);
+        let critic = MlpLayout::new(sizes, config.critic_activation, Output::Linear);
+        let critic_params = critic.init(derive_seed(config.seed, CRITIC_STREAM, 0));
+        Ok((Networks { actor, critic, dim }, actor_params, critic_params))
+    }
+
+    /// The deterministic policy.
+    pub fn policy(&self, actor: &[f32], normaliser: &Normaliser) -> Result<AnyPolicy, TrainError> {
+        self.actor.policy(actor, normaliser)
+    }
+}
+
+/// Start a fresh run in `dir` (which must not already hold one).
+pub fn train(
+    config: DdpgConfig,
+    dir: &Path,
+    command: String,
+    opts: &RunOptions,
+) -> Result<TrainSummary, TrainError> {
+    config.validate()?;
+    single_threaded();
+    run::create_fresh(dir)?;
+    let (nets, actor, critic) = Networks::new(&config)?;
+    // A fresh, empty action log.
+    std::fs::File::create(dir.join(ACTIONS)).map_err(|e| io(&dir.join(ACTIONS), e))?;
+    let ckpt = DdpgCheckpoint {
+        format: CHECKPOINT_FORMAT.into(),
+        actor_adam: Adam::new(actor.len(), config.actor_lr, 0.0),
+        critic_adam: Adam::new(critic.len(), config.critic_lr, 0.0),
+        target_actor: actor.clone(),
+        target_critic: critic.clone(),
+        normaliser: MeanStd::new(nets.dim),
+        command,
+        git_revision: git_revision(),
+        env_steps: 0,
+        updates: 0,
+        last_update: 0,
+        episode_starts: vec![0],
+        actor,
+        critic,
+        metrics: Vec::new(),
+        epoch: EpochSums::default(),
+        wall_seconds: 0.0,
+        config,
+    };
+    run::write_checkpoint(dir, &ckpt)?;
+    let replay = Replay::new(ckpt.config.replay_size, nets.dim, ckpt.config.joints);
+    let model = SwimTask::model(ckpt.config.joints)?;
+    let env = TrainEnv::new(
+        &model,
+        ckpt.config.joints,
+        ckpt.config.seed,
+        ckpt.config.episode_steps,
+        TimeFeature {
+            horizon: ckpt.config.episode_steps,
+        },
+    )?;
+    run_ddpg(ckpt, nets, model, env, replay, dir, opts)
+}
+
+/// Continue the run in `dir` from its last checkpoint.
+pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
+    single_threaded();
+    let ckpt: DdpgCheckpoint =
+        run::read_checkpoint(dir, CHECKPOINT_FORMAT, |c: &DdpgCheckpoint| &c.format)?;
+    let config = &ckpt.config;
+    config.validate()?;
+    let path = dir.join(run::CHECKPOINT);
+    let bad = |what: &str| {
+        io(
+            &path,
+            format!("checkpoint does not fit its configuration: {what}"),
+        )
+    };
+    let (nets, a0, c0) = Networks::new(config)?;
+    for (v, n, what) in [
+        (&ckpt.actor, a0.len(), "actor"),
+        (&ckpt.target_actor, a0.len(), "target actor"),
+        (&ckpt.critic, c0.len(), "critic"),
+        (&ckpt.target_critic, c0.len(), "target critic"),
+        (&ckpt.actor_adam.m, a0.len(), "actor optimiser"),
+        (&ckpt.critic_adam.m, c0.len(), "critic optimiser"),
+    ] {
+        if v.len() != n || v.iter().any(|x| !x.is_finite()) {
+            return Err(bad(what));
+        }
+    }
+    ckpt.normaliser.validate(nets.dim).map_err(|e| bad(&e))?;
+    if ckpt.env_steps > config.total_steps()
+        || ckpt.episode_starts.first() != Some(&0)
+        || ckpt.episode_starts.windows(2).any(|w| w[0] >= w[1])
+        || ckpt
+            .episode_starts
+            .last()
+            .is_some_and(|&s| s > ckpt.env_steps)
+    {
+        return Err(bad("step counts"));
+    }
+    let actions = read_actions(dir, ckpt.env_steps, config.joints)?;
+    let model = SwimTask::model(config.joints)?;
+    let (env, replay) = rebuild(&ckpt, &nets, &model, &actions)?;
+    run_ddpg(ckpt, nets, model, env, replay, dir, opts)
+}
+
+/// The first `steps` actions of the log, which is cut back to them (a run
+/// killed after its last checkpoint may have logged more).
+fn read_actions(dir: &Path, steps: u64, joints: usize) -> Result<Vec<f32>, TrainError> {
+    let path = dir.join(ACTIONS);
+    let need = steps
+        .checked_mul(joints as u64 * 4)
+        .ok_or_else(|| io(&path, "step count overflows"))?;
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(&path)
+        .map_err(|e| io(&path, e))?;
+    let have = file.metadata().map_err(|e| io(&path, e))?.len();
+    if have < need {
+        return Err(io(
+            &path,
+            format!("holds {have} bytes, the checkpoint needs {need}: the log is not this run's"),
+        ));
+    }
+    file.set_len(need).map_err(|e| io(&path, e))?;
+    drop(file);
+    let bytes = crate::files::read_bytes(&path, need).map_err(|e| io(&path, e))?;
+    Ok(bytes
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect())
+}
+
+/// Re-simulate the episodes the replay window covers with the logged
+/// actions: the replay and the episode in progress, as they were.
+fn rebuild(
+    ckpt: &DdpgCheckpoint,
+    nets: &Networks,
+    model: &Arc<Model>,
+    actions: &[f32],
+) -> Result<(TrainEnv, Replay), TrainError> {
+    let c = &ckpt.config;
+    let n = c.joints;
+    let window = ckpt.env_steps.saturating_sub(c.replay_size as u64);
+    // The episode holding the window's first step.
+    let first = ckpt
+        .episode_starts
+        .iter()
+        .rposition(|&s| s <= window)
+        .unwrap_or(0);
+    let time = TimeFeature {
+        horizon: c.episode_steps,
+    };
+    let mut env = TrainEnv::restore(
+        model,
+        n,
+        c.seed,
+        c.episode_steps,
+        time,
+        &super::env::EpisodeCursor {
+            episode: first as u64,
+            actions: Vec::new(),
+            episode_return: 0.0,
+        },
+    )?;
+    let mut replay = Replay::new(c.replay_size, nets.dim, n);
+    let mut next_episode = first + 1;
+    for k in ckpt.episode_starts[first]..ckpt.env_steps {
+        let obs = env.observation().to_vec();
+        let a = &actions[k as usize * n..(k as usize + 1) * n];
+        let t = env.act(a)?;
+        if k >= window {
+            store(&mut replay, &obs, a, &t, c.discount);
+        }
+        if t.reset {
+            // The episode boundaries must be the ones the run saw.
+            if ckpt.episode_starts.get(next_episode) != Some(&(k + 1)) {
+                return Err(io(
+                    Path::new(ACTIONS),
+                    format!(
+                        "re-simulation ended an episode at step {} where the run did not",
+                        k + 1
+                    ),
+                ));
+            }
+            next_episode += 1;
+        }
+    }
+    if next_episode != ckpt.episode_starts.len() {
+        return Err(io(
+            Path::new(ACTIONS),
+            "re-simulation did not reach the run's last episode",
+        ));
+    }
+    Ok((env, replay))
+}
+
+fn store(replay: &mut Replay, obs: &[f32], action: &[f32], t: &Transition, discount: f64) {
+    replay.push(&TransitionRef {
+        observation: obs,
+        action,
+        reward: t.reward as f32,
+        next_observation: &t.next_observation,
+        discount: if t.terminal { 0.0 } else { discount as f32 },
+    });
+}
+
+fn run_ddpg(
+    mut ckpt: DdpgCheckpoint,
+    nets: Networks,
+    model: Arc<Model>,
+    mut env: TrainEnv,
+    mut replay: Replay,
+    dir: &Path,
+    opts: &RunOptions,
+) -> Result<TrainSummary, TrainError> {
+    let config = ckpt.config.clone();
+    let total = config.total_steps();
+    let session = Instant::now();
+    let wall0 = ckpt.wall_seconds;
+    let start_steps = ckpt.env_steps;
+    let mut progress = Progress::new(opts.progress, "step", total, ckpt.env_steps);
+    let log_path = dir.join(ACTIONS);
+    let mut log = std::io::BufWriter::new(
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(&log_path)
+            .map_err(|e| io(&log_path, e))?,
+    );
+    if ckpt.metrics.is_empty() {
+        let row = metrics_row(&ckpt, &nets, &model, opts, 0.0)?;
+        ckpt.metrics.push(row);
+    }
+    let mut policy = nets.policy(&ckpt.actor, &ckpt.normaliser.frozen())?;
+    let mut mean = vec![0.0f64; config.joints];
+    while ckpt.env_steps < total {
+        let k = ckpt.env_steps;
+        let obs = env.observation().to_vec();
+        // Tonic's `NormalActionNoise`: uniform actions while k ≤ random_steps.
+        let action = if k > config.random_steps {
+            // NCAP's oscillator stands at the episode's step (the random
+            // phase does not step the actor).
+            seek(&mut policy, env.episode_step());
+            let obs64: Vec<f64> = obs.iter().map(|&x| f64::from(x)).collect();
+            let act_obs: &[f64] = match &policy {
+                AnyPolicy::Ncap(_) => &obs64[..config.joints],
+                AnyPolicy::Mlp(_) => &obs64,
+            };
+            policy.as_policy().act(act_obs, &mut mean)?;
+            let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(config.seed, EXPLORE_STREAM, k));
+            mean.iter()
+                .map(|&m| {
+                    let z: f64 = rng.sample(rand_distr::StandardNormal);
+                    ((m + config.exploration_noise * z) as f32).clamp(-1.0, 1.0)
+                })
+                .collect::<Vec<f32>>()
+        } else {
+            let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(config.seed, EXPLORE_STREAM, k));
+            (0..config.joints)
+                .map(|_| (2.0 * crate::random::unit_f64(&mut rng) - 1.0) as f32)
+                .collect()
+        };
+        if action.iter().any(|a| !a.is_finite()) {
+            return Err(TrainError::Diverged(format!(
+                "step {k}: the actor produced a non-finite action"
+            )));
+        }
+        for a in &action {
+            log.write_all(&a.to_le_bytes())
+                .map_err(|e| io(&log_path, e))?;
+        }
+        ckpt.normaliser.record(&obs);
+        let t = env.act(&action)?;
+        store(&mut replay, &obs, &action, &t, config.discount);
+        ckpt.env_steps += 1;
+        if let Some(r) = t.finished_return {
+            ckpt.epoch.episodes += 1;
+            ckpt.epoch.return_sum += r;
+            ckpt.epoch.unstable += u64::from(t.terminal);
+            ckpt.episode_starts.push(ckpt.env_steps);
+        }
+        // Tonic's `Buffer.ready(steps)` with steps = k.
+        if k >= config.steps_before_batches && k - ckpt.last_update >= config.steps_between_batches
+        {
+            update(&mut ckpt, &nets, &replay)?;
+            ckpt.last_update = k;
+            ckpt.normaliser.update();
+            policy = nets.policy(&ckpt.actor, &ckpt.normaliser.frozen())?;
+        }
+        if ckpt.env_steps % config.epoch_steps == 0 || ckpt.env_steps == total {
+            let wall = wall0 + session.elapsed().as_secs_f64();
+            let row = metrics_row(&ckpt, &nets, &model, opts, wall)?;
+            ckpt.metrics.push(row);
+            ckpt.epoch = EpochSums::default();
+            ckpt.wall_seconds = wall;
+            // The log first, then the checkpoint that counts it.
+            log.flush().map_err(|e| io(&log_path, e))?;
+            log.get_ref().sync_data().map_err(|e| io(&log_path, e))?;
+            run::write_checkpoint(dir, &ckpt)?;
+            write_outputs(dir, &ckpt, &nets, true)?;
+            let m = &ckpt.metrics[ckpt.metrics.len() - 1];
+            progress.update(
+                ckpt.env_steps,
+                ckpt.env_steps - start_steps,
+                m.eval_return,
+                &format!("q {:.2}", m.q),
+            );
+        }
+    }
+    write_outputs(dir, &ckpt, &nets, true)?;
+    progress.finish();
+    Ok(TrainSummary {
+        dir: dir.to_path_buf(),
+        progress: format!("{} steps, {} updates", ckpt.env_steps, ckpt.updates),
+        generations: ckpt.updates as usize,
+        env_steps: ckpt.env_steps,
+        final_return: ckpt.metrics.last().map_or(f64::NAN, |m| m.eval_return),
+        theta: ckpt.actor,
+    })
+}
+
+/// Put an NCAP policy's oscillator at step `t` of its episode.
+fn seek(policy: &mut AnyPolicy, t: usize) {
+    if let AnyPolicy::Ncap(p) = policy {
+        p.controller_mut().seek(t as u64);
+    }
+}
+
+/// The critic input: normalised observations beside the actions.
+fn critic_input(normalised: &Tensor, actions: &Tensor) -> candle_core::Result<Tensor> {
+    Tensor::cat(&[normalised, actions], 1)
+}
+
+/// One update: `batch_iterations` batches (critic, actor, targets).
+fn update(ckpt: &mut DdpgCheckpoint, nets: &Networks, replay: &Replay) -> Result<(), TrainError> {
+    let c = ckpt.config.clone();
+    let (b, d, n) = (c.batch_size, nets.dim, c.joints);
+    let frozen = ckpt.normaliser.frozen();
+    let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(c.seed, REPLAY_STREAM, ckpt.updates));
+    let tau = c.target_coeff as f32;
+    let keep = 1.0 - tau;
+    for _ in 0..c.batch_iterations {
+        let batch = replay.sample(b, &mut rng);
+        let obs_norm = normalise_batch(&frozen, &batch.observations);
+        let next_norm = normalise_batch(&frozen, &batch.next_observations);
+        let obs_t = matrix(&obs_norm, b, d)?;
+        let next_t = matrix(&next_norm, b, d)?;
+        // Critic: regress Q(s, a) on r + γ·Q'(s', μ'(s')).
+        let next_input = nets
+            .actor
+            .prepare(&batch.next_observations, &next_norm, d)?;
+        let next_actions = nets.actor.forward(&ckpt.target_actor, &next_input)?;
+        let target_critic = nets.critic.tensors(&ckpt.target_critic, false)?;
+        let next_q = nets
+            .critic
+            .forward(&target_critic, &critic_input(&next_t, &next_actions)?)?
+            .flatten_all()?;
+        let rewards = Tensor::from_slice(&batch.rewards, b, &DEVICE)?;
+        let discounts = Tensor::from_slice(&batch.discounts, b, &DEVICE)?;
+        let targets = rewards.add(&discounts.mul(&next_q)?)?.detach();
+        let critic_t = nets.critic.tensors(&ckpt.critic, true)?;
+        let actions = matrix(&batch.actions, b, n)?;
+        let q = nets
+            .critic
+            .forward(&critic_t, &critic_input(&obs_t, &actions)?)?
+            .flatten_all()?;
+        let critic_loss = q.sub(&targets)?.sqr()?.mean_all()?;
+        let grad = critic_t.flat_grad(&critic_loss.backward()?)?;
+        ckpt.critic_adam.descend(&mut ckpt.critic, &grad);
+        // Actor: ascend Q(s, μ(s)) through the updated critic (held constant).
+        let input = nets.actor.prepare(&batch.observations, &obs_norm, d)?;
+        let (mu, trainable) = nets.actor.forward_trainable(&ckpt.actor, &input)?;
+        let critic_now = nets.critic.tensors(&ckpt.critic, false)?;
+        let actor_loss = nets
+            .critic
+            .forward(&critic_now, &critic_input(&obs_t, &mu)?)?
+            .mean_all()?
+            .neg()?;
+        let grad = trainable.flat_grad(&actor_loss.backward()?)?;
+        ckpt.actor_adam.descend(&mut ckpt.actor, &grad);
+        // Targets: t ← (1 − τ)·t + τ·o, as torch's `mul_` then `add_` in f32.
+        for (t, o) in ckpt
+            .target_actor
+            .iter_mut()
+            .zip(&ckpt.actor)
+            .chain(ckpt.target_critic.iter_mut().zip(&ckpt.critic))
+        {
+            *t = *t * keep + tau * *o;
+        }
+        let e = &mut ckpt.epoch;
+        e.batches += 1;
+        e.critic_loss += scalar(&critic_loss)?;
+        e.actor_loss += scalar(&actor_loss)?;
+        e.q += scalar(&q.mean_all()?)?;
+    }
+    ckpt.updates += 1;
+    if !ckpt.actor.iter().chain(&ckpt.critic).all(|v| v.is_finite()) {
+        return Err(TrainError::Diverged(format!(
+            "update {}: parameters became non-finite",
+            ckpt.updates
+        )));
+    }
+    Ok(())
+}
+
+fn metrics_row(
+    ckpt: &DdpgCheckpoint,
+    nets: &Networks,
+    model: &Arc<Model>,
+    opts: &RunOptions,
+    wall_seconds: f64,
+) -> Result<DdpgMetrics, TrainError> {
+    let c = &ckpt.config;
+    let policy = nets.policy(&ckpt.actor, &ckpt.normaliser.frozen())?;
+    let EvalStats { mean, min, max } = evaluate_policy(
+        model,
+        &policy,
+        c.joints,
+        c.test_episodes,
+        c.episode_steps,
+        opts.threads,
+    )
+    .map_err(|source| TrainError::Evaluation {
+        at: format!("{} env steps", ckpt.env_steps),
+        source,
+    })?;
+    let e = &ckpt.epoch;
+    let per_batch = |v: f64| {
+        if e.batches == 0 {
+            f64::NAN
+        } else {
+            v / e.batches as f64
+        }
+    };
+    Ok(DdpgMetrics {
+        env_steps: ckpt.env_steps,
+        wall_seconds,
+        eval_return: mean,
+        eval_min: min,
+        eval_max: max,
+        updates: ckpt.updates,
+        train_episodes: e.episodes,
+        train_return: if e.episodes == 0 {
+            f64::NAN
+        } else {
+            e.return_sum / e.episodes as f64
+        },
+        critic_loss: per_batch(e.critic_loss),
+        actor_loss: per_batch(e.actor_loss),
+        q: per_batch(e.q),
+        unstable: e.unstable,
+    })
+}
+
+const METRICS_HEADER: [&str; 12] = [
+    "env_steps",
+    "wall_seconds",
+    "eval_return",
+    "eval_min",
+    "eval_max",
+    "updates",
+    "train_episodes",
+    "train_return",
+    "critic_loss",
+    "actor_loss",
+    "q",
+    "unstable",
+];
+
+fn write_outputs(
+    dir: &Path,
+    ckpt: &DdpgCheckpoint,
+    nets: &Networks,
+    plot: bool,
+) -> Result<(), TrainError> {
+    let policy = nets.policy(&ckpt.actor, &ckpt.normaliser.frozen())?;
+    let provenance = run::provenance(
+        "ddpg",
+        &ckpt.command,
+        ckpt.config.seed,
+        &ckpt.git_revision,
+        &ckpt.config,
+    );
+    run::write_weights(dir, &policy, provenance)?;
+    let rows: Vec<Vec<String>> = ckpt
+        .metrics
+        .iter()
+        .map(|r| {
+            vec![
+                r.env_steps.to_string(),
+                format!("{:.3}", r.wall_seconds),
+                r.eval_return.to_string(),
+                r.eval_min.to_string(),
+                r.eval_max.to_string(),
+                r.updates.to_string(),
+                r.train_episodes.to_string(),
+                r.train_return.to_string(),
+                r.critic_loss.to_string(),
+                r.actor_loss.to_string(),
+                r.q.to_string(),
+                r.unstable.to_string(),
+            ]
+        })
+        .collect();
+    run::write_metrics(dir, &METRICS_HEADER, &rows)?;
+    if plot {
+        let test: Vec<(f64, f64)> = ckpt
+            .metrics
+            .iter()
+            .map(|m| (m.env_steps as f64, m.eval_return))
+            .collect();
+        let train: Vec<(f64, f64)> = ckpt
+            .metrics
+            .iter()
+            .filter(|m| m.train_return.is_finite())
+            .map(|m| (m.env_steps as f64, m.train_return))
+            .collect();
+        let title = format!(
+            "DDPG, N = {} joints, {}",
+            ckpt.config.joints,
+            policy.label()
+        );
+        run::write_curve(
+            dir,
+            &title,
+            &[("test (deterministic)", test), ("training episodes", train)],
+        )?;
+    }
+    Ok(())
+}

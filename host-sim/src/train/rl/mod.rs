@@ -1,0 +1,89 @@
+//! PPO and DDPG as the paper ran them with Tonic (SWIMMER.md §5, §7), on
+//! the autodiff library candle: the NCAP actor (every ablation switch) and
+//! MLP actors, MLP critics, Tonic's observation normaliser and time feature.
+//!
+//! * [`nn`] — MLPs over flat parameter vectors; PyTorch's clamp gradient.
+//! * [`ops`] — `clamp` with PyTorch's gradient at the bounds, a vectorised `tanh`.
+//! * [`ncap_actor`] — the circuit as a differentiable function of its weights.
+//! * [`actor`] — NCAP or MLP actor, and the rollout policy it corresponds to.
+//! * [`gaussian`] — PPO's stochastic actor.
+//! * [`normaliser`] — Tonic's `MeanStd`.
+//! * [`returns`] — λ-returns and advantages.
+//! * [`env`] — back-to-back training episodes, resumable mid-episode.
+//! * [`replay`] — DDPG's replay buffer.
+//! * [`ppo`], [`ppo_config`], [`ddpg`], [`ddpg_config`] — the algorithms.
+//!
+//! Rollouts never run the autodiff library: the NCAP actor rolls out as
+//! ncap-core itself (whose actions the differentiable form equals bit for
+//! bit) and an MLP as [`crate::policy::MlpPolicy`] (equal to the library's
+//! forward pass within 2e-6 relative), which is several times faster for
+//! one observation at a time.
+
+pub mod actor;
+pub mod ddpg;
+pub mod ddpg_config;
+pub mod env;
+pub mod gaussian;
+pub mod ncap_actor;
+pub mod nn;
+pub mod normaliser;
+pub mod ops;
+pub mod ppo;
+pub mod ppo_config;
+pub mod replay;
+pub mod returns;
+
+use std::sync::Arc;
+
+pub use ddpg_config::DdpgConfig;
+pub use ppo_config::PpoConfig;
+
+use crate::episode::EpisodeError;
+use crate::eval::{evaluate_on, EvalConfig};
+use crate::mujoco::Model;
+use crate::policy::AnyPolicy;
+use crate::train::run::EVAL_SEED_BASE;
+
+/// Test returns of a deterministic policy.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvalStats {
+    /// Mean.
+    pub mean: f64,
+    /// Lowest.
+    pub min: f64,
+    /// Highest.
+    pub max: f64,
+}
+
+/// Test `policy` on the fixed evaluation seeds (the same as ES's), episodes
+/// in parallel; identical for any thread count.
+pub fn evaluate_policy(
+    model: &Arc<Model>,
+    policy: &AnyPolicy,
+    joints: usize,
+    episodes: usize,
+    steps: usize,
+    threads: usize,
+) -> Result<EvalStats, EpisodeError> {
+    let report = evaluate_on(
+        model,
+        policy,
+        joints,
+        &EvalConfig {
+            episodes,
+            seed: EVAL_SEED_BASE,
+            zero_state: false,
+            steps,
+            threads,
+        },
+    )?;
+    Ok(EvalStats {
+        mean: report.mean_return,
+        min: report.returns.iter().copied().fold(f64::INFINITY, f64::min),
+        max: report
+            .returns
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max),
+    })
+}

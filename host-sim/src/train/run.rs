@@ -1,0 +1,311 @@
+//! What every trainer's run directory shares: the error type, options, the
+//! summary, seeded streams, atomic checkpoints, `weights.json`,
+//! `metrics.csv`, the learning-curve plot and the progress display.
+//!
+//! A run directory holds `checkpoint.json` (everything needed to continue
+//! exactly), `weights.json` (the current policy in the one weights-file
+//! format), `metrics.csv` and `learning_curve.png`. The checkpoint is written
+//! atomically first; the other files are derived from it and rewritten on
+//! resume, so a kill at any moment loses at most the work since the last
+//! checkpoint and never corrupts a file.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+
+use crate::episode::EpisodeError;
+use crate::policy::AnyPolicy;
+use crate::train::config::ConfigError;
+use crate::weights_file::{Provenance, WeightsFile, WeightsFileError};
+
+/// File names inside a run directory.
+pub const CHECKPOINT: &str = "checkpoint.json";
+/// Final (and, during the run, current) policy.
+pub const WEIGHTS: &str = "weights.json";
+/// One row per generation (ES) or evaluation (RL).
+pub const METRICS: &str = "metrics.csv";
+/// Learning curve.
+pub const CURVE: &str = "learning_curve.png";
+
+/// Seeds of evaluation episodes: far from any training start seed, and the
+/// same for every algorithm, so all learning curves are measured alike
+/// (`ncap eval --seed 4611686018427387904 --episodes 5` reproduces them).
+pub const EVAL_SEED_BASE: u64 = 1 << 62;
+
+/// Why training stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// Invalid configuration (nothing was run).
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The simulation failed outside a training episode.
+    #[error(transparent)]
+    Episode(#[from] EpisodeError),
+    /// Reading or writing the run directory.
+    #[error("{path}: {message}")]
+    Io {
+        /// File or directory.
+        path: String,
+        /// What failed.
+        message: String,
+    },
+    /// Weights file problem.
+    #[error(transparent)]
+    Weights(#[from] WeightsFileError),
+    /// A fresh run into a directory that already holds one.
+    #[error("{0} already holds a training run (checkpoint.json); use --resume {0} to continue it, or choose another --out")]
+    Exists(String),
+    /// The evaluation of the current policy went unstable: the run cannot be trusted.
+    #[error("after {at}: the policy's evaluation failed: {source}")]
+    Evaluation {
+        /// Where in the run (generation or env steps).
+        at: String,
+        /// Why.
+        source: EpisodeError,
+    },
+    /// The autodiff library failed (a shape or internal error: a bug).
+    #[error("autodiff: {0}")]
+    Autodiff(String),
+    /// Training diverged (parameters or losses became non-finite).
+    #[error("{0}")]
+    Diverged(String),
+}
+
+impl From<candle_core::Error> for TrainError {
+    fn from(e: candle_core::Error) -> Self {
+        TrainError::Autodiff(e.to_string())
+    }
+}
+
+impl From<crate::policy::PolicyError> for TrainError {
+    fn from(e: crate::policy::PolicyError) -> Self {
+        TrainError::Episode(EpisodeError::Policy(e))
+    }
+}
+
+impl From<crate::swimmer::TaskError> for TrainError {
+    fn from(e: crate::swimmer::TaskError) -> Self {
+        TrainError::Episode(EpisodeError::Task(e))
+    }
+}
+
+/// A [`TrainError::Io`] for `path`.
+pub fn io(path: &Path, e: impl std::fmt::Display) -> TrainError {
+    TrainError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// How to run (none of this changes the result).
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Worker threads.
+    pub threads: usize,
+    /// Print a progress bar (terminal) or log lines.
+    pub progress: bool,
+}
+
+/// A finished run.
+#[derive(Debug, Clone)]
+pub struct TrainSummary {
+    /// The run directory.
+    pub dir: PathBuf,
+    /// What was done, e.g. `195 generations` or `1220 updates`.
+    pub progress: String,
+    /// Generations (ES) or updates (RL) completed.
+    pub generations: usize,
+    /// Training environment steps.
+    pub env_steps: u64,
+    /// Final evaluation return.
+    pub final_return: f64,
+    /// The trained raw parameters.
+    pub theta: Vec<f32>,
+}
+
+/// Mix a seed with two indices into an independent stream seed.
+pub fn derive_seed(seed: u64, a: u64, b: u64) -> u64 {
+    let mut r = ncap_core::rng::SplitMix64::new(seed ^ a.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let x = r.next_u64();
+    let mut r = ncap_core::rng::SplitMix64::new(x ^ b.wrapping_mul(0xD1B5_4A32_D192_ED03));
+    r.next_u64()
+}
+
+/// The git revision this binary was built from (`-dirty` if the tree had
+/// uncommitted changes), recorded by the build script; `None` outside git.
+pub fn git_revision() -> Option<String> {
+    let rev = env!("NCAP_GIT_REVISION");
+    (!rev.is_empty()).then(|| rev.to_owned())
+}
+
+/// Create `dir` for a fresh run; refuse one that already holds a run.
+pub fn create_fresh(dir: &Path) -> Result<(), TrainError> {
+    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    if dir.join(CHECKPOINT).exists() {
+        return Err(TrainError::Exists(dir.display().to_string()));
+    }
+    Ok(())
+}
+
+/// Write the checkpoint atomically.
+pub fn write_checkpoint<T: Serialize>(dir: &Path, ckpt: &T) -> Result<(), TrainError> {
+    let path = dir.join(CHECKPOINT);
+    let text = serde_json::to_string(ckpt).map_err(|e| io(&path, e))?;
+    crate::atomic::write(&path, text.as_bytes()).map_err(|e| io(&path, e))
+}
+
+/// Read a checkpoint and check its `format` field is `format`.
+pub fn read_checkpoint<T: DeserializeOwned>(
+    dir: &Path,
+    format: &str,
+    found_format: impl Fn(&T) -> &str,
+) -> Result<T, TrainError> {
+    let path = dir.join(CHECKPOINT);
+    let text =
+        crate::files::read_text(&path, crate::files::CHECKPOINT_LIMIT).map_err(|e| io(&path, e))?;
+    // Name the format first: resuming a PPO run with `train ddpg` should
+    // say so, not complain about a missing field.
+    let probe: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| io(&path, format!("malformed checkpoint: {e}")))?;
+    let found = probe.get("format").and_then(|f| f.as_str()).unwrap_or("");
+    if found != format {
+        return Err(io(
+            &path,
+            format!("not a {format} checkpoint (format {found:?})"),
+        ));
+    }
+    let ckpt: T = serde_path_to_error::deserialize(probe).map_err(|e| {
+        io(
+            &path,
+            format!("malformed checkpoint: field `{}`: {}", e.path(), e.inner()),
+        )
+    })?;
+    debug_assert_eq!(found_format(&ckpt), format);
+    Ok(ckpt)
+}
+
+/// The provenance recorded in a run's weights file.
+pub fn provenance(
+    algorithm: &str,
+    command: &str,
+    seed: u64,
+    git_revision: &Option<String>,
+    config: &impl Serialize,
+) -> Provenance {
+    Provenance {
+        algorithm: Some(algorithm.into()),
+        command: command.to_owned(),
+        seed: Some(seed),
+        git_revision: git_revision.clone(),
+        config: serde_json::to_value(config).unwrap_or_default(),
+    }
+}
+
+/// Write `weights.json`.
+pub fn write_weights(
+    dir: &Path,
+    policy: &AnyPolicy,
+    provenance: Provenance,
+) -> Result<(), TrainError> {
+    WeightsFile::from_policy(policy, provenance).write(&dir.join(WEIGHTS))?;
+    Ok(())
+}
+
+/// Write `metrics.csv` from a header and rows of already formatted cells.
+pub fn write_metrics(dir: &Path, header: &[&str], rows: &[Vec<String>]) -> Result<(), TrainError> {
+    let mut s = header.join(",");
+    s.push('\n');
+    for r in rows {
+        s.push_str(&r.join(","));
+        s.push('\n');
+    }
+    let path = dir.join(METRICS);
+    crate::atomic::write(&path, s.as_bytes()).map_err(|e| io(&path, e))
+}
+
+/// Draw `learning_curve.png`.
+pub fn write_curve(
+    dir: &Path,
+    title: &str,
+    series: &[(&str, Vec<(f64, f64)>)],
+) -> Result<(), TrainError> {
+    let path = dir.join(CURVE);
+    crate::plot::curve_plot(series, title, "environment steps", "episode return", &path)
+        .map_err(|e| io(&path, e))
+}
+
+/// A progress bar on a terminal, plain log lines otherwise (both on stderr).
+pub struct Progress {
+    enabled: bool,
+    tty: bool,
+    unit: &'static str,
+    total: u64,
+    start_done: u64,
+    start: Instant,
+}
+
+impl Progress {
+    /// Progress over `total` units (generations, env steps), `done` already.
+    pub fn new(enabled: bool, unit: &'static str, total: u64, done: u64) -> Self {
+        Progress {
+            enabled,
+            tty: std::io::stderr().is_terminal(),
+            unit,
+            total,
+            start_done: done,
+            start: Instant::now(),
+        }
+    }
+
+    /// Report `done` units, `env_steps` training steps so far in this
+    /// session (for the rate), the latest test return and extra fields.
+    pub fn update(&mut self, done: u64, session_env_steps: u64, eval_return: f64, extra: &str) {
+        if !self.enabled {
+            return;
+        }
+        let secs = self.start.elapsed().as_secs_f64().max(1e-9);
+        let rate = session_env_steps as f64 / secs;
+        let advanced = done.saturating_sub(self.start_done).max(1) as f64;
+        let eta = self.total.saturating_sub(done) as f64 * secs / advanced;
+        if self.tty {
+            let width = 30;
+            let filled = (width as u64 * done / self.total.max(1)).min(width as u64) as usize;
+            eprint!(
+                "\r[{}{}] {} {done}/{} | return {eval_return:7.2} | {rate:6.0} steps/s | ETA {eta:5.0} s {extra}",
+                "#".repeat(filled),
+                "-".repeat(width - filled),
+                self.unit,
+                self.total,
+            );
+        } else {
+            eprintln!(
+                "{} {done}/{} eval_return {eval_return:.3} steps/s {rate:.0} eta_s {eta:.0} {extra}",
+                self.unit, self.total
+            );
+        }
+    }
+
+    /// End the bar's line.
+    pub fn finish(&self) {
+        if self.enabled && self.tty {
+            eprintln!();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn derived_seeds_differ() {
+        let a = derive_seed(0, 1, 0);
+        assert_ne!(a, derive_seed(0, 1, 1));
+        assert_ne!(a, derive_seed(0, 2, 0));
+        assert_ne!(a, derive_seed(1, 1, 0));
+        assert_eq!(a, derive_seed(0, 1, 0));
+    }
+}
