@@ -114,6 +114,15 @@ impl std::str::FromStr for PolicyKind {
     }
 }
 
+/// A finite number (NaN and infinities are refused at the flag, with its name).
+fn finite(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(format!("{s} is not a finite number")),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 /// Layer widths on the command line, e.g. `64,64`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 #[serde(transparent)]
@@ -224,15 +233,15 @@ pub struct EsFlags {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub population: Option<usize>,
     /// Noise standard deviation.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = finite)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sigma: Option<f64>,
     /// Adam learning rate.
-    #[arg(long, value_name = "L")]
+    #[arg(long, value_name = "L", value_parser = finite)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lr: Option<f64>,
     /// L2 weight decay.
-    #[arg(long, value_name = "W")]
+    #[arg(long, value_name = "W", value_parser = finite)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub l2: Option<f64>,
     /// Budget in generations.
@@ -240,7 +249,7 @@ pub struct EsFlags {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub generations: Option<usize>,
     /// Budget in training environment steps, e.g. 5e7 (the paper's).
-    #[arg(long, value_name = "E")]
+    #[arg(long, value_name = "E", value_parser = finite)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub env_steps: Option<f64>,
     /// Master seed.
@@ -279,7 +288,7 @@ pub struct RlFlags {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub joints: Option<usize>,
     /// Budget in environment steps (default 5e6, the paper's).
-    #[arg(long, value_name = "E")]
+    #[arg(long, value_name = "E", value_parser = finite)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub env_steps: Option<f64>,
     /// Master seed.
@@ -287,15 +296,15 @@ pub struct RlFlags {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,
     /// Discount factor γ.
-    #[arg(long, value_name = "G")]
+    #[arg(long, value_name = "G", value_parser = finite)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub discount: Option<f64>,
     /// Adam learning rate of the actor.
-    #[arg(long, value_name = "L")]
+    #[arg(long, value_name = "L", value_parser = finite)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub actor_lr: Option<f64>,
     /// Adam learning rate of the critic.
-    #[arg(long, value_name = "L")]
+    #[arg(long, value_name = "L", value_parser = finite)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub critic_lr: Option<f64>,
     /// Critic hidden widths, e.g. 64,64.
@@ -332,19 +341,19 @@ pub struct PpoFlags {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub batch_iterations: Option<usize>,
     /// GAE λ.
-    #[arg(long, value_name = "L")]
+    #[arg(long, value_name = "L", value_parser = finite)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub trace_decay: Option<f64>,
     /// Ratio clip ε.
-    #[arg(long, value_name = "E")]
+    #[arg(long, value_name = "E", value_parser = finite)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ratio_clip: Option<f64>,
     /// Approximate KL above which the actor stops for this update.
-    #[arg(long, value_name = "K")]
+    #[arg(long, value_name = "K", value_parser = finite)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub kl_threshold: Option<f64>,
     /// Fixed Gaussian action noise σ of the NCAP actor.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = finite)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ncap_action_noise: Option<f64>,
 }
@@ -390,11 +399,11 @@ pub struct DdpgFlags {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub steps_between_batches: Option<u64>,
     /// Polyak coefficient τ of the target networks.
-    #[arg(long, value_name = "T")]
+    #[arg(long, value_name = "T", value_parser = finite)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub target_coeff: Option<f64>,
     /// Gaussian exploration noise σ.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = finite)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub exploration_noise: Option<f64>,
     /// Uniformly random actions for this many steps first.

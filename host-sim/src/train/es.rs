@@ -47,10 +47,13 @@ pub struct MetricsRow {
     /// Mean return of the updated mean policy on the evaluation seeds.
     pub eval_return: f64,
     /// Mean candidate return this generation.
+    #[serde(with = "crate::train::run::nan_as_null")]
     pub population_mean: f64,
     /// Lowest candidate return.
+    #[serde(with = "crate::train::run::nan_as_null")]
     pub population_min: f64,
     /// Highest candidate return.
+    #[serde(with = "crate::train::run::nan_as_null")]
     pub population_max: f64,
     /// Candidates whose episode went unstable (ranked last, not scored).
     pub unstable: usize,

@@ -237,6 +237,27 @@ pub fn write_curve(
         .map_err(|e| io(&path, e))
 }
 
+/// Serde for an `f64` that may be NaN (a metric with nothing to average):
+/// JSON has no NaN, so it is written as `null` and read back as NaN, and a
+/// checkpoint holding it still resumes.
+pub mod nan_as_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    /// Write NaN as `null`.
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_nan() {
+            s.serialize_none()
+        } else {
+            s.serialize_f64(*v)
+        }
+    }
+
+    /// Read `null` as NaN.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+}
+
 /// A progress bar on a terminal, plain log lines otherwise (both on stderr).
 pub struct Progress {
     enabled: bool,

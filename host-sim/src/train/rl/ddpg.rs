@@ -72,12 +72,16 @@ pub struct DdpgMetrics {
     /// Training episodes finished since the previous row.
     pub train_episodes: u64,
     /// Their mean return (NaN if none).
+    #[serde(with = "crate::train::run::nan_as_null")]
     pub train_return: f64,
     /// Mean critic loss over the batches since the previous row.
+    #[serde(with = "crate::train::run::nan_as_null")]
     pub critic_loss: f64,
     /// Mean actor loss (−Q) over those batches.
+    #[serde(with = "crate::train::run::nan_as_null")]
     pub actor_loss: f64,
     /// Mean Q of the replayed actions over those batches.
+    #[serde(with = "crate::train::run::nan_as_null")]
     pub q: f64,
     /// Training episodes ended by an unstable simulation since the previous row.
     pub unstable: u64,
@@ -494,64 +498,16 @@ fn critic_input(normalised: &Tensor, actions: &Tensor) -> candle_core::Result<Te
 /// One update: `batch_iterations` batches (critic, actor, targets).
 fn update(ckpt: &mut DdpgCheckpoint, nets: &Networks, replay: &Replay) -> Result<(), TrainError> {
     let c = ckpt.config.clone();
-    let (b, d, n) = (c.batch_size, nets.dim, c.joints);
     let frozen = ckpt.normaliser.frozen();
     let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(c.seed, REPLAY_STREAM, ckpt.updates));
-    let tau = c.target_coeff as f32;
-    let keep = 1.0 - tau;
     for _ in 0..c.batch_iterations {
-        let batch = replay.sample(b, &mut rng);
-        let obs_norm = normalise_batch(&frozen, &batch.observations);
-        let next_norm = normalise_batch(&frozen, &batch.next_observations);
-        let obs_t = matrix(&obs_norm, b, d)?;
-        let next_t = matrix(&next_norm, b, d)?;
-        // Critic: regress Q(s, a) on r + γ·Q'(s', μ'(s')).
-        let next_input = nets
-            .actor
-            .prepare(&batch.next_observations, &next_norm, d)?;
-        let next_actions = nets.actor.forward(&ckpt.target_actor, &next_input)?;
-        let target_critic = nets.critic.tensors(&ckpt.target_critic, false)?;
-        let next_q = nets
-            .critic
-            .forward(&target_critic, &critic_input(&next_t, &next_actions)?)?
-            .flatten_all()?;
-        let rewards = Tensor::from_slice(&batch.rewards, b, &DEVICE)?;
-        let discounts = Tensor::from_slice(&batch.discounts, b, &DEVICE)?;
-        let targets = rewards.add(&discounts.mul(&next_q)?)?.detach();
-        let critic_t = nets.critic.tensors(&ckpt.critic, true)?;
-        let actions = matrix(&batch.actions, b, n)?;
-        let q = nets
-            .critic
-            .forward(&critic_t, &critic_input(&obs_t, &actions)?)?
-            .flatten_all()?;
-        let critic_loss = q.sub(&targets)?.sqr()?.mean_all()?;
-        let grad = critic_t.flat_grad(&critic_loss.backward()?)?;
-        ckpt.critic_adam.descend(&mut ckpt.critic, &grad);
-        // Actor: ascend Q(s, μ(s)) through the updated critic (held constant).
-        let input = nets.actor.prepare(&batch.observations, &obs_norm, d)?;
-        let (mu, trainable) = nets.actor.forward_trainable(&ckpt.actor, &input)?;
-        let critic_now = nets.critic.tensors(&ckpt.critic, false)?;
-        let actor_loss = nets
-            .critic
-            .forward(&critic_now, &critic_input(&obs_t, &mu)?)?
-            .mean_all()?
-            .neg()?;
-        let grad = trainable.flat_grad(&actor_loss.backward()?)?;
-        ckpt.actor_adam.descend(&mut ckpt.actor, &grad);
-        // Targets: t ← (1 − τ)·t + τ·o, as torch's `mul_` then `add_` in f32.
-        for (t, o) in ckpt
-            .target_actor
-            .iter_mut()
-            .zip(&ckpt.actor)
-            .chain(ckpt.target_critic.iter_mut().zip(&ckpt.critic))
-        {
-            *t = *t * keep + tau * *o;
-        }
+        let batch = replay.sample(c.batch_size, &mut rng);
+        let (stats, _) = train_batch(ckpt, nets, &batch, &frozen)?;
         let e = &mut ckpt.epoch;
         e.batches += 1;
-        e.critic_loss += scalar(&critic_loss)?;
-        e.actor_loss += scalar(&actor_loss)?;
-        e.q += scalar(&q.mean_all()?)?;
+        e.critic_loss += stats.critic_loss;
+        e.actor_loss += stats.actor_loss;
+        e.q += stats.q;
     }
     ckpt.updates += 1;
     if !ckpt.actor.iter().chain(&ckpt.critic).all(|v| v.is_finite()) {
@@ -561,6 +517,166 @@ fn update(ckpt: &mut DdpgCheckpoint, nets: &Networks, replay: &Replay) -> Result
         )));
     }
     Ok(())
+}
+
+/// What one batch reports.
+#[derive(Debug, Clone, Copy)]
+struct BatchStats {
+    critic_loss: f64,
+    actor_loss: f64,
+    q: f64,
+}
+
+/// Where a batch's time goes, s.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BatchTimes {
+    /// Critic step: target actor and critic forward, critic forward and backward, Adam.
+    pub critic: f64,
+    /// Actor step: actor and critic forward, backward through both, Adam.
+    pub actor: f64,
+    /// Polyak update of the target networks.
+    pub targets: f64,
+}
+
+/// One batch: a critic step, an actor step through the updated critic, and
+/// the target update.
+fn train_batch(
+    ckpt: &mut DdpgCheckpoint,
+    nets: &Networks,
+    batch: &super::replay::Batch,
+    frozen: &Normaliser,
+) -> Result<(BatchStats, BatchTimes), TrainError> {
+    let c = &ckpt.config;
+    let (b, d, n) = (c.batch_size, nets.dim, c.joints);
+    let tau = c.target_coeff as f32;
+    let keep = 1.0 - tau;
+    let t0 = Instant::now();
+    let obs_norm = normalise_batch(frozen, &batch.observations);
+    let next_norm = normalise_batch(frozen, &batch.next_observations);
+    let obs_t = matrix(&obs_norm, b, d)?;
+    let next_t = matrix(&next_norm, b, d)?;
+    // Critic: regress Q(s, a) on r + γ·Q'(s', μ'(s')).
+    let next_input = nets
+        .actor
+        .prepare(&batch.next_observations, &next_norm, d)?;
+    let next_actions = nets.actor.forward(&ckpt.target_actor, &next_input)?;
+    let target_critic = nets.critic.tensors(&ckpt.target_critic, false)?;
+    let next_q = nets
+        .critic
+        .forward(&target_critic, &critic_input(&next_t, &next_actions)?)?
+        .flatten_all()?;
+    let rewards = Tensor::from_slice(&batch.rewards, b, &DEVICE)?;
+    let discounts = Tensor::from_slice(&batch.discounts, b, &DEVICE)?;
+    let targets = rewards.add(&discounts.mul(&next_q)?)?.detach();
+    let critic_t = nets.critic.tensors(&ckpt.critic, true)?;
+    let actions = matrix(&batch.actions, b, n)?;
+    let q = nets
+        .critic
+        .forward(&critic_t, &critic_input(&obs_t, &actions)?)?
+        .flatten_all()?;
+    let critic_loss = q.sub(&targets)?.sqr()?.mean_all()?;
+    let grad = critic_t.flat_grad(&critic_loss.backward()?)?;
+    ckpt.critic_adam.descend(&mut ckpt.critic, &grad);
+    let t1 = Instant::now();
+    // Actor: ascend Q(s, μ(s)) through the updated critic (held constant).
+    let input = nets.actor.prepare(&batch.observations, &obs_norm, d)?;
+    let (mu, trainable) = nets.actor.forward_trainable(&ckpt.actor, &input)?;
+    let critic_now = nets.critic.tensors(&ckpt.critic, false)?;
+    let actor_loss = nets
+        .critic
+        .forward(&critic_now, &critic_input(&obs_t, &mu)?)?
+        .mean_all()?
+        .neg()?;
+    let grad = trainable.flat_grad(&actor_loss.backward()?)?;
+    ckpt.actor_adam.descend(&mut ckpt.actor, &grad);
+    let t2 = Instant::now();
+    // Targets: t ← (1 − τ)·t + τ·o, as torch's `mul_` then `add_` in f32.
+    for (t, o) in ckpt
+        .target_actor
+        .iter_mut()
+        .zip(&ckpt.actor)
+        .chain(ckpt.target_critic.iter_mut().zip(&ckpt.critic))
+    {
+        *t = *t * keep + tau * *o;
+    }
+    let t3 = Instant::now();
+    Ok((
+        BatchStats {
+            critic_loss: scalar(&critic_loss)?,
+            actor_loss: scalar(&actor_loss)?,
+            q: scalar(&q.mean_all()?)?,
+        },
+        BatchTimes {
+            critic: (t1 - t0).as_secs_f64(),
+            actor: (t2 - t1).as_secs_f64(),
+            targets: (t3 - t2).as_secs_f64(),
+        },
+    ))
+}
+
+/// For benchmarks: fill a replay with `config.batch_size · 10` random
+/// transitions, then time `batches` batches and return the mean time of
+/// each part. The run directory is not touched.
+pub fn profile_batches(config: &DdpgConfig, batches: usize) -> Result<BatchTimes, TrainError> {
+    config.validate()?;
+    single_threaded();
+    let (nets, actor, critic) = Networks::new(config)?;
+    let model = SwimTask::model(config.joints)?;
+    let time = TimeFeature {
+        horizon: config.episode_steps,
+    };
+    let mut env = TrainEnv::new(
+        &model,
+        config.joints,
+        config.seed,
+        config.episode_steps,
+        time,
+    )?;
+    let mut replay = Replay::new(config.replay_size, nets.dim, config.joints);
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    for _ in 0..config.batch_size * 10 {
+        let obs = env.observation().to_vec();
+        let a: Vec<f32> = (0..config.joints)
+            .map(|_| (2.0 * crate::random::unit_f64(&mut rng) - 1.0) as f32)
+            .collect();
+        let t = env.act(&a)?;
+        store(&mut replay, &obs, &a, &t, config.discount);
+    }
+    let mut ckpt = DdpgCheckpoint {
+        format: CHECKPOINT_FORMAT.into(),
+        config: config.clone(),
+        command: String::new(),
+        git_revision: None,
+        env_steps: 0,
+        updates: 0,
+        last_update: 0,
+        episode_starts: vec![0],
+        actor_adam: Adam::new(actor.len(), config.actor_lr, 0.0),
+        critic_adam: Adam::new(critic.len(), config.critic_lr, 0.0),
+        target_actor: actor.clone(),
+        target_critic: critic.clone(),
+        actor,
+        critic,
+        normaliser: MeanStd::new(nets.dim),
+        metrics: Vec::new(),
+        epoch: EpochSums::default(),
+        wall_seconds: 0.0,
+    };
+    let frozen = ckpt.normaliser.frozen();
+    let mut total = BatchTimes::default();
+    for _ in 0..batches {
+        let batch = replay.sample(config.batch_size, &mut rng);
+        let (_, t) = train_batch(&mut ckpt, &nets, &batch, &frozen)?;
+        total.critic += t.critic;
+        total.actor += t.actor;
+        total.targets += t.targets;
+    }
+    let k = batches.max(1) as f64;
+    Ok(BatchTimes {
+        critic: total.critic / k,
+        actor: total.actor / k,
+        targets: total.targets / k,
+    })
 }
 
 fn metrics_row(

@@ -75,16 +75,22 @@ pub struct PpoMetrics {
     /// Training episodes finished since the previous row.
     pub train_episodes: u64,
     /// Their mean return (NaN if none).
+    #[serde(with = "crate::train::run::nan_as_null")]
     pub train_return: f64,
     /// Mean actor iterations per update since the previous row.
+    #[serde(with = "crate::train::run::nan_as_null")]
     pub actor_iterations: f64,
     /// Mean approximate KL at the actor's last iteration.
+    #[serde(with = "crate::train::run::nan_as_null")]
     pub kl: f64,
     /// Mean clipped-surrogate loss.
+    #[serde(with = "crate::train::run::nan_as_null")]
     pub actor_loss: f64,
     /// Mean critic loss (MSE).
+    #[serde(with = "crate::train::run::nan_as_null")]
     pub critic_loss: f64,
     /// Mean fraction of clipped ratios.
+    #[serde(with = "crate::train::run::nan_as_null")]
     pub clip_fraction: f64,
     /// Entropy per action dimension at the row.
     pub entropy: f64,
@@ -382,6 +388,13 @@ fn run_ppo(
     }
     if let Some(job) = pending.take() {
         finish_critic(&mut ckpt, job.join()?)?;
+    }
+    if ckpt.metrics.last().map(|m| m.updates) != Some(ckpt.updates) {
+        // The delivered actor's test, after the last update.
+        let wall = wall0 + session.elapsed().as_secs_f64();
+        let row = metrics_row(&ckpt, &nets, &model, &config, opts, wall)?;
+        ckpt.metrics.push(row);
+        ckpt.epoch = EpochSums::default();
         checkpoint(dir, &mut ckpt, &nets, total, wall0, &session)?;
     }
     ckpt.last_critic_loss = None;

@@ -1,0 +1,543 @@
+//! PPO and DDPG end to end: the same weights to the bit for any thread
+//! count, exact resume after `kill -9`, every output written, trained
+//! policies that `ncap eval` runs exactly as they were trained, and
+//! configurations refused before anything runs.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use host_sim::policy::Activation;
+use host_sim::train::rl::{ddpg, ppo, DdpgConfig, PpoConfig};
+use host_sim::train::{PolicyConfig, RunOptions};
+use host_sim::weights_file::WeightsFile;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("ncap-rl-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn quiet(threads: usize) -> RunOptions {
+    RunOptions {
+        threads,
+        progress: false,
+    }
+}
+
+fn bits(v: &[f32]) -> Vec<u32> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+fn weights(dir: &Path) -> WeightsFile {
+    WeightsFile::read(&dir.join("weights.json")).unwrap()
+}
+
+/// metrics.csv without the wall-clock column.
+fn metrics(dir: &Path) -> Vec<String> {
+    let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    csv.lines()
+        .map(|l| {
+            l.split(',')
+                .enumerate()
+                .filter(|(i, _)| *i != 1)
+                .map(|(_, c)| c)
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect()
+}
+
+/// A small but real PPO run: 512-step segments over 200-step episodes, so
+/// segments end mid-episode.
+fn small_ppo(policy: PolicyConfig) -> PpoConfig {
+    PpoConfig {
+        env_steps: 2048.0,
+        segment: 512,
+        batch_iterations: 8,
+        episode_steps: 200,
+        epoch_steps: 300,
+        test_episodes: 2,
+        critic_hidden: vec![16, 16],
+        seed: 3,
+        policy,
+        ..PpoConfig::default()
+    }
+}
+
+const SMALL_PPO_FLAGS: &[&str] = &[
+    "train",
+    "ppo",
+    "--env-steps",
+    "6144",
+    "--segment",
+    "512",
+    "--batch-iterations",
+    "8",
+    "--episode-steps",
+    "200",
+    "--epoch-steps",
+    "300",
+    "--test-episodes",
+    "2",
+    "--critic-hidden",
+    "16,16",
+    "--seed",
+    "3",
+];
+
+fn small_ddpg(policy: PolicyConfig) -> DdpgConfig {
+    DdpgConfig {
+        env_steps: 1500.0,
+        replay_size: 1000,
+        batch_size: 32,
+        batch_iterations: 4,
+        steps_before_batches: 300,
+        steps_between_batches: 50,
+        random_steps: 400,
+        critic_hidden: vec![32, 32],
+        episode_steps: 200,
+        epoch_steps: 250,
+        test_episodes: 2,
+        seed: 5,
+        policy,
+        ..DdpgConfig::default()
+    }
+}
+
+const SMALL_DDPG_FLAGS: &[&str] = &[
+    "train",
+    "ddpg",
+    "--env-steps",
+    "2500",
+    "--replay-size",
+    "1000",
+    "--batch-size",
+    "32",
+    "--batch-iterations",
+    "4",
+    "--steps-before-batches",
+    "300",
+    "--steps-between-batches",
+    "50",
+    "--random-steps",
+    "400",
+    "--critic-hidden",
+    "32,32",
+    "--episode-steps",
+    "200",
+    "--epoch-steps",
+    "250",
+    "--test-episodes",
+    "2",
+    "--seed",
+    "5",
+];
+
+fn mlp(hidden: &[usize], activation: Activation) -> PolicyConfig {
+    PolicyConfig::mlp(hidden, activation)
+}
+
+#[test]
+fn ppo_is_bit_identical_for_any_thread_count() {
+    for policy in [PolicyConfig::default(), mlp(&[8, 8], Activation::Tanh)] {
+        let mut runs = Vec::new();
+        for threads in [1, 2, 3] {
+            let dir = scratch(&format!("ppo-threads{threads}"));
+            let s = ppo::train(
+                small_ppo(policy.clone()),
+                &dir,
+                "test".into(),
+                &quiet(threads),
+            )
+            .unwrap();
+            assert_eq!(s.env_steps, 2048);
+            runs.push((bits(&s.theta), metrics(&dir), weights(&dir)));
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
+        for r in &runs[1..] {
+            assert_eq!(r.0, runs[0].0, "{policy:?}: weights differ");
+            assert_eq!(r.1, runs[0].1, "{policy:?}: metrics differ");
+            assert_eq!(
+                r.2.policy, runs[0].2.policy,
+                "{policy:?}: normaliser differs"
+            );
+        }
+    }
+}
+
+#[test]
+fn ddpg_is_bit_identical_for_any_thread_count() {
+    for policy in [PolicyConfig::default(), mlp(&[16, 16], Activation::Relu)] {
+        let mut runs = Vec::new();
+        for threads in [1, 2] {
+            let dir = scratch(&format!("ddpg-threads{threads}"));
+            let s = ddpg::train(
+                small_ddpg(policy.clone()),
+                &dir,
+                "test".into(),
+                &quiet(threads),
+            )
+            .unwrap();
+            assert_eq!(s.env_steps, 1500);
+            runs.push((bits(&s.theta), metrics(&dir)));
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
+        assert_eq!(runs[0], runs[1], "{policy:?}");
+    }
+}
+
+#[test]
+fn ppo_learns_writes_every_output_and_evaluates_as_trained() {
+    for (name, policy) in [
+        ("ncap", PolicyConfig::default()),
+        ("mlp", mlp(&[8, 8], Activation::Tanh)),
+    ] {
+        let dir = scratch(&format!("ppo-outputs-{name}"));
+        let config = small_ppo(policy);
+        let s = ppo::train(
+            config.clone(),
+            &dir,
+            "ncap train ppo (test)".into(),
+            &quiet(2),
+        )
+        .unwrap();
+        for f in [
+            "weights.json",
+            "metrics.csv",
+            "checkpoint.json",
+            "learning_curve.png",
+        ] {
+            assert!(dir.join(f).exists(), "{name}: {f} missing");
+        }
+        let w = weights(&dir);
+        assert_eq!(w.params, s.theta[..w.params.len()].to_vec());
+        assert_eq!(w.provenance.algorithm.as_deref(), Some("ppo"));
+        assert_eq!(w.provenance.config["segment"], 512);
+        let rows = metrics(&dir);
+        // Header, step 0, a test every 300 steps up to 2048, the final actor's.
+        assert_eq!(rows.len(), 3 + 2048 / 300, "{rows:?}");
+        // The weights file runs the policy exactly as the trainer tested it
+        // (the MLP's normaliser and time feature included).
+        let last_logged: f64 = rows
+            .last()
+            .unwrap()
+            .split(',')
+            .nth(1)
+            .unwrap()
+            .parse()
+            .unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_ncap"))
+            .args([
+                "eval",
+                "--weights",
+                dir.join("weights.json").to_str().unwrap(),
+                "--episodes",
+                "2",
+                "--steps",
+                "200",
+                "--seed",
+                "4611686018427387904",
+                "--json",
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(
+            report["mean_return"].as_f64().unwrap().to_bits(),
+            last_logged.to_bits(),
+            "{name}: ncap eval {report} vs logged {last_logged}"
+        );
+        if name == "mlp" {
+            let host_sim::weights_file::PolicySpec::Mlp {
+                inputs,
+                time_feature,
+                normaliser,
+                ..
+            } = &w.policy
+            else {
+                panic!("MLP expected")
+            };
+            assert_eq!(*inputs, 24);
+            assert_eq!(time_feature.unwrap().horizon, 200);
+            assert!(normaliser.as_ref().unwrap().std.iter().any(|&s| s != 1.0));
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
+#[test]
+fn ddpg_writes_every_output_and_evaluates_as_trained() {
+    let dir = scratch("ddpg-outputs");
+    let s = ddpg::train(
+        small_ddpg(mlp(&[16, 16], Activation::Relu)),
+        &dir,
+        "t".into(),
+        &quiet(2),
+    )
+    .unwrap();
+    for f in [
+        "weights.json",
+        "metrics.csv",
+        "checkpoint.json",
+        "learning_curve.png",
+        "actions.bin",
+    ] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+    // One f32 per joint per step in the action log.
+    assert_eq!(
+        std::fs::metadata(dir.join("actions.bin")).unwrap().len(),
+        1500 * 5 * 4
+    );
+    assert_eq!(weights(&dir).params, s.theta);
+    let rows = metrics(&dir);
+    let last_logged: f64 = rows
+        .last()
+        .unwrap()
+        .split(',')
+        .nth(1)
+        .unwrap()
+        .parse()
+        .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_ncap"))
+        .args([
+            "eval",
+            "--weights",
+            dir.join("weights.json").to_str().unwrap(),
+            "--episodes",
+            "2",
+            "--steps",
+            "200",
+            "--seed",
+            "4611686018427387904",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        report["mean_return"].as_f64().unwrap().to_bits(),
+        last_logged.to_bits()
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+fn checkpoint_field(dir: &Path, field: &str) -> u64 {
+    std::fs::read_to_string(dir.join("checkpoint.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v[field].as_u64())
+        .unwrap_or(0)
+}
+
+/// Start `ncap` and SIGKILL it once the checkpoint's `field` reaches `at`,
+/// then after `extra_delay` (an arbitrary moment of the next stretch).
+fn run_and_kill(args: &[&str], dir: &Path, field: &str, at: u64, extra_delay: Duration) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ncap"))
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(300);
+    while checkpoint_field(dir, field) < at && Instant::now() < deadline {
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(extra_delay);
+    let _ = child.kill(); // SIGKILL: no chance to clean up
+    let _ = child.wait();
+}
+
+/// Kill a fresh run, kill its resumed run, resume again to the end: the
+/// weights and metrics equal an uninterrupted run's.
+fn kill_resume_finish(
+    algorithm: &str,
+    flags: &[&str],
+    field: &str,
+    total: u64,
+    delays: [u64; 2],
+) -> (PathBuf, PathBuf) {
+    let reference = scratch(&format!("{algorithm}-reference"));
+    let r = reference.to_str().unwrap();
+    let mut args: Vec<&str> = flags.to_vec();
+    args.extend(["--out", r, "--quiet"]);
+    let status = Command::new(env!("CARGO_BIN_EXE_ncap"))
+        .args(&args)
+        .status()
+        .unwrap();
+    assert!(status.success());
+
+    let dir = scratch(&format!("{algorithm}-killed"));
+    let d = dir.to_str().unwrap();
+    let mut args: Vec<&str> = flags.to_vec();
+    args.extend(["--out", d, "--quiet"]);
+    run_and_kill(&args, &dir, field, 1, Duration::from_millis(delays[0]));
+    let first = checkpoint_field(&dir, field);
+    assert!(
+        first < total,
+        "{algorithm}: the run finished before it could be killed"
+    );
+    run_and_kill(
+        &[
+            "train",
+            algorithm,
+            "--resume",
+            d,
+            "--quiet",
+            "--threads",
+            "1",
+        ],
+        &dir,
+        field,
+        first + 1,
+        Duration::from_millis(delays[1]),
+    );
+    let status = Command::new(env!("CARGO_BIN_EXE_ncap"))
+        .args(["train", algorithm, "--resume", d, "--quiet"])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert_eq!(checkpoint_field(&dir, field), total);
+    let (got, want) = (weights(&dir), weights(&reference));
+    assert_eq!(
+        bits(&got.params),
+        bits(&want.params),
+        "{algorithm}: weights differ"
+    );
+    assert_eq!(got.policy, want.policy);
+    assert_eq!(
+        metrics(&dir),
+        metrics(&reference),
+        "{algorithm}: metrics differ"
+    );
+    (dir, reference)
+}
+
+#[test]
+fn ppo_resume_after_kill_9_gives_exactly_the_uninterrupted_run() {
+    for policy in [&[][..], &["--policy", "mlp", "--hidden", "8,8"][..]] {
+        let mut flags = SMALL_PPO_FLAGS.to_vec();
+        flags.extend(policy);
+        let (dir, reference) = kill_resume_finish("ppo", &flags, "updates", 12, [41, 67]);
+        std::fs::remove_dir_all(&dir).unwrap();
+        std::fs::remove_dir_all(&reference).unwrap();
+    }
+}
+
+#[test]
+fn ddpg_resume_after_kill_9_gives_exactly_the_uninterrupted_run() {
+    let mut flags = SMALL_DDPG_FLAGS.to_vec();
+    flags.extend(["--policy", "mlp", "--hidden", "16,16"]);
+    let (dir, reference) = kill_resume_finish("ddpg", &flags, "env_steps", 2500, [29, 83]);
+    // The action log was cut back to the checkpoint and continued.
+    assert_eq!(
+        std::fs::read(dir.join("actions.bin")).unwrap(),
+        std::fs::read(reference.join("actions.bin")).unwrap()
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::remove_dir_all(&reference).unwrap();
+}
+
+#[test]
+fn ddpg_resume_refuses_a_foreign_action_log() {
+    let dir = scratch("ddpg-foreign");
+    ddpg::train(
+        small_ddpg(PolicyConfig::default()),
+        &dir,
+        "t".into(),
+        &quiet(1),
+    )
+    .unwrap();
+    std::fs::write(dir.join("actions.bin"), [0u8; 12]).unwrap();
+    let err = ddpg::resume(&dir, &quiet(1)).unwrap_err().to_string();
+    assert!(err.contains("actions.bin"), "{err}");
+    // A PPO checkpoint is not a DDPG one, and the message says so.
+    let p = scratch("ppo-for-ddpg");
+    ppo::train(
+        small_ppo(PolicyConfig::default()),
+        &p,
+        "t".into(),
+        &quiet(1),
+    )
+    .unwrap();
+    let err = ddpg::resume(&p, &quiet(1)).unwrap_err().to_string();
+    assert!(err.contains("not a ncap-ddpg-checkpoint"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::remove_dir_all(&p).unwrap();
+}
+
+#[test]
+fn bad_configurations_are_refused_before_anything_runs() {
+    let dir = scratch("rl-badconfig");
+    let d = dir.to_str().unwrap();
+    for (algorithm, flags, needle) in [
+        ("ppo", vec!["--segment", "1"], "segment"),
+        ("ppo", vec!["--discount", "1.5"], "discount"),
+        ("ppo", vec!["--trace-decay", "nan"], "trace-decay"),
+        ("ppo", vec!["--kl-threshold", "0"], "kl-threshold"),
+        ("ppo", vec!["--env-steps", "100"], "env-steps"),
+        ("ppo", vec!["--critic-hidden", "64,x"], "--critic-hidden"),
+        ("ppo", vec!["--critic-hidden", "100000"], "critic-hidden"),
+        ("ppo", vec!["--policy", "mlp", "--hidden", "0"], "hidden"),
+        ("ppo", vec!["--policy", "ncap", "--hidden", "8"], "--hidden"),
+        ("ppo", vec!["--sharing", "sideways"], "--sharing"),
+        ("ddpg", vec!["--replay-size", "0"], "replay-size"),
+        ("ddpg", vec!["--target-coeff", "2"], "target-coeff"),
+        ("ddpg", vec!["--batch-size", "0"], "batch-size"),
+        (
+            "ddpg",
+            vec!["--policy", "mlp", "--signs", "unconstrained"],
+            "--signs",
+        ),
+    ] {
+        let mut args = vec!["train", algorithm, "--out", d];
+        args.extend(flags.iter());
+        let o = Command::new(env!("CARGO_BIN_EXE_ncap"))
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{algorithm} {flags:?} was accepted");
+        assert!(err.contains(needle), "{algorithm} {flags:?}: {err}");
+        assert!(
+            !dir.join("checkpoint.json").exists(),
+            "{flags:?} started a run"
+        );
+    }
+    // A config file fills the config; flags override it; unknown fields are named.
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("ppo.json");
+    std::fs::write(&cfg, r#"{"segment": 512, "segmnt": 3}"#).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_ncap"))
+        .args([
+            "train",
+            "ppo",
+            "--out",
+            d,
+            "--config",
+            cfg.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("ppo.json") && err.contains("segmnt"),
+        "{err}"
+    );
+    // --resume refuses settings (the checkpoint holds the configuration).
+    let o = Command::new(env!("CARGO_BIN_EXE_ncap"))
+        .args(["train", "ddpg", "--resume", d, "--batch-size", "4"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
