@@ -17,6 +17,7 @@ fmt:
 lint:
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
 	$(CARGO) clippy -p ncap-core --features defmt -- -D warnings
+	$(CARGO) clippy -p ncap-core --features serde -- -D warnings
 
 unit:
 	$(CARGO) test --workspace
@@ -26,6 +27,7 @@ core-targets:
 	for t in $(CORE_TARGETS); do \
 		$(CARGO) build -p ncap-core --release --target $$t || exit 1; \
 		$(CARGO) build -p ncap-core --release --target $$t --features defmt || exit 1; \
+		$(CARGO) build -p ncap-core --release --target $$t --features serde || exit 1; \
 	done
 
 # The firmware (thumbv7em, panic-never release build), its defmt variant
@@ -39,10 +41,12 @@ firmware:
 	cd firmware-example && $(CARGO) build --release
 	cd firmware-example && $(CARGO) run --release --bin ncap-firmware
 
-# Firmware in the loop: MuJoCo here, every action from the firmware in QEMU.
+# Firmware in the loop: MuJoCo here, every action from the firmware in QEMU,
+# for the ES-trained controller and the PPO-trained one.
 hil: firmware
 	$(CARGO) build --release -p host-sim --bin ncap
 	target/release/ncap hil --seed 0
+	target/release/ncap hil --seed 0 --firmware firmware-example/target/thumbv7em-none-eabihf/release/server_ppo --weights docs/runs/ppo-ncap-n5/weights.json
 
 ## make mcu-cost: flash, RAM, stack and instructions per step on the Cortex-M4F.
 mcu-cost: firmware
@@ -57,4 +61,5 @@ bench:
 	$(CARGO) bench -p ncap-core --bench step
 	$(CARGO) bench -p host-sim --bench throughput
 	$(CARGO) bench -p host-sim --bench es_throughput
+	$(CARGO) bench -p host-sim --bench rl_throughput
 	./scripts/bench-instructions.sh

@@ -12,38 +12,11 @@
 
 use std::time::Instant;
 
-use host_sim::mujoco::Data;
-use host_sim::swimmer::{SwimTask, EPISODE_STEPS, PHYSICS_STEPS_PER_CONTROL};
+use host_sim::swimmer::{SwimTask, EPISODE_STEPS};
 use host_sim::train::{self, EsConfig, RunOptions};
 
-fn arg(name: &str, default: usize) -> usize {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
-
-/// Bare loop: control steps per second on this thread, swimming-like controls.
-fn bare(model: &std::sync::Arc<host_sim::mujoco::Model>, control_steps: usize) -> f64 {
-    let mut d = Data::new(model).expect("data");
-    let t = Instant::now();
-    for k in 0..control_steps {
-        if k % EPISODE_STEPS == 0 {
-            d.reset().expect("reset");
-        }
-        // A travelling wave like NCAP's, so joint limits are hit as often.
-        let phase = k as f64 * 0.105;
-        for (j, c) in d.ctrl_mut().iter_mut().enumerate() {
-            *c = (phase - j as f64 * 0.9).sin();
-        }
-        for _ in 0..PHYSICS_STEPS_PER_CONTROL {
-            d.step().expect("step");
-        }
-    }
-    control_steps as f64 / t.elapsed().as_secs_f64()
-}
+mod common;
+use common::{arg, bare, median};
 
 fn main() {
     let rounds = arg("--rounds", 3);
@@ -89,10 +62,6 @@ fn main() {
         });
         parallel.push((cores * 4 * EPISODE_STEPS) as f64 / t.elapsed().as_secs_f64());
     }
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
     let (es, one, all) = (median(es_rates), median(single), median(parallel));
     println!("ES training, env steps/s (all cores):          {es:>10.0}");
     println!("bare mj_step loop, 1 thread, ctrl steps/s:     {one:>10.0}");
