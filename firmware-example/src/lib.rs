@@ -1,6 +1,7 @@
 //! Firmware support for the NCAP controller on a Cortex-M4F: host I/O over
 //! semihosting, a line protocol for stepping the controller from the host,
-//! and the weights baked by `ncap bake`.
+//! and the weights baked by `ncap bake`: the ES-trained controller
+//! (`weights`, the default) and a PPO-trained one (`weights_ppo`).
 //!
 //! Everything here is panic-free by construction (no indexing that can fail,
 //! no `core::fmt`), so the release build links with `panic-never`: any
@@ -24,6 +25,8 @@ pub mod stack;
 pub mod text;
 #[allow(missing_docs)]
 pub mod weights;
+#[allow(missing_docs)]
+pub mod weights_ppo;
 
 /// The firmware's controller: the baked weights' capacity.
 pub type Controller = ncap_core::Controller<{ weights::CAPACITY }>;
@@ -31,4 +34,9 @@ pub type Controller = ncap_core::Controller<{ weights::CAPACITY }>;
 /// The controller with the baked weights and oscillator.
 pub fn baked_controller() -> Controller {
     ncap_core::Controller::new(weights::WEIGHTS, weights::OSCILLATOR)
+}
+
+/// The controller PPO trained (`weights_ppo`), at the same capacity.
+pub fn ppo_controller() -> Controller {
+    ncap_core::Controller::new(weights_ppo::WEIGHTS, weights_ppo::OSCILLATOR)
 }

@@ -21,6 +21,9 @@ use ncap_core::{Architecture, Controller, Oscillator, Weights};
 #[path = "../../firmware-example/src/weights.rs"]
 #[allow(dead_code)]
 mod baked;
+#[path = "../../firmware-example/src/weights_ppo.rs"]
+#[allow(dead_code)]
+mod baked_ppo;
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -62,7 +65,12 @@ fn bits(v: &[f32]) -> Vec<u32> {
 
 /// Joint-angle sequences the swimmer really produced: NCAP episodes on the host.
 fn recorded_sequences(joints: usize, seeds: &[u64], steps: usize) -> Vec<Vec<Vec<f32>>> {
-    let file = WeightsFile::read(&repo().join("firmware-example/weights.json")).unwrap();
+    recorded_with("firmware-example/weights.json", joints, seeds, steps)
+}
+
+/// Joint-angle sequences of episodes driven by the weights in `weights`.
+fn recorded_with(weights: &str, joints: usize, seeds: &[u64], steps: usize) -> Vec<Vec<Vec<f32>>> {
+    let file = WeightsFile::read(&repo().join(weights)).unwrap();
     let policy = file.policy().unwrap();
     seeds
         .iter()
@@ -205,7 +213,11 @@ fn the_firmware_demo_passes_its_own_checks() {
 }
 
 fn hil_episode(joints: usize, start: Start) -> (f64, f64) {
-    let file = WeightsFile::read(&repo().join("firmware-example/weights.json")).unwrap();
+    hil_episode_with(firmware(), "firmware-example/weights.json", joints, start)
+}
+
+fn hil_episode_with(elf: &Path, weights: &str, joints: usize, start: Start) -> (f64, f64) {
+    let file = WeightsFile::read(&repo().join(weights)).unwrap();
     let host_policy = match file.policy().unwrap() {
         host_sim::policy::AnyPolicy::Ncap(p) => p,
         _ => panic!("NCAP weights expected"),
@@ -214,7 +226,7 @@ fn hil_episode(joints: usize, start: Start) -> (f64, f64) {
     host_policy.controller_mut().set_modules(joints).unwrap();
     let mut task = SwimTask::new(joints).unwrap();
     let host = run_episode(&mut task, &mut host_policy, start, 1000, |_, _| {}).unwrap();
-    let mut fw = FirmwarePolicy::new(Firmware::start(firmware()).unwrap(), joints).unwrap();
+    let mut fw = FirmwarePolicy::new(Firmware::start(elf).unwrap(), joints).unwrap();
     let firm = run_episode(&mut task, &mut fw, start, 1000, |_, _| {}).unwrap();
     assert!(fw.quit().unwrap());
     (firm.episode_return, host.episode_return)
@@ -231,6 +243,61 @@ fn the_firmware_swims_in_the_loop_with_exactly_the_host_return() {
         );
         assert!(firmware > 500.0, "it swims: {firmware}");
     }
+}
+
+/// An NCAP actor trained by PPO (the paper's budget) bakes with `ncap
+/// bake` and runs on the firmware bit for bit, in the loop too.
+#[test]
+fn a_ppo_trained_controller_runs_on_the_firmware_bit_for_bit() {
+    let elf = firmware().with_file_name("server_ppo");
+    let weights = "docs/runs/ppo-ncap-n5/weights.json";
+    let file = WeightsFile::read(&repo().join(weights)).unwrap();
+    assert_eq!(file.provenance.algorithm.as_deref(), Some("ppo"));
+    let mut fw = Firmware::start(&elf).unwrap();
+    let mut host = Controller::new(baked_ppo::WEIGHTS, baked_ppo::OSCILLATOR);
+    for (joints, seed) in [(5usize, 7u64), (9, 8)] {
+        fw.set_modules(joints).unwrap();
+        host.set_modules(joints).unwrap();
+        for seq in recorded_with(weights, joints, &[seed], 500) {
+            fw.reset().unwrap();
+            host.reset();
+            compare(
+                &mut fw,
+                &mut host,
+                &seq,
+                &format!("PPO weights, N = {joints}"),
+            );
+        }
+        fw.reset().unwrap();
+        host.reset();
+        compare(
+            &mut fw,
+            &mut host,
+            &edge_cases(joints),
+            "PPO weights, edge cases",
+        );
+    }
+    assert!(fw.quit().unwrap());
+    let (firmware, host) = hil_episode_with(&elf, weights, 5, Start::Seed(0));
+    assert_eq!(firmware.to_bits(), host.to_bits(), "{firmware} vs {host}");
+    assert!(
+        firmware > 800.0,
+        "the PPO-trained controller swims: {firmware}"
+    );
+}
+
+#[test]
+fn baked_ppo_weights_are_not_stale() {
+    let rs = repo().join("firmware-example/src/weights_ppo.rs");
+    let committed = std::fs::read_to_string(&rs).unwrap();
+    let input = "docs/runs/ppo-ncap-n5/weights.json";
+    let command = format!("ncap bake {input} --out firmware-example/src/weights_ppo.rs");
+    let file = WeightsFile::read(&repo().join(input)).unwrap();
+    let regenerated = host_sim::bake::bake(&file, input, &command, baked_ppo::CAPACITY).unwrap();
+    assert!(
+        regenerated == committed,
+        "firmware-example/src/weights_ppo.rs is stale: run `{command}` from the repository root"
+    );
 }
 
 #[test]
