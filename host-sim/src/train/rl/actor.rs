@@ -33,7 +33,7 @@ pub enum ActorNet {
 }
 
 /// A batch prepared for the actor.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub enum ActorInput {
     /// NCAP's gradient-free inputs.
     Ncap(NcapInputs),

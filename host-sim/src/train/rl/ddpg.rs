@@ -804,3 +804,77 @@ fn write_outputs(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// After a batch, every target parameter is `(1 − τ)·t + τ·o` of the
+    /// target before and the online parameter after the batch's steps, in
+    /// f32 as torch's `mul_(1 − τ)` then `add_(τ·o)`.
+    #[test]
+    fn polyak_targets_follow_the_updated_networks() {
+        single_threaded();
+        let config = DdpgConfig {
+            policy: crate::train::config::PolicyConfig::mlp(&[8], crate::policy::Activation::Relu),
+            critic_hidden: vec![16],
+            batch_size: 16,
+            target_coeff: 0.25,
+            ..DdpgConfig::default()
+        };
+        let (nets, actor, critic) = Networks::new(&config).unwrap();
+        let mut ckpt = DdpgCheckpoint {
+            format: CHECKPOINT_FORMAT.into(),
+            config: config.clone(),
+            command: String::new(),
+            git_revision: None,
+            env_steps: 0,
+            updates: 0,
+            last_update: 0,
+            episode_starts: vec![0],
+            actor_adam: Adam::new(actor.len(), config.actor_lr, 0.0),
+            critic_adam: Adam::new(critic.len(), config.critic_lr, 0.0),
+            // Targets apart from the online networks, so the mix shows.
+            target_actor: actor.iter().map(|v| v * 0.5 + 0.01).collect(),
+            target_critic: critic.iter().map(|v| v * 0.5 - 0.01).collect(),
+            actor,
+            critic,
+            normaliser: MeanStd::new(nets.dim),
+            metrics: Vec::new(),
+            epoch: EpochSums::default(),
+            wall_seconds: 0.0,
+        };
+        let d = nets.dim;
+        let batch = super::super::replay::Batch {
+            observations: (0..16 * d).map(|i| ((i % 11) as f32 - 5.0) * 0.1).collect(),
+            actions: (0..16 * 5).map(|i| ((i % 7) as f32 - 3.0) * 0.2).collect(),
+            rewards: (0..16).map(|i| i as f32 * 0.05).collect(),
+            next_observations: (0..16 * d).map(|i| ((i % 13) as f32 - 6.0) * 0.1).collect(),
+            discounts: vec![0.99; 16],
+        };
+        let before = ckpt.clone();
+        let frozen = ckpt.normaliser.frozen();
+        train_batch(&mut ckpt, &nets, &batch, &frozen).unwrap();
+        assert_ne!(ckpt.actor, before.actor);
+        assert_ne!(ckpt.critic, before.critic);
+        let (tau, keep) = (0.25f32, 0.75f32);
+        for (t, (t0, o)) in ckpt
+            .target_actor
+            .iter()
+            .zip(before.target_actor.iter().zip(&ckpt.actor))
+        {
+            assert_eq!(t.to_bits(), (t0 * keep + tau * o).to_bits());
+        }
+        for (t, (t0, o)) in ckpt
+            .target_critic
+            .iter()
+            .zip(before.target_critic.iter().zip(&ckpt.critic))
+        {
+            assert_eq!(t.to_bits(), (t0 * keep + tau * o).to_bits());
+        }
+        // No hidden state: the same batch from the same state gives the same networks.
+        let mut again = before.clone();
+        train_batch(&mut again, &nets, &batch, &frozen).unwrap();
+        assert_eq!(again.actor, ckpt.actor);
+    }
+}

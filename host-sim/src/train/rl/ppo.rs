@@ -902,3 +902,158 @@ fn write_outputs(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A PPO run's networks and a prepared batch from real episodes.
+    fn setup() -> (Networks, PpoCheckpoint, Prepared, PpoConfig) {
+        single_threaded();
+        let config = PpoConfig {
+            segment: 64,
+            episode_steps: 50,
+            epoch_steps: 1 << 40,
+            critic_hidden: vec![8],
+            ..PpoConfig::default()
+        };
+        let (nets, actor, critic) = Networks::new(&config).unwrap();
+        let model = SwimTask::model(5).unwrap();
+        let mut env = TrainEnv::new(&model, 5, 1, 50, time_feature(&config)).unwrap();
+        let mut ckpt = PpoCheckpoint {
+            format: CHECKPOINT_FORMAT.into(),
+            actor_adam: Adam::new(actor.len(), config.actor_lr, 0.0),
+            critic_adam: Adam::new(critic.len(), config.critic_lr, 0.0),
+            normaliser: MeanStd::new(nets.dim),
+            command: String::new(),
+            git_revision: None,
+            env_steps: 0,
+            updates: 0,
+            actor,
+            critic,
+            cursor: env.cursor().clone(),
+            metrics: vec![],
+            epoch: EpochSums::default(),
+            wall_seconds: 0.0,
+            pending_critic_loss: None,
+            last_critic_loss: None,
+            config: config.clone(),
+        };
+        let policy = nets.policy(&ckpt.actor, &ckpt.normaliser.frozen()).unwrap();
+        let opts = RunOptions {
+            threads: 1,
+            progress: false,
+        };
+        let seg = collect(
+            &mut ckpt,
+            &nets,
+            policy,
+            &mut env,
+            &model,
+            &config,
+            &opts,
+            0.0,
+            &Instant::now(),
+        )
+        .unwrap();
+        let prepared = prepare(&ckpt, &nets, &seg, &config).unwrap();
+        (nets, ckpt, prepared, config)
+    }
+
+    /// The batch with old log-probabilities set so that the ratios at the
+    /// current parameters are `ratios`, and with advantages `adv`.
+    fn with_ratios(
+        nets: &Networks,
+        ckpt: &PpoCheckpoint,
+        p: &Prepared,
+        ratios: &[f32],
+        adv: &[f32],
+    ) -> ActorBatch {
+        let lp = nets
+            .actor
+            .log_probs(&ckpt.actor, &p.actor.input, &p.actor.actions, false)
+            .unwrap()
+            .log_prob
+            .to_vec1::<f32>()
+            .unwrap();
+        let old: Vec<f32> = lp.iter().zip(ratios).map(|(l, r)| l - r.ln()).collect();
+        let n = old.len();
+        ActorBatch {
+            input: p.actor.input.clone(),
+            actions: p.actor.actions.clone(),
+            advantages: Tensor::from_slice(adv, n, &super::super::nn::DEVICE).unwrap(),
+            old_log_prob: Tensor::from_slice(&old, n, &super::super::nn::DEVICE).unwrap(),
+            all_zero: false,
+        }
+    }
+
+    /// The clipped surrogate against its definition, for chosen ratios and
+    /// advantages; the KL of the pre-step policy; and no gradient from
+    /// samples clipped on their inactive side.
+    #[test]
+    fn clipped_ratio_loss_kl_and_gradient() {
+        let (nets, ckpt, prepared, _) = setup();
+        let n = 64;
+        let pick = [0.5f32, 1.0, 1.1, 1.5];
+        let ratios: Vec<f32> = (0..n).map(|i| pick[i % 4]).collect();
+        let adv: Vec<f32> = (0..n)
+            .map(|i| if (i / 4) % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        let batch = with_ratios(&nets, &ckpt, &prepared, &ratios, &adv);
+        let mut params = ckpt.actor.clone();
+        let mut adam = Adam::new(params.len(), 3e-4, 0.0);
+        let step = actor_step(&nets.actor, &mut params, &mut adam, &batch, 0.2).unwrap();
+        // −mean(min(A·r, A·clip(r, 0.8, 1.2))), worked in f64.
+        let want = -(0..n)
+            .map(|i| {
+                let (a, r) = (f64::from(adv[i]), f64::from(ratios[i]));
+                (a * r).min(a * r.clamp(0.8, 1.2))
+            })
+            .sum::<f64>()
+            / n as f64;
+        assert!(
+            (step.loss - want).abs() < 1e-5,
+            "loss {} vs {want}",
+            step.loss
+        );
+        // Ratios 0.5 and 1.5 lie outside [0.8, 1.2]: half the batch.
+        assert_eq!(step.clip_fraction, 0.5);
+        // Approximate KL: mean(old − new) = −mean(ln r).
+        let kl = -ratios.iter().map(|&r| f64::from(r).ln()).sum::<f64>() / n as f64;
+        assert!((step.kl - kl).abs() < 1e-5, "kl {} vs {kl}", step.kl);
+        assert_ne!(params, ckpt.actor, "unclipped samples move the actor");
+
+        // Every sample clipped on its inactive side (A > 0 with r > 1.2,
+        // A < 0 with r < 0.8): the objective is flat there, nothing moves.
+        let ratios: Vec<f32> = (0..n).map(|i| if i % 2 == 0 { 1.5 } else { 0.5 }).collect();
+        let adv: Vec<f32> = (0..n)
+            .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        let batch = with_ratios(&nets, &ckpt, &prepared, &ratios, &adv);
+        let mut params = ckpt.actor.clone();
+        let mut adam = Adam::new(params.len(), 3e-4, 0.0);
+        actor_step(&nets.actor, &mut params, &mut adam, &batch, 0.2).unwrap();
+        assert_eq!(params, ckpt.actor, "clipped samples moved the actor");
+    }
+
+    /// The actor stops at the first iteration whose pre-step KL exceeds the
+    /// threshold: the first iteration's KL is 0 (its policy is the one that
+    /// collected the segment), so a tiny threshold stops after 2.
+    #[test]
+    fn kl_stop() {
+        let (nets, ckpt, prepared, config) = setup();
+        let run = |threshold: f64| {
+            let mut c = ckpt.clone();
+            let config = PpoConfig {
+                kl_threshold: threshold,
+                ..config.clone()
+            };
+            actor_phase(&mut c, &nets, &prepared, &config).unwrap()
+        };
+        let tiny = run(1e-12);
+        assert_eq!(tiny.actor_iterations, 2);
+        assert!(tiny.kl > 1e-12);
+        let huge = run(1e9);
+        assert_eq!(huge.actor_iterations, config.batch_iterations as u64);
+    }
+}
