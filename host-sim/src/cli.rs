@@ -52,6 +52,85 @@ pub enum Command {
     Hil(HilArgs),
     /// Plot the learning curves of training runs (ES, PPO, DDPG) on one env-steps axis.
     Curves(CurvesArgs),
+    /// Grids of training runs over seeds: run, report with confidence intervals, check claims.
+    #[command(subcommand)]
+    Experiment(ExperimentCommand),
+}
+
+/// `ncap experiment …`.
+#[derive(Debug, Subcommand)]
+pub enum ExperimentCommand {
+    /// Train every (cell, seed) of the experiment not done yet (resumable, shardable).
+    Run(ExperimentRunArgs),
+    /// Aggregate what exists: CSV, Markdown and PNG/SVG plots with 95 % bootstrap intervals.
+    Report(ExperimentReportArgs),
+    /// Check the paper's claims against every experiment's results.
+    Claims(ExperimentClaimsArgs),
+}
+
+/// Which results of an experiment.
+#[derive(Debug, Args)]
+pub struct ExperimentSelect {
+    /// The experiment file (experiments/*.json).
+    #[arg(value_name = "FILE.json")]
+    pub file: PathBuf,
+    /// Budget: a name from the file (quick, paper).
+    #[arg(long, default_value = "quick")]
+    pub budget: String,
+    /// Seeds, e.g. 0..10 (end exclusive) or 0,3,7 (default: the file's).
+    #[arg(long, value_name = "SEEDS")]
+    pub seeds: Option<String>,
+    /// Results directory (default docs/experiments/<name>).
+    #[arg(long, value_name = "DIR")]
+    pub results: Option<PathBuf>,
+}
+
+/// Arguments of `ncap experiment run`.
+#[derive(Debug, Args)]
+pub struct ExperimentRunArgs {
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub select: ExperimentSelect,
+    /// This process's share of the grid, i/k.
+    #[arg(long, value_name = "i/k", default_value = "0/1")]
+    pub shard: crate::experiment::runner::Shard,
+    /// Runs at once.
+    #[arg(long, value_name = "J", default_value_t = 1)]
+    pub jobs: usize,
+    /// Threads per run (default: cores ÷ jobs).
+    #[arg(long, value_name = "T")]
+    pub threads: Option<usize>,
+    /// No progress lines.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Arguments of `ncap experiment report`.
+#[derive(Debug, Args)]
+pub struct ExperimentReportArgs {
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub select: ExperimentSelect,
+    /// Output directory (default <results>/<budget>/report).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+/// Arguments of `ncap experiment claims`.
+#[derive(Debug, Args)]
+pub struct ExperimentClaimsArgs {
+    /// Directory of experiment files.
+    #[arg(long, value_name = "DIR", default_value = "experiments")]
+    pub experiments: PathBuf,
+    /// Directory holding each experiment's results as <name>/.
+    #[arg(long, value_name = "DIR", default_value = "docs/experiments")]
+    pub results_root: PathBuf,
+    /// Budget.
+    #[arg(long, default_value = "quick")]
+    pub budget: String,
+    /// Output Markdown (default <results-root>/claims-<budget>.md).
+    #[arg(long, value_name = "FILE.md")]
+    pub out: Option<PathBuf>,
 }
 
 /// Training algorithms.
@@ -890,6 +969,7 @@ pub fn run(cli: Cli) -> Result<()> {
             println!("{} curves: {}", runs.len(), a.out.display());
             Ok(())
         }
+        Command::Experiment(c) => experiment_cmd(c),
         Command::Mjcf(a) => {
             let n = check_joints(a.joints, "--joints")?;
             let xml = crate::swimmer::mjcf::swimmer_xml(n)
@@ -1069,6 +1149,128 @@ fn hil_cmd(a: HilArgs) -> Result<()> {
     }
     if !(report.returns_equal && report.actions_identical) {
         bail!("firmware and host disagree");
+    }
+    Ok(())
+}
+
+/// The experiment, its seeds and its results directory.
+fn experiment_selection(
+    s: &ExperimentSelect,
+) -> Result<(crate::experiment::Experiment, Vec<u64>, PathBuf)> {
+    let exp = crate::experiment::Experiment::read(&s.file)?;
+    if !exp.budgets.contains_key(&s.budget) {
+        bail!(
+            "--budget {}: {} has budgets {:?}",
+            s.budget,
+            s.file.display(),
+            exp.budgets.keys().collect::<Vec<_>>()
+        );
+    }
+    let seeds = match &s.seeds {
+        Some(t) => crate::experiment::parse_seeds(t).map_err(|e| anyhow::anyhow!("--seeds {e}"))?,
+        None => exp.seed_list(None),
+    };
+    let results = s
+        .results
+        .clone()
+        .unwrap_or_else(|| Path::new("docs/experiments").join(&exp.name));
+    Ok((exp, seeds, results))
+}
+
+fn experiment_cmd(c: ExperimentCommand) -> Result<()> {
+    use crate::experiment::{claims, report, runner};
+    match c {
+        ExperimentCommand::Run(a) => {
+            let (exp, seeds, results) = experiment_selection(&a.select)?;
+            if a.jobs == 0 {
+                bail!("--jobs 0: need at least one");
+            }
+            let threads = match a.threads {
+                Some(t) => threads(Some(t))?,
+                None => (crate::parallel::available_threads() / a.jobs).max(1),
+            };
+            let grid = runner::RunGrid {
+                budget: a.select.budget.clone(),
+                seeds,
+                shard: a.shard,
+                jobs: a.jobs,
+                threads,
+                results: results.clone(),
+                progress: !a.quiet,
+                command: command_line(),
+            };
+            let s = runner::run(&exp, &grid)?;
+            println!(
+                "{}: {} runs in this shard: {} were done, {} trained now, {} held by another process; results in {}",
+                exp.name,
+                s.items,
+                s.already_done,
+                s.trained,
+                s.busy,
+                results.join(&a.select.budget).display()
+            );
+        }
+        ExperimentCommand::Report(a) => {
+            let (exp, seeds, results) = experiment_selection(&a.select)?;
+            let out = a
+                .out
+                .clone()
+                .unwrap_or_else(|| results.join(&a.select.budget).join("report"));
+            let r = report::gather(&exp, &a.select.budget, &seeds, &results)?;
+            let file = a.select.file.display();
+            let commands = vec![
+                format!("ncap experiment run {file} --budget {}", a.select.budget),
+                format!("ncap experiment report {file} --budget {}", a.select.budget),
+            ];
+            let written = report::write(&r, &out, &commands)?;
+            for c in &r.cells {
+                println!(
+                    "{:<24} {}/{} seeds done; final {}",
+                    c.label,
+                    c.seeds.len(),
+                    seeds.len(),
+                    c.final_return.show()
+                );
+            }
+            println!("{} files in {}", written.len(), out.display());
+        }
+        ExperimentCommand::Claims(a) => {
+            let mut reports = claims::Reports::new();
+            let mut files: Vec<PathBuf> = std::fs::read_dir(&a.experiments)
+                .with_context(|| format!("--experiments {}", a.experiments.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "json"))
+                .collect();
+            files.sort();
+            for f in &files {
+                let exp = crate::experiment::Experiment::read(f)?;
+                if !exp.budgets.contains_key(&a.budget) {
+                    continue;
+                }
+                let seeds = exp.seed_list(None);
+                let r = report::gather(&exp, &a.budget, &seeds, &a.results_root.join(&exp.name))?;
+                reports.insert(exp.name.clone(), r);
+            }
+            let checked = claims::check(&reports);
+            let out = a
+                .out
+                .clone()
+                .unwrap_or_else(|| a.results_root.join(format!("claims-{}.md", a.budget)));
+            let commands = vec![format!(
+                "ncap experiment claims --budget {} --out {}",
+                a.budget,
+                out.display()
+            )];
+            crate::atomic::write(
+                &out,
+                claims::markdown(&checked, &a.budget, &commands).as_bytes(),
+            )
+            .with_context(|| format!("--out {}", out.display()))?;
+            for c in &checked {
+                println!("{} {:?}: {}", c.id, c.verdict, c.claim);
+            }
+            println!("claims: {}", out.display());
+        }
     }
     Ok(())
 }

@@ -2,9 +2,10 @@
 //!
 //! MuJoCo 2.2.2 through our own FFI ([`mujoco`]), the Control Suite swimmer
 //! and swim task ([`swimmer`]), policies ([`policy`]), the one episode loop
-//! ([`episode`]), evaluation and transfer ([`eval`]), ES training
+//! ([`episode`]), evaluation and transfer ([`eval`]), ES, PPO and DDPG training
 //! ([`train`]), baking weights into firmware constants ([`bake`]), the
-//! firmware in the loop ([`hil`]), and the `ncap` command ([`cli`]).
+//! firmware in the loop ([`hil`]), grids of runs over seeds with
+//! confidence intervals ([`experiment`]), and the `ncap` command ([`cli`]).
 //!
 //! Data flows one way: ncap-core (the circuit) → [`swimmer`] → [`policy`]
 //! → [`episode`] → [`eval`] / [`train`] → [`weights_file`] → [`bake`] →
@@ -18,6 +19,7 @@ pub mod cli;
 pub mod curves;
 pub mod episode;
 pub mod eval;
+pub mod experiment;
 pub mod files;
 pub mod hil;
 pub mod mujoco;

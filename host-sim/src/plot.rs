@@ -159,3 +159,158 @@ pub fn curve_plot(
     root.present().map_err(|e| err(path, e))?;
     Ok(())
 }
+
+/// One series of a band plot: `(x, mean, lo, hi)` points and a label.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Band {
+    /// Legend label.
+    pub label: String,
+    /// Points in x order.
+    pub points: Vec<(f64, f64, f64, f64)>,
+}
+
+/// How a band plot draws its x axis and points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BandStyle {
+    /// Lines with shaded intervals (learning curves).
+    Curves,
+    /// Markers with interval bars, x on a log₁₀ axis (return against parameters).
+    LogPoints,
+    /// Markers with interval bars joined by lines (transfer against joints).
+    Points,
+}
+
+/// Mean lines (or markers) with their 95 % intervals, as PNG or SVG by the
+/// extension of `path`.
+pub fn band_plot(
+    series: &[Band],
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    style: BandStyle,
+    path: &Path,
+) -> Result<(), PlotError> {
+    ensure_font().map_err(|e| err(path, e))?;
+    let size = (900, 560);
+    if path.extension().is_some_and(|e| e == "svg") {
+        let root = SVGBackend::new(path, size).into_drawing_area();
+        draw_bands(&root, series, title, x_desc, y_desc, style).map_err(|e| err(path, e))?;
+        root.present().map_err(|e| err(path, e))
+    } else {
+        let root = BitMapBackend::new(path, size).into_drawing_area();
+        draw_bands(&root, series, title, x_desc, y_desc, style).map_err(|e| err(path, e))?;
+        root.present().map_err(|e| err(path, e))
+    }
+}
+
+fn draw_bands<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    series: &[Band],
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    style: BandStyle,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let fx = |x: f64| {
+        if style == BandStyle::LogPoints {
+            x.max(1.0).log10()
+        } else {
+            x
+        }
+    };
+    let pts = series.iter().flat_map(|s| s.points.iter());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64, 1.0f64);
+    for &(x, m, lo, hi) in pts {
+        x0 = x0.min(fx(x));
+        x1 = x1.max(fx(x));
+        for v in [m, lo, hi] {
+            if v.is_finite() {
+                y0 = y0.min(v);
+                y1 = y1.max(v);
+            }
+        }
+    }
+    if !(x0.is_finite() && x1.is_finite()) {
+        (x0, x1) = (0.0, 1.0);
+    }
+    let pad = if style == BandStyle::Curves { 0.0 } else { 0.5 };
+    let (x0, x1) = if x1 > x0 {
+        (x0 - pad, x1 + pad)
+    } else {
+        (x0 - 1.0, x1 + 1.0)
+    };
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, (FAMILY, 22))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, y0..(y1 + 0.05 * (y1 - y0)))
+        .map_err(e)?;
+    let log = style == BandStyle::LogPoints;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style((FAMILY, 15))
+        .x_label_formatter(&|x| match style {
+            BandStyle::LogPoints => format!("{:.0}", 10f64.powf(*x)),
+            BandStyle::Curves => format!("{:.2e}", x),
+            BandStyle::Points => format!("{:.0}", x),
+        })
+        .draw()
+        .map_err(e)?;
+    for (k, s) in series.iter().enumerate() {
+        let color = Palette99::pick(k).to_rgba();
+        let p: Vec<(f64, f64, f64, f64)> = s
+            .points
+            .iter()
+            .map(|&(x, m, lo, hi)| (fx(x), m, lo, hi))
+            .filter(|p| p.1.is_finite())
+            .collect();
+        if style == BandStyle::Curves {
+            let mut outline: Vec<(f64, f64)> = p.iter().map(|&(x, _, lo, _)| (x, lo)).collect();
+            outline.extend(p.iter().rev().map(|&(x, _, _, hi)| (x, hi)));
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    outline,
+                    color.mix(0.2).filled(),
+                )))
+                .map_err(e)?;
+        } else {
+            chart
+                .draw_series(p.iter().map(|&(x, _, lo, hi)| {
+                    ErrorBar::new_vertical(x, lo, (lo + hi) / 2.0, hi, color.filled(), 8)
+                }))
+                .map_err(e)?;
+            chart
+                .draw_series(
+                    p.iter()
+                        .map(|&(x, m, _, _)| Circle::new((x, m), 5, color.filled())),
+                )
+                .map_err(e)?;
+        }
+        let line: Vec<(f64, f64)> = p.iter().map(|&(x, m, _, _)| (x, m)).collect();
+        let drawn = if log { Vec::new() } else { line };
+        chart
+            .draw_series(LineSeries::new(drawn, color.stroke_width(2)))
+            .map_err(e)?
+            .label(s.label.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .label_font((FAMILY, 15))
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::LowerRight)
+        .draw()
+        .map_err(e)?;
+    Ok(())
+}

@@ -1,0 +1,380 @@
+//! The paper's claims (SWIMMER.md §6), each checked against the measured
+//! results: a verdict computed from the means and 95 % intervals, never
+//! typed by hand.
+//!
+//! Rules: "A is better than B" holds when A's interval lies entirely above
+//! B's and does not hold otherwise; "comparable" holds when the intervals
+//! overlap or the means are within 10 %; a claim whose cells have no
+//! finished seed under the budget is "not yet measured". The evidence
+//! column shows the numbers the verdict used.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use super::report::{CellReport, Report};
+use super::stats::Estimate;
+
+/// A verdict.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Verdict {
+    /// The measurements support the claim.
+    Holds,
+    /// They do not.
+    DoesNotHold,
+    /// Not measured under this budget (cells missing or without finished seeds).
+    NotMeasured,
+}
+
+impl Verdict {
+    fn text(&self) -> &'static str {
+        match self {
+            Verdict::Holds => "**holds**",
+            Verdict::DoesNotHold => "**does not hold**",
+            Verdict::NotMeasured => "not yet measured at this budget",
+        }
+    }
+}
+
+/// One checked claim.
+#[derive(Debug, Clone)]
+pub struct Checked {
+    /// Short id, e.g. `C1`.
+    pub id: &'static str,
+    /// The claim, as SWIMMER.md §6 states it.
+    pub claim: &'static str,
+    /// The numbers used.
+    pub evidence: String,
+    /// The verdict.
+    pub verdict: Verdict,
+}
+
+/// Reports by experiment name.
+pub type Reports = BTreeMap<String, Report>;
+
+fn cell<'a>(r: &'a Reports, experiment: &str, name: &str) -> Option<&'a CellReport> {
+    r.get(experiment)?
+        .cell(name)
+        .filter(|c| c.final_return.n > 0)
+}
+
+fn n_of(c: &CellReport) -> String {
+    format!("n = {}", c.final_return.n)
+}
+
+fn comparable(a: &Estimate, b: &Estimate) -> bool {
+    a.overlaps(b) || (a.mean - b.mean).abs() <= 0.1 * a.mean.abs().max(b.mean.abs())
+}
+
+/// "A above B" on `pick` for each (experiment, a, b); evidence lines.
+fn above_all(
+    r: &Reports,
+    pairs: &[(&str, &str, &str)],
+    what: &str,
+    pick: fn(&CellReport) -> Estimate,
+) -> (String, Verdict) {
+    let mut evidence = Vec::new();
+    let mut all = true;
+    let mut any = false;
+    for &(exp, a, b) in pairs {
+        let (Some(ca), Some(cb)) = (cell(r, exp, a), cell(r, exp, b)) else {
+            continue;
+        };
+        any = true;
+        let (ea, eb) = (pick(ca), pick(cb));
+        all &= ea.above(&eb);
+        evidence.push(format!(
+            "{exp}: {what} {} {} vs {} {} ({})",
+            ca.label,
+            ea.show(),
+            cb.label,
+            eb.show(),
+            n_of(ca)
+        ));
+    }
+    let verdict = match (any, all) {
+        (false, _) => Verdict::NotMeasured,
+        (true, true) => Verdict::Holds,
+        (true, false) => Verdict::DoesNotHold,
+    };
+    (evidence.join("; "), verdict)
+}
+
+/// First env step at which a mean curve reaches `fraction` of its last value.
+fn steps_to(c: &CellReport, fraction: f64) -> Option<f64> {
+    let last = c.curve.last()?.1.mean;
+    c.curve
+        .iter()
+        .find(|(_, e)| e.mean >= fraction * last)
+        .map(|(x, _)| *x)
+}
+
+/// Check every claim.
+pub fn check(r: &Reports) -> Vec<Checked> {
+    let mut out = Vec::new();
+    let initial = |c: &CellReport| c.initial;
+    let fin = |c: &CellReport| c.final_return;
+    let area = |c: &CellReport| c.area;
+
+    let (evidence, verdict) = above_all(
+        r,
+        &[
+            ("ppo-architectures", "ncap", "mlp-256"),
+            ("ppo-architectures", "ncap", "mlp-64"),
+            ("ppo-architectures", "ncap", "mlp-2"),
+            ("ddpg-architectures", "ncap", "mlp-256"),
+        ],
+        "initial",
+        initial,
+    );
+    out.push(Checked {
+        id: "C1",
+        claim: "NCAP (4 parameters) starts with a high return at its initial weights",
+        evidence,
+        verdict,
+    });
+
+    // C2: comparable asymptotes.
+    let mut evidence = Vec::new();
+    let (mut any, mut all) = (false, true);
+    for exp in [
+        "ppo-architectures",
+        "ddpg-architectures",
+        "es-architectures",
+    ] {
+        if let (Some(a), Some(b)) = (cell(r, exp, "ncap"), cell(r, exp, "mlp-256")) {
+            any = true;
+            let ok = comparable(&a.final_return, &b.final_return);
+            all &= ok;
+            evidence.push(format!(
+                "{exp}: final NCAP {} vs MLP(256, 256) {}",
+                a.final_return.show(),
+                b.final_return.show()
+            ));
+        }
+    }
+    out.push(Checked {
+        id: "C2",
+        claim: "NCAP reaches an asymptote comparable to MLP(256, 256) (~73k parameters)",
+        evidence: evidence.join("; "),
+        verdict: match (any, all) {
+            (false, _) => Verdict::NotMeasured,
+            (true, true) => Verdict::Holds,
+            (true, false) => Verdict::DoesNotHold,
+        },
+    });
+
+    // C3: ES needs roughly 10x the data of RL.
+    let (es, ppo) = (
+        cell(r, "es-architectures", "ncap"),
+        cell(r, "ppo-architectures", "ncap"),
+    );
+    let (evidence, verdict) = match (es, ppo) {
+        (Some(es), Some(ppo)) => match (steps_to(es, 0.95), steps_to(ppo, 0.95)) {
+            (Some(a), Some(b)) if b > 0.0 => {
+                let ratio = a / b;
+                (
+                    format!(
+                        "steps for the mean curve to reach 95 % of its last value: ES {a:.3e}, PPO {b:.3e}, ratio {ratio:.1}"
+                    ),
+                    if (3.0..=30.0).contains(&ratio) {
+                        Verdict::Holds
+                    } else {
+                        Verdict::DoesNotHold
+                    },
+                )
+            }
+            (Some(a), Some(_)) => (
+                format!(
+                    "PPO's mean curve is at 95 % of its last value from step 0; ES needs {a:.3e}"
+                ),
+                Verdict::Holds,
+            ),
+            _ => (String::new(), Verdict::NotMeasured),
+        },
+        _ => (String::new(), Verdict::NotMeasured),
+    };
+    out.push(Checked {
+        id: "C3",
+        claim: "ES needs roughly 10× the data of the RL methods",
+        evidence,
+        verdict,
+    });
+
+    let (evidence, verdict) = above_all(
+        r,
+        &[
+            ("ppo-architectures", "ncap", "mlp-2"),
+            ("ddpg-architectures", "ncap", "mlp-2"),
+        ],
+        "final",
+        fin,
+    );
+    out.push(Checked {
+        id: "C4",
+        claim: "Small MLPs, e.g. MLP(2, 2), perform much worse, especially under DDPG",
+        evidence,
+        verdict,
+    });
+
+    let (evidence, verdict) = above_all(
+        r,
+        &[("es-ablations", "ncap", "unconstrained")],
+        "final",
+        fin,
+    );
+    out.push(Checked {
+        id: "C5",
+        claim: "Sign constraints are crucial for learning",
+        evidence,
+        verdict,
+    });
+
+    let (evidence, verdict) = above_all(
+        r,
+        &[("es-ablations", "ncap", "uniform-init")],
+        "initial",
+        initial,
+    );
+    out.push(Checked {
+        id: "C6",
+        claim: "The constant initialisation gives the good initial performance",
+        evidence,
+        verdict,
+    });
+
+    let (evidence, verdict) = above_all(r, &[("es-ablations", "ncap", "unshared")], "area", area);
+    out.push(Checked {
+        id: "C7",
+        claim: "Weight sharing gives a small data-efficiency gain",
+        evidence,
+        verdict,
+    });
+
+    let (evidence, verdict) = above_all(
+        r,
+        &[("sparsity", "dense-unconstrained", "ncap-unconstrained")],
+        "final",
+        fin,
+    );
+    out.push(Checked {
+        id: "C8",
+        claim: "Removing sparsity (a dense MLP(12, 10, 10)) restores learning without sign constraints",
+        evidence,
+        verdict,
+    });
+
+    // C9: transfer swims at every length, better for longer bodies.
+    let source = ["ppo-architectures", "es-ablations", "es-architectures"]
+        .iter()
+        .find_map(|e| {
+            cell(r, e, "ncap")
+                .filter(|c| !c.transfer.is_empty())
+                .map(|c| (*e, c))
+        });
+    let (evidence, verdict) = match source {
+        Some((exp, c)) => {
+            let swims = c.transfer.iter().all(|(_, e)| e.mean > 200.0);
+            let (short, long) = (&c.transfer[0], &c.transfer[c.transfer.len() - 1]);
+            let longer_better = long.1.above(&short.1);
+            (
+                format!(
+                    "{exp}: lowest mean over N' {:.1}; N' = {} {} vs N' = {} {} ({}); uniformly random actions score ≈ 98",
+                    c.transfer.iter().map(|t| t.1.mean).fold(f64::INFINITY, f64::min),
+                    short.0,
+                    short.1.show(),
+                    long.0,
+                    long.1.show(),
+                    n_of(c)
+                ),
+                if swims && longer_better {
+                    Verdict::Holds
+                } else {
+                    Verdict::DoesNotHold
+                },
+            )
+        }
+        None => (String::new(), Verdict::NotMeasured),
+    };
+    out.push(Checked {
+        id: "C9",
+        claim: "Zero-shot transfer from N = 5 to N' in [3, 13] swims, better for longer bodies",
+        evidence,
+        verdict,
+    });
+    out
+}
+
+/// The claims table as Markdown.
+pub fn markdown(checked: &[Checked], budget: &str, commands: &[String]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# The paper's claims, measured (budget `{budget}`)\n");
+    let _ = writeln!(
+        s,
+        "Verdicts are computed by `ncap experiment claims` from the experiments' results \
+         (means over seeds with 95 % bootstrap intervals): \"better\" needs non-overlapping \
+         intervals, \"comparable\" overlapping intervals or means within 10 %.\n"
+    );
+    let _ = writeln!(s, "| | claim (SWIMMER.md §6) | measured | verdict |");
+    let _ = writeln!(s, "|---|---|---|---|");
+    for c in checked {
+        let ev = if c.evidence.is_empty() {
+            "—"
+        } else {
+            &c.evidence
+        };
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} |",
+            c.id,
+            c.claim,
+            ev,
+            c.verdict.text()
+        );
+    }
+    let _ = writeln!(s, "\nReproduce:\n\n```sh");
+    for c in commands {
+        let _ = writeln!(s, "{c}");
+    }
+    let _ = writeln!(s, "```");
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn est(mean: f64, lo: f64, hi: f64) -> Estimate {
+        Estimate {
+            n: 10,
+            mean,
+            lo,
+            hi,
+        }
+    }
+
+    #[test]
+    fn comparable_means_overlap_or_ten_percent() {
+        assert!(comparable(
+            &est(100.0, 90.0, 110.0),
+            &est(115.0, 105.0, 125.0)
+        ));
+        assert!(comparable(
+            &est(100.0, 99.0, 101.0),
+            &est(108.0, 107.0, 109.0)
+        ));
+        assert!(!comparable(
+            &est(100.0, 99.0, 101.0),
+            &est(120.0, 119.0, 121.0)
+        ));
+        assert!(est(10.0, 9.0, 11.0).above(&est(5.0, 4.0, 8.9)));
+        assert!(!est(10.0, 9.0, 11.0).above(&est(5.0, 4.0, 9.0)));
+    }
+
+    #[test]
+    fn nothing_measured_gives_not_measured() {
+        let checked = check(&Reports::new());
+        assert_eq!(checked.len(), 9);
+        assert!(checked.iter().all(|c| c.verdict == Verdict::NotMeasured));
+        assert!(markdown(&checked, "quick", &[]).contains("not yet measured"));
+    }
+}

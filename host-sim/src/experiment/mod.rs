@@ -1,0 +1,435 @@
+//! Experiments: the paper's comparisons as grids of training runs over
+//! seeds, run resumably, aggregated with bootstrap confidence intervals,
+//! drawn, and checked against the paper's claims.
+//!
+//! An experiment is a JSON file (`experiments/*.json`):
+//!
+//! ```json
+//! { "name": "ppo-architectures", "title": "PPO: NCAP against MLPs",
+//!   "seeds": 10, "joints": 5, "transfer": [3, 13],
+//!   "budgets": { "quick": { "note": "1e6 steps", "ppo": { "env_steps": 1e6 } },
+//!                "paper": { "note": "5e6 steps", "ppo": { "env_steps": 5e6 } } },
+//!   "cells": [ { "name": "ncap", "label": "NCAP", "algorithm": "ppo" },
+//!              { "name": "mlp-64", "label": "MLP(64, 64)", "algorithm": "ppo",
+//!                "config": { "policy": { "kind": "mlp", "hidden": [64, 64], "activation": "tanh" } } } ] }
+//! ```
+//!
+//! A cell's configuration is its trainer's defaults (the paper's), then the
+//! budget's fields for that trainer, then the cell's own, then the seed.
+//! Each (cell, seed) is an ordinary run directory
+//! `<results>/<budget>/<cell>/seed-<s>/`, so it resumes with the trainer's
+//! own `--resume`; when it finishes, `final.json` records its evaluation
+//! (10 episodes, and zero-shot transfer if asked) and marks it done.
+//!
+//! * [`runner`] — `ncap experiment run`: missing cells, shards, locks, jobs.
+//! * [`stats`] — the mean and 95 % percentile-bootstrap interval.
+//! * [`report`] — `ncap experiment report`: aggregates, plots, tables.
+//! * [`claims`] — `ncap experiment claims`: the paper's claims, verdicts computed.
+
+pub mod claims;
+pub mod report;
+pub mod runner;
+pub mod stats;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use crate::train::rl::{DdpgConfig, PpoConfig};
+use crate::train::EsConfig;
+
+/// Largest experiment file read.
+const EXPERIMENT_LIMIT: u64 = 1 << 20;
+
+/// A training algorithm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Algorithm {
+    /// OpenAI-ES.
+    Es,
+    /// PPO.
+    Ppo,
+    /// DDPG.
+    Ddpg,
+}
+
+impl Algorithm {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Algorithm::Es => "es",
+            Algorithm::Ppo => "ppo",
+            Algorithm::Ddpg => "ddpg",
+        }
+    }
+}
+
+/// One budget: per-trainer config fields laid over the defaults.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Budget {
+    /// What the budget is, for reports (e.g. `1e6 env steps per run`).
+    #[serde(default)]
+    pub note: String,
+    /// Fields for ES cells.
+    #[serde(default)]
+    pub es: Option<Value>,
+    /// Fields for PPO cells.
+    #[serde(default)]
+    pub ppo: Option<Value>,
+    /// Fields for DDPG cells.
+    #[serde(default)]
+    pub ddpg: Option<Value>,
+}
+
+/// One configuration of the grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Cell {
+    /// Directory name: lower case, digits and `-`.
+    pub name: String,
+    /// Legend label.
+    pub label: String,
+    /// The trainer.
+    pub algorithm: Algorithm,
+    /// Config fields of this cell (`policy` replaces the whole policy).
+    #[serde(default)]
+    pub config: Option<Value>,
+}
+
+/// An experiment file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Experiment {
+    /// Directory name: lower case, digits and `-`.
+    pub name: String,
+    /// Title of its figures.
+    pub title: String,
+    /// What it shows (for the report).
+    #[serde(default)]
+    pub description: String,
+    /// Seeds `0..seeds` unless `--seeds` says otherwise.
+    pub seeds: u64,
+    /// Joints trained on.
+    #[serde(default = "default_joints")]
+    pub joints: usize,
+    /// Zero-shot transfer of every trained NCAP to these joint counts
+    /// (inclusive range), evaluated when a run finishes.
+    #[serde(default)]
+    pub transfer: Option<[usize; 2]>,
+    /// Episodes (seeds 0, 1, …) of each finished run's final evaluation.
+    #[serde(default = "default_final_episodes")]
+    pub final_episodes: usize,
+    /// The budgets, by name (`quick`, `paper`).
+    pub budgets: BTreeMap<String, Budget>,
+    /// The cells.
+    pub cells: Vec<Cell>,
+}
+
+fn default_joints() -> usize {
+    5
+}
+
+fn default_final_episodes() -> usize {
+    10
+}
+
+/// A trainer's configuration for one run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunConfig {
+    /// ES.
+    Es(EsConfig),
+    /// PPO.
+    Ppo(PpoConfig),
+    /// DDPG.
+    Ddpg(DdpgConfig),
+}
+
+/// Why an experiment cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ExperimentError {
+    /// Reading a file.
+    #[error("{path}: {message}")]
+    File {
+        /// The file.
+        path: String,
+        /// What failed.
+        message: String,
+    },
+    /// A value that cannot be used.
+    #[error("{experiment}: {message}")]
+    Invalid {
+        /// The experiment (file or name).
+        experiment: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// Training failed.
+    #[error("{cell} seed {seed}: {source}")]
+    Train {
+        /// The cell.
+        cell: String,
+        /// The seed.
+        seed: u64,
+        /// Why.
+        source: crate::train::TrainError,
+    },
+    /// An evaluation failed.
+    #[error("{cell} seed {seed}: evaluation: {source}")]
+    Eval {
+        /// The cell.
+        cell: String,
+        /// The seed.
+        seed: u64,
+        /// Why.
+        source: crate::episode::EpisodeError,
+    },
+    /// Plotting.
+    #[error(transparent)]
+    Plot(#[from] crate::plot::PlotError),
+}
+
+fn valid_name(s: &str) -> bool {
+    !s.is_empty()
+        && s.len() <= 64
+        && s.bytes()
+            .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-')
+}
+
+/// Lay `fields` over `base` (both JSON objects); a `policy` in `fields`
+/// replaces the base's whole policy (its kind may differ).
+fn lay_over(base: &mut Value, fields: &Value) {
+    if let (Value::Object(b), Value::Object(f)) = (base, fields) {
+        for (k, v) in f {
+            match (b.get_mut(k), v) {
+                (Some(slot @ Value::Object(_)), Value::Object(_)) if k != "policy" => {
+                    lay_over(slot, v)
+                }
+                _ => {
+                    b.insert(k.clone(), v.clone());
+                }
+            }
+        }
+    }
+}
+
+impl Experiment {
+    /// Read and validate an experiment file.
+    pub fn read(path: &Path) -> Result<Experiment, ExperimentError> {
+        let p = path.display().to_string();
+        let text =
+            crate::files::read_text(path, EXPERIMENT_LIMIT).map_err(|e| ExperimentError::File {
+                path: p.clone(),
+                message: e.to_string(),
+            })?;
+        let de = &mut serde_json::Deserializer::from_str(&text);
+        let exp: Experiment =
+            serde_path_to_error::deserialize(de).map_err(|e| ExperimentError::File {
+                path: p.clone(),
+                message: format!("field `{}`: {}", e.path(), e.inner()),
+            })?;
+        exp.validate(&p)?;
+        Ok(exp)
+    }
+
+    /// Check names, seeds and every cell's configuration under every budget.
+    pub fn validate(&self, label: &str) -> Result<(), ExperimentError> {
+        let bad = |message: String| ExperimentError::Invalid {
+            experiment: label.to_owned(),
+            message,
+        };
+        if !valid_name(&self.name) {
+            return Err(bad(format!("name {:?}: use a-z, 0-9 and -", self.name)));
+        }
+        if !(1..=1000).contains(&self.final_episodes) {
+            return Err(bad(format!(
+                "final_episodes = {} must lie in 1..=1000",
+                self.final_episodes
+            )));
+        }
+        if !(1..=1000).contains(&self.seeds) {
+            return Err(bad(format!("seeds = {} must lie in 1..=1000", self.seeds)));
+        }
+        if self.cells.is_empty() {
+            return Err(bad("no cells".into()));
+        }
+        if self.budgets.is_empty() {
+            return Err(bad("no budgets".into()));
+        }
+        if let Some([a, b]) = self.transfer {
+            if a > b
+                || crate::train::config::check_joints(a).is_err()
+                || crate::train::config::check_joints(b).is_err()
+            {
+                return Err(bad(format!(
+                    "transfer {a}..{b} is not a range of joint counts"
+                )));
+            }
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for c in &self.cells {
+            if !valid_name(&c.name) {
+                return Err(bad(format!("cell name {:?}: use a-z, 0-9 and -", c.name)));
+            }
+            if !seen.insert(&c.name) {
+                return Err(bad(format!("cell {:?} appears twice", c.name)));
+            }
+        }
+        for b in self.budgets.keys() {
+            if !valid_name(b) {
+                return Err(bad(format!("budget name {b:?}: use a-z, 0-9 and -")));
+            }
+            for c in &self.cells {
+                self.run_config(c, b, 0)
+                    .map_err(|e| bad(format!("cell {} under budget {b}: {e}", c.name)))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The cell called `name`.
+    pub fn cell(&self, name: &str) -> Option<&Cell> {
+        self.cells.iter().find(|c| c.name == name)
+    }
+
+    /// The trainer configuration of `cell` under `budget` for `seed`, validated.
+    pub fn run_config(&self, cell: &Cell, budget: &str, seed: u64) -> Result<RunConfig, String> {
+        let b = self.budgets.get(budget).ok_or_else(|| {
+            format!(
+                "no budget {budget:?} (have: {:?})",
+                self.budgets.keys().collect::<Vec<_>>()
+            )
+        })?;
+        let (base, fields) = match cell.algorithm {
+            Algorithm::Es => (serde_json::to_value(EsConfig::default()), &b.es),
+            Algorithm::Ppo => (serde_json::to_value(PpoConfig::default()), &b.ppo),
+            Algorithm::Ddpg => (serde_json::to_value(DdpgConfig::default()), &b.ddpg),
+        };
+        let mut v = base.map_err(|e| e.to_string())?;
+        if let Some(f) = fields {
+            lay_over(&mut v, f);
+        }
+        if let Some(f) = &cell.config {
+            lay_over(&mut v, f);
+        }
+        lay_over(
+            &mut v,
+            &serde_json::json!({"seed": seed, "joints": self.joints}),
+        );
+        let typed = |v: Value| -> Result<RunConfig, String> {
+            let de = |e: serde_path_to_error::Error<serde_json::Error>| {
+                format!("field `{}`: {}", e.path(), e.inner())
+            };
+            Ok(match cell.algorithm {
+                Algorithm::Es => {
+                    let c: EsConfig = serde_path_to_error::deserialize(v).map_err(de)?;
+                    c.validate().map_err(|e| e.to_string())?;
+                    RunConfig::Es(c)
+                }
+                Algorithm::Ppo => {
+                    let c: PpoConfig = serde_path_to_error::deserialize(v).map_err(de)?;
+                    c.validate().map_err(|e| e.to_string())?;
+                    RunConfig::Ppo(c)
+                }
+                Algorithm::Ddpg => {
+                    let c: DdpgConfig = serde_path_to_error::deserialize(v).map_err(de)?;
+                    c.validate().map_err(|e| e.to_string())?;
+                    RunConfig::Ddpg(c)
+                }
+            })
+        };
+        typed(v)
+    }
+
+    /// The run directory of `cell`, `seed` under `budget` in `results`.
+    pub fn run_dir(&self, results: &Path, budget: &str, cell: &str, seed: u64) -> PathBuf {
+        results.join(budget).join(cell).join(format!("seed-{seed}"))
+    }
+
+    /// The seeds to use: `requested` or `0..seeds`.
+    pub fn seed_list(&self, requested: Option<&[u64]>) -> Vec<u64> {
+        requested.map_or_else(|| (0..self.seeds).collect(), <[u64]>::to_vec)
+    }
+}
+
+/// Parse a seed list: `0..10` (exclusive end, as Rust ranges) or `1,4,7`.
+pub fn parse_seeds(s: &str) -> Result<Vec<u64>, String> {
+    let s = s.trim();
+    let num = |t: &str| {
+        t.trim()
+            .parse::<u64>()
+            .map_err(|_| format!("{t:?} is not a seed"))
+    };
+    let list: Vec<u64> = if let Some((a, b)) = s.split_once("..") {
+        let (a, b) = (num(a)?, num(b)?);
+        if a >= b || b - a > 1000 {
+            return Err(format!(
+                "{s:?}: need a non-empty range of at most 1000 seeds"
+            ));
+        }
+        (a..b).collect()
+    } else {
+        s.split(',').map(num).collect::<Result<_, _>>()?
+    };
+    if list.is_empty() {
+        return Err(format!("{s:?}: no seeds"));
+    }
+    Ok(list)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn exp() -> Experiment {
+        serde_json::from_value(serde_json::json!({
+            "name": "demo", "title": "t", "seeds": 3,
+            "budgets": {"quick": {"ppo": {"env_steps": 8192.0, "segment": 512}, "es": {"population": 8, "generations": 2, "env_steps": null}}},
+            "cells": [
+                {"name": "ncap", "label": "NCAP", "algorithm": "ppo"},
+                {"name": "mlp", "label": "MLP", "algorithm": "ppo",
+                 "config": {"policy": {"kind": "mlp", "hidden": [4], "activation": "tanh"}, "segment": 256}},
+                {"name": "es", "label": "ES", "algorithm": "es", "config": {"policy": {"kind": "ncap", "sharing": "unshared", "signs": "constrained", "init": "constant"}}}
+            ]
+        }))
+        .unwrap()
+    }
+
+    #[test]
+    fn configs_layer_defaults_budget_cell_seed() {
+        let e = exp();
+        e.validate("demo").unwrap();
+        let RunConfig::Ppo(c) = e.run_config(&e.cells[1], "quick", 7).unwrap() else {
+            panic!()
+        };
+        assert_eq!((c.env_steps, c.segment, c.seed), (8192.0, 256, 7));
+        assert_eq!(c.batch_iterations, 80, "the paper's default stays");
+        assert!(matches!(c.policy, crate::train::PolicyConfig::Mlp { .. }));
+        let RunConfig::Es(c) = e.run_config(&e.cells[2], "quick", 1).unwrap() else {
+            panic!()
+        };
+        assert_eq!(
+            (c.population, c.generations, c.env_steps),
+            (8, Some(2), None)
+        );
+        assert!(e.run_config(&e.cells[0], "paper", 0).is_err());
+    }
+
+    #[test]
+    fn bad_experiments_are_refused() {
+        let mut e = exp();
+        e.cells[1].name = "ncap".into();
+        assert!(e.validate("x").unwrap_err().to_string().contains("twice"));
+        let mut e = exp();
+        e.cells[0].config = Some(serde_json::json!({"segmnt": 3}));
+        assert!(e.validate("x").unwrap_err().to_string().contains("segmnt"));
+        let mut e = exp();
+        e.name = "../up".into();
+        assert!(e.validate("x").is_err());
+        assert_eq!(parse_seeds("0..3").unwrap(), vec![0, 1, 2]);
+        assert_eq!(parse_seeds("4,1").unwrap(), vec![4, 1]);
+        assert!(parse_seeds("3..3").is_err());
+    }
+}

@@ -1,0 +1,427 @@
+//! `ncap experiment run`: train every (cell, seed) of an experiment that is
+//! not done yet.
+//!
+//! * A run directory with `final.json` is done and never rerun; one with a
+//!   checkpoint is resumed by its trainer (so `kill -9` loses at most the
+//!   work since the trainer's last checkpoint); others start fresh.
+//! * `--shard i/k` takes the items whose index in the grid (cells in file
+//!   order, seeds in order within each cell) is `i` mod `k`, so k processes
+//!   or machines split a grid without talking to each other.
+//! * Each run directory is held by a lock file (`.lock`, created
+//!   exclusively, holding host and pid) while it trains, so two processes
+//!   given overlapping work never train the same run; a lock left by a
+//!   dead process on this host is taken over. Every file is written
+//!   atomically, so shards sharing a results directory never corrupt it.
+//! * `--jobs J` trains J runs at once, each with `--threads T`; results do
+//!   not depend on either (the trainers are deterministic for any thread
+//!   count).
+//! * When a run finishes, its policy is evaluated on episodes with seeds
+//!   0..10 (and at the transfer joint counts, for NCAP), `final.json` is
+//!   written, and the checkpoint (and DDPG's action log) is removed: the
+//!   report needs only `metrics.csv`, `weights.json` and `final.json`.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use super::{Experiment, ExperimentError, RunConfig};
+use crate::eval::{self, EvalConfig};
+use crate::policy::AnyPolicy;
+use crate::swimmer::EPISODE_STEPS;
+use crate::train::{self, RunOptions, TrainError};
+use crate::weights_file::WeightsFile;
+
+/// The file that marks a run done.
+pub const FINAL: &str = "final.json";
+const LOCK: &str = ".lock";
+
+/// What a finished run records.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SeedResult {
+    /// The cell.
+    pub cell: String,
+    /// The seed.
+    pub seed: u64,
+    /// The trainer.
+    pub algorithm: super::Algorithm,
+    /// Trainable parameters of the delivered policy.
+    pub params: usize,
+    /// Training environment steps.
+    pub env_steps: u64,
+    /// Wall time of the training, s (summed over resumed sessions).
+    pub wall_seconds: f64,
+    /// Returns of the final evaluation's episodes (seeds 0, 1, …) at the trained joint count.
+    pub returns: Vec<f64>,
+    /// Their mean.
+    pub mean_return: f64,
+    /// Zero-shot transfer: `(joints, mean return over the same episodes)`.
+    #[serde(default)]
+    pub transfer: Vec<(usize, f64)>,
+}
+
+/// `i/k`: this process takes grid items `i`, `i + k`, ….
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// Index, `0 ≤ index < count`.
+    pub index: usize,
+    /// Number of shards.
+    pub count: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Shard, String> {
+        let (a, b) = s
+            .split_once('/')
+            .ok_or_else(|| format!("{s:?}: write the shard as i/k"))?;
+        let (index, count): (usize, usize) = (
+            a.trim()
+                .parse()
+                .map_err(|_| format!("{s:?}: bad shard index"))?,
+            b.trim()
+                .parse()
+                .map_err(|_| format!("{s:?}: bad shard count"))?,
+        );
+        if count == 0 || index >= count {
+            return Err(format!("{s:?}: need 0 <= i < k"));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+/// How to run a grid.
+#[derive(Debug, Clone)]
+pub struct RunGrid {
+    /// The budget's name.
+    pub budget: String,
+    /// Seeds.
+    pub seeds: Vec<u64>,
+    /// This process's share.
+    pub shard: Shard,
+    /// Runs at once.
+    pub jobs: usize,
+    /// Threads per run.
+    pub threads: usize,
+    /// Results directory (holding `<budget>/<cell>/seed-<s>/`).
+    pub results: PathBuf,
+    /// Print a line per finished run.
+    pub progress: bool,
+    /// The command line, recorded in each run's provenance.
+    pub command: String,
+}
+
+/// What a grid run did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct GridSummary {
+    /// Items in this shard.
+    pub items: usize,
+    /// Already done before this call.
+    pub already_done: usize,
+    /// Trained now.
+    pub trained: usize,
+    /// Held by another live process (skipped).
+    pub busy: usize,
+}
+
+/// One (cell, seed) of the grid.
+#[derive(Debug, Clone)]
+struct Item {
+    cell: String,
+    seed: u64,
+    dir: PathBuf,
+    config: RunConfig,
+}
+
+/// The grid items of this shard, in grid order.
+fn items(exp: &Experiment, grid: &RunGrid) -> Result<Vec<Item>, ExperimentError> {
+    let mut all = Vec::new();
+    for cell in &exp.cells {
+        for &seed in &grid.seeds {
+            let config = exp
+                .run_config(cell, &grid.budget, seed)
+                .map_err(|message| ExperimentError::Invalid {
+                    experiment: exp.name.clone(),
+                    message: format!("cell {}: {message}", cell.name),
+                })?;
+            all.push(Item {
+                cell: cell.name.clone(),
+                seed,
+                dir: exp.run_dir(&grid.results, &grid.budget, &cell.name, seed),
+                config,
+            });
+        }
+    }
+    Ok(all
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| i % grid.shard.count == grid.shard.index)
+        .map(|(_, it)| it)
+        .collect())
+}
+
+/// Whether a run is done.
+pub fn is_done(dir: &Path) -> bool {
+    dir.join(FINAL).is_file()
+}
+
+/// A held lock on a run directory; removed on drop.
+struct Lock(PathBuf);
+
+impl Drop for Lock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+fn hostname() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_owned())
+        .unwrap_or_default()
+}
+
+/// Take the run directory's lock, or `None` if a live process holds it.
+fn lock(dir: &Path) -> std::io::Result<Option<Lock>> {
+    std::fs::create_dir_all(dir)?;
+    let path = dir.join(LOCK);
+    for _ in 0..2 {
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+        {
+            Ok(mut f) => {
+                writeln!(f, "{} {}", hostname(), std::process::id())?;
+                f.sync_all()?;
+                return Ok(Some(Lock(path)));
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                let text = std::fs::read_to_string(&path).unwrap_or_default();
+                let mut f = text.split_whitespace();
+                let (host, pid) = (f.next().unwrap_or(""), f.next().unwrap_or(""));
+                let alive = host != hostname()
+                    || (!pid.is_empty() && Path::new("/proc").join(pid).exists());
+                if alive {
+                    return Ok(None);
+                }
+                // Left by a process of this host that is gone: take it over.
+                std::fs::remove_file(&path)?;
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(None)
+}
+
+/// Train one item (fresh or resumed) and write its `final.json`.
+fn run_item(
+    exp: &Experiment,
+    item: &Item,
+    threads: usize,
+    command: &str,
+) -> Result<SeedResult, ExperimentError> {
+    let opts = RunOptions {
+        threads,
+        progress: false,
+    };
+    let resuming = item.dir.join(train::run::CHECKPOINT).exists();
+    let command = format!("{command} [cell {}, seed {}]", item.cell, item.seed);
+    let train_err = |source: TrainError| ExperimentError::Train {
+        cell: item.cell.clone(),
+        seed: item.seed,
+        source,
+    };
+    let summary = match (&item.config, resuming) {
+        (RunConfig::Es(_), true) => train::resume(&item.dir, &opts),
+        (RunConfig::Es(c), false) => train::train(c.clone(), &item.dir, command, &opts),
+        (RunConfig::Ppo(_), true) => train::rl::ppo::resume(&item.dir, &opts),
+        (RunConfig::Ppo(c), false) => train::rl::ppo::train(c.clone(), &item.dir, command, &opts),
+        (RunConfig::Ddpg(_), true) => train::rl::ddpg::resume(&item.dir, &opts),
+        (RunConfig::Ddpg(c), false) => train::rl::ddpg::train(c.clone(), &item.dir, command, &opts),
+    }
+    .map_err(train_err)?;
+    let file = WeightsFile::read(&item.dir.join(train::run::WEIGHTS))
+        .map_err(|e| train_err(TrainError::Weights(e)))?;
+    let policy = file
+        .policy()
+        .map_err(|e| train_err(TrainError::Weights(e)))?;
+    let eval_err = |source| ExperimentError::Eval {
+        cell: item.cell.clone(),
+        seed: item.seed,
+        source,
+    };
+    let config = EvalConfig {
+        episodes: exp.final_episodes,
+        seed: 0,
+        zero_state: false,
+        steps: EPISODE_STEPS,
+        threads,
+    };
+    let report = eval::evaluate(&policy, exp.joints, &config).map_err(eval_err)?;
+    let transfer = match (exp.transfer, &policy) {
+        (Some([a, b]), AnyPolicy::Ncap(_)) => eval::transfer(&policy, a..=b, &config)
+            .map_err(eval_err)?
+            .into_iter()
+            .map(|r| (r.joints, r.mean_return))
+            .collect(),
+        _ => Vec::new(),
+    };
+    let algorithm = exp
+        .cell(&item.cell)
+        .map(|c| c.algorithm)
+        .unwrap_or(super::Algorithm::Es);
+    let wall = read_last_wall(&item.dir).unwrap_or(f64::NAN);
+    let result = SeedResult {
+        cell: item.cell.clone(),
+        seed: item.seed,
+        algorithm,
+        params: policy.params().len(),
+        env_steps: summary.env_steps,
+        wall_seconds: wall,
+        mean_return: report.mean_return,
+        returns: report.returns,
+        transfer,
+    };
+    let path = item.dir.join(FINAL);
+    let text = serde_json::to_string_pretty(&result).map_err(|e| ExperimentError::File {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    crate::atomic::write(&path, text.as_bytes()).map_err(|e| ExperimentError::File {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    // The report reads metrics.csv, weights.json and final.json only.
+    for f in [
+        train::run::CHECKPOINT,
+        train::rl::ddpg::ACTIONS,
+        train::run::CURVE,
+    ] {
+        let _ = std::fs::remove_file(item.dir.join(f));
+    }
+    Ok(result)
+}
+
+/// The wall time of the last metrics row.
+fn read_last_wall(dir: &Path) -> Option<f64> {
+    let text = std::fs::read_to_string(dir.join(train::run::METRICS)).ok()?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next()?.split(',').collect();
+    let col = header.iter().position(|h| *h == "wall_seconds")?;
+    lines.last()?.split(',').nth(col)?.parse().ok()
+}
+
+/// Run every item of this shard that is not done.
+pub fn run(exp: &Experiment, grid: &RunGrid) -> Result<GridSummary, ExperimentError> {
+    let work = items(exp, grid)?;
+    let total = work.len();
+    let pending: Vec<&Item> = work.iter().filter(|i| !is_done(&i.dir)).collect();
+    let summary = Mutex::new(GridSummary {
+        items: total,
+        already_done: total - pending.len(),
+        ..GridSummary::default()
+    });
+    let next = AtomicUsize::new(0);
+    let first_error: Mutex<Option<ExperimentError>> = Mutex::new(None);
+    let start = Instant::now();
+    let jobs = grid.jobs.clamp(1, pending.len().max(1));
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| loop {
+                if first_error.lock().map(|e| e.is_some()).unwrap_or(true) {
+                    return;
+                }
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                let Some(item) = pending.get(k) else { return };
+                let held = match lock(&item.dir) {
+                    Ok(Some(l)) => l,
+                    Ok(None) => {
+                        if let Ok(mut s) = summary.lock() {
+                            s.busy += 1;
+                        }
+                        continue;
+                    }
+                    Err(e) => {
+                        if let Ok(mut slot) = first_error.lock() {
+                            slot.get_or_insert(ExperimentError::File {
+                                path: item.dir.display().to_string(),
+                                message: e.to_string(),
+                            });
+                        }
+                        return;
+                    }
+                };
+                // Another process may have finished it since we listed.
+                if is_done(&item.dir) {
+                    drop(held);
+                    continue;
+                }
+                let t = Instant::now();
+                let result = run_item(exp, item, grid.threads, &grid.command);
+                drop(held);
+                match result {
+                    Ok(r) => {
+                        let Ok(mut s) = summary.lock() else { return };
+                        s.trained += 1;
+                        if grid.progress {
+                            let done = s.already_done + s.trained + s.busy;
+                            let per = start.elapsed().as_secs_f64() / s.trained as f64;
+                            let left = total.saturating_sub(done) as f64 * per / jobs as f64;
+                            eprintln!(
+                                "[{done}/{total}] {} seed {}: return {:.1} ({:.0} s); ETA {:.0} min",
+                                item.cell,
+                                item.seed,
+                                r.mean_return,
+                                t.elapsed().as_secs_f64(),
+                                left / 60.0
+                            );
+                        }
+                    }
+                    Err(e) => {
+                        if let Ok(mut slot) = first_error.lock() {
+                            slot.get_or_insert(e);
+                        }
+                        return;
+                    }
+                }
+            });
+        }
+    });
+    if let Some(e) = first_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        return Err(e);
+    }
+    Ok(summary.into_inner().unwrap_or_else(|p| p.into_inner()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_parse_and_partition() {
+        assert_eq!(
+            "1/3".parse::<Shard>().unwrap(),
+            Shard { index: 1, count: 3 }
+        );
+        assert!("3/3".parse::<Shard>().is_err());
+        assert!("0/0".parse::<Shard>().is_err());
+        assert!("x".parse::<Shard>().is_err());
+    }
+
+    #[test]
+    fn a_live_lock_is_respected_and_a_dead_one_taken_over() {
+        let dir = std::env::temp_dir().join(format!("ncap-lock-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let held = lock(&dir).unwrap().expect("free");
+        assert!(lock(&dir).unwrap().is_none(), "held by this live process");
+        drop(held);
+        // A lock of a process that no longer exists (pid beyond pid_max).
+        std::fs::write(dir.join(LOCK), format!("{} 4294967294\n", hostname())).unwrap();
+        assert!(lock(&dir).unwrap().is_some(), "stale lock taken over");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

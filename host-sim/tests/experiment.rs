@@ -1,0 +1,234 @@
+//! `ncap experiment` end to end on a tiny grid (two cells, two seeds, a
+//! few generations and updates): sharding, resume of a half-done grid after
+//! `kill -9`, results equal to direct training runs, and a report that
+//! marks missing seeds.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use host_sim::experiment::{Experiment, RunConfig};
+use host_sim::train::{self, RunOptions};
+use host_sim::weights_file::WeightsFile;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("ncap-exp-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+const TINY: &str = r#"{
+  "name": "tiny", "title": "a tiny grid", "seeds": 2, "joints": 5,
+  "transfer": [4, 6], "final_episodes": 2,
+  "budgets": {
+    "quick": { "note": "a few generations and updates",
+               "es": { "population": 4, "generations": 3, "env_steps": null, "episode_steps": 150, "eval_episodes": 1 },
+               "ppo": { "env_steps": 2048, "segment": 256, "batch_iterations": 3, "episode_steps": 150,
+                        "epoch_steps": 300, "test_episodes": 1, "critic_hidden": [8] } }
+  },
+  "cells": [
+    { "name": "es-ncap", "label": "ES NCAP", "algorithm": "es" },
+    { "name": "ppo-mlp", "label": "PPO MLP", "algorithm": "ppo",
+      "config": { "policy": { "kind": "mlp", "hidden": [4], "activation": "tanh" } } }
+  ]
+}"#;
+
+fn ncap(args: &[&str]) -> (bool, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_ncap"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn params(dir: &Path) -> Vec<u32> {
+    WeightsFile::read(&dir.join("weights.json"))
+        .unwrap()
+        .params
+        .iter()
+        .map(|p| p.to_bits())
+        .collect()
+}
+
+#[test]
+fn a_tiny_grid_runs_resumes_and_reports() {
+    let root = scratch("grid");
+    let file = root.join("tiny.json");
+    std::fs::write(&file, TINY).unwrap();
+    let results = root.join("results");
+    let (f, r) = (file.to_str().unwrap(), results.to_str().unwrap());
+
+    // Shard 0 of 2 takes grid items 0 and 2: seed 0 of each cell.
+    let (ok, out, err) = ncap(&[
+        "experiment",
+        "run",
+        f,
+        "--results",
+        r,
+        "--shard",
+        "0/2",
+        "--quiet",
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("2 runs in this shard: 0 were done, 2 trained now"),
+        "{out}"
+    );
+    let seed0 = results.join("quick/es-ncap/seed-0");
+    assert!(seed0.join("final.json").exists());
+    assert!(
+        !seed0.join("checkpoint.json").exists(),
+        "checkpoints are removed when done"
+    );
+
+    // Half done: the report counts seed 1 as not started, and says so.
+    let (ok, out, err) = ncap(&["experiment", "report", f, "--results", r]);
+    assert!(ok, "{err}");
+    assert!(out.contains("1/2 seeds done"), "{out}");
+    let md = std::fs::read_to_string(results.join("quick/report/report.md")).unwrap();
+    assert!(md.contains("| ES NCAP | ES | 4 | 1/2 | — | 1 |"), "{md}");
+
+    // Kill the other shard while it trains seed 1 of the ES cell.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ncap"))
+        .args([
+            "experiment",
+            "run",
+            f,
+            "--results",
+            r,
+            "--shard",
+            "1/2",
+            "--quiet",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let es1 = results.join("quick/es-ncap/seed-1");
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while !es1.join("checkpoint.json").exists() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    std::thread::sleep(Duration::from_millis(30));
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(
+        !es1.join("final.json").exists(),
+        "the shard finished before it was killed"
+    );
+    // The stale lock of the killed process does not block the rerun.
+    let (ok, out, err) = ncap(&[
+        "experiment",
+        "run",
+        f,
+        "--results",
+        r,
+        "--jobs",
+        "2",
+        "--quiet",
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("4 runs in this shard: 2 were done, 2 trained now, 0 held"),
+        "{out}"
+    );
+    // Nothing is rerun.
+    let (_, out, _) = ncap(&["experiment", "run", f, "--results", r, "--quiet"]);
+    assert!(out.contains("4 were done, 0 trained now"), "{out}");
+
+    // The interrupted-and-resumed run equals a direct, uninterrupted one.
+    let exp = Experiment::read(&file).unwrap();
+    let RunConfig::Es(config) = exp.run_config(&exp.cells[0], "quick", 1).unwrap() else {
+        panic!("ES cell")
+    };
+    let direct = root.join("direct");
+    train::train(
+        config,
+        &direct,
+        "direct".into(),
+        &RunOptions {
+            threads: 1,
+            progress: false,
+        },
+    )
+    .unwrap();
+    assert_eq!(params(&es1), params(&direct));
+
+    // The full report: every figure in PNG and SVG, aggregates with n = 2.
+    let (ok, out, err) = ncap(&["experiment", "report", f, "--results", r]);
+    assert!(ok, "{err}");
+    assert!(out.contains("2/2 seeds done"), "{out}");
+    let rep = results.join("quick/report");
+    for name in [
+        "report.md",
+        "aggregates.csv",
+        "summary.json",
+        "curves.png",
+        "curves.svg",
+        "final-vs-params.png",
+        "final-vs-params.svg",
+        "transfer.png",
+        "transfer.svg",
+    ] {
+        assert!(rep.join(name).exists(), "{name} missing");
+    }
+    let csv = std::fs::read_to_string(rep.join("aggregates.csv")).unwrap();
+    assert!(
+        csv.lines()
+            .skip(1)
+            .all(|l| l.split(',').nth(2) == Some("2")),
+        "{csv}"
+    );
+    // Asking for a seed that was never run shows it as not started.
+    let (ok, _, err) = ncap(&["experiment", "report", f, "--results", r, "--seeds", "0..3"]);
+    assert!(ok, "{err}");
+    let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
+    assert!(md.contains("| 2/3 | — | 2 |"), "{md}");
+    // Two identical reports are identical files (seeded bootstrap).
+    let a = std::fs::read(rep.join("aggregates.csv")).unwrap();
+    ncap(&["experiment", "report", f, "--results", r, "--seeds", "0..3"]);
+    assert_eq!(a, std::fs::read(rep.join("aggregates.csv")).unwrap());
+    std::fs::remove_dir_all(&root).unwrap();
+}
+
+#[test]
+fn bad_experiment_files_are_refused_with_the_field_named() {
+    let root = scratch("bad");
+    let file = root.join("bad.json");
+    std::fs::write(
+        &file,
+        TINY.replace("\"batch_iterations\": 3", "\"batch_iteratons\": 3"),
+    )
+    .unwrap();
+    let (ok, _, err) = ncap(&[
+        "experiment",
+        "run",
+        file.to_str().unwrap(),
+        "--results",
+        root.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("batch_iteratons"), "{err}");
+    std::fs::write(&file, TINY).unwrap();
+    let (ok, _, err) = ncap(&[
+        "experiment",
+        "run",
+        file.to_str().unwrap(),
+        "--budget",
+        "paper",
+    ]);
+    assert!(!ok && err.contains("--budget paper"), "{err}");
+    let (ok, _, err) = ncap(&[
+        "experiment",
+        "run",
+        file.to_str().unwrap(),
+        "--shard",
+        "2/2",
+    ]);
+    assert!(!ok && err.contains("shard"), "{err}");
+    std::fs::remove_dir_all(&root).unwrap();
+}
