@@ -19,7 +19,7 @@ pub enum BakeError {
     #[error(transparent)]
     Weights(#[from] crate::weights_file::WeightsFileError),
     /// Only NCAP weights can be baked into ncap-core constants.
-    #[error("{0}: only NCAP weights can be baked (this file holds an MLP)")]
+    #[error("{0}: only NCAP weights can be baked (this file holds another policy)")]
     NotNcap(String),
     /// Writing the output failed (nothing was replaced).
     #[error("--out {path}: {source}")]
@@ -80,7 +80,7 @@ pub fn bake(
     file.validate(input)?;
     let policy = match file.policy()? {
         AnyPolicy::Ncap(p) => p,
-        AnyPolicy::Mlp(_) => return Err(BakeError::NotNcap(input.into())),
+        AnyPolicy::Mlp(_) | AnyPolicy::Dense(_) => return Err(BakeError::NotNcap(input.into())),
     };
     if capacity < file.joints || capacity > HOST_CAPACITY {
         return Err(BakeError::Capacity {

@@ -152,13 +152,13 @@ pub enum TrainCommand {
 /// Policy choice and switches, shared by every trainer.
 #[derive(Debug, Default, Args)]
 pub struct PolicyFlags {
-    /// Policy to train: ncap or mlp.
-    #[arg(long, value_name = "ncap|mlp")]
+    /// Policy to train: ncap, mlp or dense (the circuit's shape densely connected; ES only).
+    #[arg(long, value_name = "ncap|mlp|dense")]
     pub policy: Option<PolicyKind>,
     /// NCAP weight sharing.
     #[arg(long, value_name = "shared|unshared")]
     pub sharing: Option<Sharing>,
-    /// NCAP sign constraints.
+    /// Sign constraints (NCAP or dense).
     #[arg(long, value_name = "constrained|unconstrained")]
     pub signs: Option<SignConstraint>,
     /// NCAP initialisation.
@@ -172,7 +172,7 @@ pub struct PolicyFlags {
     pub activation: Option<Activation>,
 }
 
-/// The two policy families.
+/// The policy families.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum PolicyKind {
@@ -180,6 +180,8 @@ pub enum PolicyKind {
     Ncap,
     /// An MLP.
     Mlp,
+    /// The circuit's shape, densely connected (ES only).
+    Dense,
 }
 
 impl std::str::FromStr for PolicyKind {
@@ -188,7 +190,8 @@ impl std::str::FromStr for PolicyKind {
         match s {
             "ncap" => Ok(PolicyKind::Ncap),
             "mlp" => Ok(PolicyKind::Mlp),
-            _ => Err(format!("unknown policy {s:?}: expected ncap or mlp")),
+            "dense" => Ok(PolicyKind::Dense),
+            _ => Err(format!("unknown policy {s:?}: expected ncap, mlp or dense")),
         }
     }
 }
@@ -235,26 +238,31 @@ impl PolicyFlags {
     /// default) with these flags applied. Switching family starts from that
     /// family's defaults (`default_mlp` for MLPs: each algorithm has its own).
     pub fn apply(&self, base: PolicyConfig, default_mlp: PolicyConfig) -> Result<PolicyConfig> {
-        let ncap_flags = self.sharing.is_some() || self.signs.is_some() || self.init.is_some();
+        let ncap_only = self.sharing.is_some() || self.init.is_some();
         let mlp_flags = self.hidden.is_some() || self.activation.is_some();
         let kind = self.policy.unwrap_or(match base {
             PolicyConfig::Ncap { .. } => PolicyKind::Ncap,
             PolicyConfig::Mlp { .. } => PolicyKind::Mlp,
+            PolicyConfig::Dense { .. } => PolicyKind::Dense,
         });
+        if kind != PolicyKind::Mlp && mlp_flags {
+            bail!("--hidden/--activation apply to --policy mlp only");
+        }
+        if kind != PolicyKind::Ncap && ncap_only {
+            bail!("--sharing/--init apply to --policy ncap only");
+        }
+        if kind == PolicyKind::Mlp && self.signs.is_some() {
+            bail!("--signs applies to --policy ncap or dense only");
+        }
         Ok(match kind {
             PolicyKind::Ncap => {
-                if mlp_flags {
-                    bail!("--hidden/--activation apply to --policy mlp only");
-                }
                 let (sharing, signs, init) = match base {
                     PolicyConfig::Ncap {
                         sharing,
                         signs,
                         init,
                     } => (sharing, signs, init),
-                    PolicyConfig::Mlp { .. } => {
-                        (Sharing::Shared, SignConstraint::Constrained, Init::Constant)
-                    }
+                    _ => (Sharing::Shared, SignConstraint::Constrained, Init::Constant),
                 };
                 PolicyConfig::Ncap {
                     sharing: self.sharing.unwrap_or(sharing),
@@ -262,10 +270,16 @@ impl PolicyFlags {
                     init: self.init.unwrap_or(init),
                 }
             }
-            PolicyKind::Mlp => {
-                if ncap_flags {
-                    bail!("--sharing/--signs/--init apply to --policy ncap only");
+            PolicyKind::Dense => {
+                let signs = match base {
+                    PolicyConfig::Dense { signs } => signs,
+                    _ => SignConstraint::Constrained,
+                };
+                PolicyConfig::Dense {
+                    signs: self.signs.unwrap_or(signs),
                 }
+            }
+            PolicyKind::Mlp => {
                 let (hidden, activation) = match (base, default_mlp) {
                     (PolicyConfig::Mlp { hidden, activation }, _)
                     | (_, PolicyConfig::Mlp { hidden, activation }) => (hidden, activation),

@@ -93,6 +93,9 @@ pub fn record(
             r.units = act.modules_iter().copied().collect();
             out.push(r);
         })?,
+        AnyPolicy::Dense(p) => {
+            run_episode(&mut task, p, start, steps, |v, _| out.push(base_record(v)))?
+        }
         AnyPolicy::Mlp(p) => {
             run_episode(&mut task, p, start, steps, |v, _| out.push(base_record(v)))?
         }

@@ -25,8 +25,8 @@ use ncap_core::{Architecture, Oscillator, Sharing, SignConstraint, Waveform, Wei
 use serde::{Deserialize, Serialize};
 
 use crate::policy::{
-    Activation, AnyPolicy, MlpPolicy, NcapPolicy, Normaliser, ObservationKind, Parametric, Policy,
-    TimeFeature, HOST_CAPACITY,
+    Activation, AnyPolicy, DensePolicy, MlpPolicy, NcapPolicy, Normaliser, ObservationKind,
+    Parametric, Policy, TimeFeature, HOST_CAPACITY,
 };
 
 /// The `format` field's value.
@@ -120,6 +120,11 @@ pub enum PolicySpec {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         normaliser: Option<Normaliser>,
     },
+    /// The circuit's shape, densely connected (`policy::dense`).
+    Dense {
+        /// `"constrained"` or `"unconstrained"`.
+        signs: SignConstraint,
+    },
 }
 
 /// Where a weights file came from.
@@ -192,6 +197,16 @@ impl WeightsFile {
         match policy {
             AnyPolicy::Ncap(p) => Self::from_ncap(p, provenance),
             AnyPolicy::Mlp(p) => Self::from_mlp(p, provenance),
+            AnyPolicy::Dense(p) => WeightsFile {
+                format: FORMAT.into(),
+                version: VERSION,
+                joints: p.joints(),
+                policy: PolicySpec::Dense { signs: p.signs() },
+                param_names: Vec::new(),
+                params: p.params(),
+                effective: p.effective().to_vec(),
+                provenance,
+            },
         }
     }
 
@@ -453,6 +468,27 @@ impl WeightsFile {
                     ));
                 }
                 Ok(AnyPolicy::Mlp(p))
+            }
+            PolicySpec::Dense { signs } => {
+                let mut p = DensePolicy::new(self.joints, *signs, 0)
+                    .map_err(|e| bad("joints", e.to_string()))?;
+                p.set_params(&self.params)
+                    .map_err(|e| bad("params", e.to_string()))?;
+                if let Some(i) = p
+                    .effective()
+                    .iter()
+                    .zip(&self.effective)
+                    .position(|(a, b)| a.to_bits() != b.to_bits() && !(*a == 0.0 && *b == 0.0))
+                {
+                    return Err(bad(
+                        &format!("effective[{i}]"),
+                        format!(
+                            "{} is not the constrained value of params[{i}]",
+                            self.effective[i]
+                        ),
+                    ));
+                }
+                Ok(AnyPolicy::Dense(p))
             }
         }
     }

@@ -30,9 +30,38 @@ fn round_trip_keeps_raw_and_effective() {
     assert_eq!(back, f);
     match back.policy().unwrap() {
         AnyPolicy::Ncap(p) => assert_eq!(p.params(), f.params),
-        AnyPolicy::Mlp(_) => panic!("NCAP expected"),
+        _ => panic!("NCAP expected"),
     }
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Every policy kind round-trips through the file and acts identically.
+#[test]
+fn every_policy_kind_round_trips() {
+    use host_sim::policy::{Activation, DensePolicy, MlpPolicy, Normaliser, TimeFeature};
+    let mlp = MlpPolicy::new(24, &[6], 5, Activation::Tanh, 4)
+        .unwrap()
+        .with_time_feature(Some(TimeFeature::SWIM))
+        .with_normaliser(Some(Normaliser {
+            mean: (0..24).map(|i| i as f32 * 0.1).collect(),
+            std: (0..24).map(|i| 0.5 + i as f32 * 0.01).collect(),
+        }))
+        .unwrap();
+    let dense = DensePolicy::new(5, ncap_core::SignConstraint::Constrained, 2).unwrap();
+    for policy in [AnyPolicy::Mlp(mlp), AnyPolicy::Dense(dense)] {
+        let f = WeightsFile::from_policy(&policy, Provenance::default());
+        let text = serde_json::to_string(&f).unwrap();
+        let back = WeightsFile::parse(&text, "mem").unwrap();
+        assert_eq!(back, f);
+        let (mut a, mut b) = (policy.clone(), back.policy().unwrap());
+        let obs: Vec<f64> = (0..a.as_policy().observation_kind().len(5))
+            .map(|i| (i as f64 * 0.37).sin())
+            .collect();
+        let (mut x, mut y) = ([0.0; 5], [0.0; 5]);
+        a.as_policy().act(&obs, &mut x).unwrap();
+        b.as_policy().act(&obs, &mut y).unwrap();
+        assert_eq!(x, y, "{}", policy.label());
+    }
 }
 
 #[test]

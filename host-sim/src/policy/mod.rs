@@ -10,10 +10,12 @@
 //! differentiable forms that PPO and DDPG train live in
 //! [`crate::train::rl`], and convert to and from these.
 
+pub mod dense;
 pub mod mlp;
 pub mod ncap;
 pub mod observation;
 
+pub use dense::DensePolicy;
 pub use mlp::{Activation, MlpPolicy, Normaliser};
 pub use ncap::{NcapPolicy, HOST_CAPACITY};
 pub use observation::{ObservationKind, TimeFeature};
@@ -78,6 +80,8 @@ pub enum AnyPolicy {
     Ncap(NcapPolicy),
     /// An MLP baseline.
     Mlp(MlpPolicy),
+    /// The circuit's shape, densely connected (the sparsity ablation).
+    Dense(DensePolicy),
 }
 
 impl AnyPolicy {
@@ -86,6 +90,7 @@ impl AnyPolicy {
         match self {
             AnyPolicy::Ncap(p) => p,
             AnyPolicy::Mlp(p) => p,
+            AnyPolicy::Dense(p) => p,
         }
     }
 
@@ -94,6 +99,7 @@ impl AnyPolicy {
         match self {
             AnyPolicy::Ncap(p) => p,
             AnyPolicy::Mlp(p) => p,
+            AnyPolicy::Dense(p) => p,
         }
     }
 
@@ -102,6 +108,7 @@ impl AnyPolicy {
         match self {
             AnyPolicy::Ncap(p) => p.params(),
             AnyPolicy::Mlp(p) => p.params(),
+            AnyPolicy::Dense(p) => p.params(),
         }
     }
 
@@ -110,11 +117,13 @@ impl AnyPolicy {
         match self {
             AnyPolicy::Ncap(p) => p.joints(),
             AnyPolicy::Mlp(p) => p.joints(),
+            AnyPolicy::Dense(p) => p.joints(),
         }
     }
 
     /// A short description for plots and logs, e.g. `NCAP shared/constrained
-    /// (4 params)` or `MLP [64, 64] tanh (6 021 params)`.
+    /// (4 params)`, `MLP [64, 64] tanh (6 021 params)` or `dense circuit
+    /// constrained (220 params)`.
     pub fn label(&self) -> String {
         match self {
             AnyPolicy::Ncap(p) => {
@@ -135,6 +144,9 @@ impl AnyPolicy {
                     p.params().len()
                 )
             }
+            AnyPolicy::Dense(p) => {
+                format!("dense circuit {} ({} params)", p.signs(), p.params().len())
+            }
         }
     }
 
@@ -148,6 +160,11 @@ impl AnyPolicy {
                 Ok(AnyPolicy::Ncap(p))
             }
             AnyPolicy::Mlp(p) if p.joints() == joints => Ok(AnyPolicy::Mlp(p.clone())),
+            AnyPolicy::Dense(p) if p.joints() == joints => Ok(AnyPolicy::Dense(p.clone())),
+            AnyPolicy::Dense(p) => Err(PolicyError::Params(format!(
+                "a dense circuit trained for {} joints cannot drive {joints} (its layers are sized for the body)",
+                p.joints()
+            ))),
             AnyPolicy::Mlp(p) => Err(PolicyError::Params(format!(
                 "an MLP trained for {} joints cannot drive {joints} (its input and output sizes are fixed)",
                 p.joints()

@@ -12,7 +12,8 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use crate::policy::{
-    Activation, AnyPolicy, MlpPolicy, NcapPolicy, ObservationKind, PolicyError, HOST_CAPACITY,
+    Activation, AnyPolicy, DensePolicy, MlpPolicy, NcapPolicy, ObservationKind, PolicyError,
+    HOST_CAPACITY,
 };
 use crate::swimmer::mjcf::{MAX_JOINTS, MIN_JOINTS};
 
@@ -86,6 +87,11 @@ pub enum PolicyConfig {
         /// Hidden activation.
         activation: Activation,
     },
+    /// The circuit's shape densely connected (the sparsity ablation; ES only).
+    Dense {
+        /// Sign constraints by cell type.
+        signs: SignConstraint,
+    },
 }
 
 impl Default for PolicyConfig {
@@ -154,6 +160,9 @@ impl PolicyConfig {
                 let p = MlpPolicy::new(inputs, hidden, joints, *activation, seed)?
                     .with_time_feature(time);
                 Ok(AnyPolicy::Mlp(p))
+            }
+            PolicyConfig::Dense { signs } => {
+                Ok(AnyPolicy::Dense(DensePolicy::new(joints, *signs, seed)?))
             }
         }
     }

@@ -79,6 +79,10 @@ impl ActorNet {
                 let params = crate::policy::Parametric::params(&p);
                 Ok((ActorNet::Ncap(NcapActor::new(&p, time)?), params))
             }
+            AnyPolicy::Dense(_) => Err(TrainError::Config(crate::train::config::bad(
+                "policy",
+                "the dense circuit trains with ES only (it has no differentiable form here)",
+            ))),
             AnyPolicy::Mlp(p) => {
                 let params = crate::policy::Parametric::params(&p);
                 let layout = MlpLayout::new(p.sizes().to_vec(), p.activation(), Output::Tanh);

@@ -408,7 +408,7 @@ fn run_ddpg(
             let obs64: Vec<f64> = obs.iter().map(|&x| f64::from(x)).collect();
             let act_obs: &[f64] = match &policy {
                 AnyPolicy::Ncap(_) => &obs64[..config.joints],
-                AnyPolicy::Mlp(_) => &obs64,
+                AnyPolicy::Mlp(_) | AnyPolicy::Dense(_) => &obs64,
             };
             policy.as_policy().act(act_obs, &mut mean)?;
             let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(config.seed, EXPLORE_STREAM, k));

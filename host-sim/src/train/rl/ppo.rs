@@ -181,7 +181,7 @@ impl Networks {
         let (net, net_params) = ActorNet::new(&config.policy, config.joints, time, config.seed)?;
         let scale = match config.policy {
             PolicyConfig::Ncap { .. } => Scale::Fixed(config.ncap_action_noise as f32),
-            PolicyConfig::Mlp { .. } => Scale::Learned,
+            PolicyConfig::Mlp { .. } | PolicyConfig::Dense { .. } => Scale::Learned,
         };
         let actor = GaussianActor {
             net,
@@ -460,7 +460,7 @@ fn collect(
         }
         let act_obs: &[f64] = match &policy {
             AnyPolicy::Ncap(_) => &obs64[..n],
-            AnyPolicy::Mlp(_) => &obs64,
+            AnyPolicy::Mlp(_) | AnyPolicy::Dense(_) => &obs64,
         };
         policy.as_policy().act(act_obs, &mut mean)?;
         let z = noise(config.seed, ckpt.env_steps, n);

@@ -115,6 +115,12 @@ impl PpoConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         check_joints(self.joints)?;
         self.policy.validate()?;
+        if let PolicyConfig::Dense { .. } = self.policy {
+            return Err(bad(
+                "policy",
+                "dense trains with ES only (it has no differentiable form here)",
+            ));
+        }
         if let PolicyConfig::Mlp { hidden, .. } = &self.policy {
             check_widths("hidden", hidden)?;
         }
