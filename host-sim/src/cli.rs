@@ -173,8 +173,7 @@ pub struct PolicyFlags {
 }
 
 /// The policy families.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PolicyKind {
     /// The NCAP circuit.
     Ncap,
@@ -887,81 +886,39 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Render(a) => render_cmd(a),
-        Command::Train(TrainCommand::Es(a)) => {
-            let flags = flags_json(&[es_budget(&a.settings)?]);
-            let opts = run_options(&a.run)?;
-            let summary = match &a.run.resume {
-                Some(dir) => {
-                    refuse_settings_on_resume(dir, &a.run, &flags, &a.policy)?;
-                    train::resume(dir, &opts)?
-                }
-                None => {
-                    let config: train::EsConfig = build_config(
-                        &a.run,
-                        flags,
-                        &a.policy,
-                        PolicyConfig::mlp(&[64, 64], Activation::Tanh),
-                    )?;
-                    config.validate()?;
-                    let out = a.run.out.clone().context("--out DIR is required")?;
-                    train::train(config, &out, command_line(), &opts)?
-                }
-            };
-            print_summary(&summary);
-            Ok(())
-        }
-        Command::Train(TrainCommand::Ppo(a)) => {
-            let flags = flags_json(&[
+        Command::Train(TrainCommand::Es(a)) => train_cmd(
+            es_budget(&a.settings)?,
+            &a.policy,
+            &a.run,
+            PolicyConfig::mlp(&[64, 64], Activation::Tanh),
+            train::EsConfig::validate,
+            train::train,
+            train::resume,
+        ),
+        Command::Train(TrainCommand::Ppo(a)) => train_cmd(
+            flags_json(&[
                 serde_json::to_value(&a.common)?,
                 serde_json::to_value(&a.settings)?,
-            ]);
-            let opts = run_options(&a.run)?;
-            let summary = match &a.run.resume {
-                Some(dir) => {
-                    refuse_settings_on_resume(dir, &a.run, &flags, &a.policy)?;
-                    train::rl::ppo::resume(dir, &opts)?
-                }
-                None => {
-                    let config: train::rl::PpoConfig = build_config(
-                        &a.run,
-                        flags,
-                        &a.policy,
-                        PolicyConfig::mlp(&[64, 64], Activation::Tanh),
-                    )?;
-                    config.validate()?;
-                    let out = a.run.out.clone().context("--out DIR is required")?;
-                    train::rl::ppo::train(config, &out, command_line(), &opts)?
-                }
-            };
-            print_summary(&summary);
-            Ok(())
-        }
-        Command::Train(TrainCommand::Ddpg(a)) => {
-            let flags = flags_json(&[
+            ]),
+            &a.policy,
+            &a.run,
+            PolicyConfig::mlp(&[64, 64], Activation::Tanh),
+            train::rl::PpoConfig::validate,
+            train::rl::ppo::train,
+            train::rl::ppo::resume,
+        ),
+        Command::Train(TrainCommand::Ddpg(a)) => train_cmd(
+            flags_json(&[
                 serde_json::to_value(&a.common)?,
                 serde_json::to_value(&a.settings)?,
-            ]);
-            let opts = run_options(&a.run)?;
-            let summary = match &a.run.resume {
-                Some(dir) => {
-                    refuse_settings_on_resume(dir, &a.run, &flags, &a.policy)?;
-                    train::rl::ddpg::resume(dir, &opts)?
-                }
-                None => {
-                    let config: train::rl::DdpgConfig = build_config(
-                        &a.run,
-                        flags,
-                        &a.policy,
-                        PolicyConfig::mlp(&[256, 256], Activation::Relu),
-                    )?;
-                    config.validate()?;
-                    let out = a.run.out.clone().context("--out DIR is required")?;
-                    train::rl::ddpg::train(config, &out, command_line(), &opts)?
-                }
-            };
-            print_summary(&summary);
-            Ok(())
-        }
+            ]),
+            &a.policy,
+            &a.run,
+            PolicyConfig::mlp(&[256, 256], Activation::Relu),
+            train::rl::DdpgConfig::validate,
+            train::rl::ddpg::train,
+            train::rl::ddpg::resume,
+        ),
         Command::Bake(a) => {
             let baked = crate::bake::bake_file(&a.weights, &a.out, a.capacity)?;
             println!(
@@ -998,6 +955,39 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// A trainer's command: resume `--resume DIR` (no settings allowed), or
+/// build the config from defaults, `--config` and flags (`flags`,
+/// `policy`; `--policy mlp` starts from `default_mlp`), validate it, and
+/// train into `--out DIR`.
+fn train_cmd<C>(
+    flags: Value,
+    policy: &PolicyFlags,
+    run: &RunFlags,
+    default_mlp: PolicyConfig,
+    validate: fn(&C) -> Result<(), train::ConfigError>,
+    fresh: fn(C, &Path, String, &RunOptions) -> Result<train::TrainSummary, train::TrainError>,
+    resume: fn(&Path, &RunOptions) -> Result<train::TrainSummary, train::TrainError>,
+) -> Result<()>
+where
+    C: Default + Serialize + serde::de::DeserializeOwned,
+{
+    let opts = run_options(run)?;
+    let summary = match &run.resume {
+        Some(dir) => {
+            refuse_settings_on_resume(dir, run, &flags, policy)?;
+            resume(dir, &opts)?
+        }
+        None => {
+            let config: C = build_config(run, flags, policy, default_mlp)?;
+            validate(&config)?;
+            let out = run.out.clone().context("--out DIR is required")?;
+            fresh(config, &out, command_line(), &opts)?
+        }
+    };
+    print_summary(&summary);
+    Ok(())
 }
 
 /// ES budget flags: `--generations` and `--env-steps` each clear the other.

@@ -134,6 +134,38 @@ const SMALL_DDPG_FLAGS: &[&str] = &[
     "5",
 ];
 
+/// The last logged test return, and `ncap eval` of the run's weights on
+/// the same evaluation episodes (2 episodes of 200 steps from the fixed
+/// evaluation seed).
+fn logged_and_evaluated(dir: &Path, rows: &[String]) -> (f64, serde_json::Value) {
+    let last_logged: f64 = rows
+        .last()
+        .and_then(|r| r.split(',').nth(1))
+        .and_then(|v| v.parse().ok())
+        .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_ncap"))
+        .args([
+            "eval",
+            "--weights",
+            dir.join("weights.json").to_str().unwrap(),
+            "--episodes",
+            "2",
+            "--steps",
+            "200",
+            "--seed",
+            "4611686018427387904",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (last_logged, serde_json::from_slice(&out.stdout).unwrap())
+}
+
 fn mlp(hidden: &[usize], activation: Activation) -> PolicyConfig {
     PolicyConfig::mlp(hidden, activation)
 }
@@ -219,35 +251,7 @@ fn ppo_learns_writes_every_output_and_evaluates_as_trained() {
         assert_eq!(rows.len(), 3 + 2048 / 300, "{rows:?}");
         // The weights file runs the policy exactly as the trainer tested it
         // (the MLP's normaliser and time feature included).
-        let last_logged: f64 = rows
-            .last()
-            .unwrap()
-            .split(',')
-            .nth(1)
-            .unwrap()
-            .parse()
-            .unwrap();
-        let out = Command::new(env!("CARGO_BIN_EXE_ncap"))
-            .args([
-                "eval",
-                "--weights",
-                dir.join("weights.json").to_str().unwrap(),
-                "--episodes",
-                "2",
-                "--steps",
-                "200",
-                "--seed",
-                "4611686018427387904",
-                "--json",
-            ])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let (last_logged, report) = logged_and_evaluated(&dir, &rows);
         assert_eq!(
             report["mean_return"].as_f64().unwrap().to_bits(),
             last_logged.to_bits(),
@@ -297,30 +301,7 @@ fn ddpg_writes_every_output_and_evaluates_as_trained() {
     );
     assert_eq!(weights(&dir).params, s.theta);
     let rows = metrics(&dir);
-    let last_logged: f64 = rows
-        .last()
-        .unwrap()
-        .split(',')
-        .nth(1)
-        .unwrap()
-        .parse()
-        .unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_ncap"))
-        .args([
-            "eval",
-            "--weights",
-            dir.join("weights.json").to_str().unwrap(),
-            "--episodes",
-            "2",
-            "--steps",
-            "200",
-            "--seed",
-            "4611686018427387904",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (last_logged, report) = logged_and_evaluated(&dir, &rows);
     assert_eq!(
         report["mean_return"].as_f64().unwrap().to_bits(),
         last_logged.to_bits()

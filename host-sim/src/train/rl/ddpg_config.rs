@@ -4,10 +4,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::ppo_config::{check_budget, check_widths};
+use super::ppo_config::{check_budget, check_common};
 use crate::policy::Activation;
 use crate::swimmer::EPISODE_STEPS;
-use crate::train::config::{bad, check_joints, positive, within, ConfigError, PolicyConfig};
+use crate::train::config::{bad, positive, within, ConfigError, PolicyConfig};
 
 /// Largest replay buffer accepted: 1e7 transitions (≈ 2.2 GB at N = 5).
 pub const MAX_REPLAY: usize = 10_000_000;
@@ -89,18 +89,14 @@ impl Default for DdpgConfig {
 impl DdpgConfig {
     /// Check every field before a long run starts.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_joints(self.joints)?;
-        self.policy.validate()?;
-        if let PolicyConfig::Dense { .. } = self.policy {
-            return Err(bad(
-                "policy",
-                "dense trains with ES only (it has no differentiable form here)",
-            ));
-        }
-        if let PolicyConfig::Mlp { hidden, .. } = &self.policy {
-            check_widths("hidden", hidden)?;
-        }
-        check_widths("critic-hidden", &self.critic_hidden)?;
+        check_common(
+            self.joints,
+            &self.policy,
+            &self.critic_hidden,
+            self.episode_steps,
+            self.epoch_steps,
+            self.test_episodes,
+        )?;
         if !(1..=MAX_REPLAY).contains(&self.replay_size) {
             return Err(bad(
                 "replay-size",
@@ -121,15 +117,6 @@ impl DdpgConfig {
         positive("critic-lr", self.critic_lr)?;
         within("target-coeff", self.target_coeff, 0.0, 1.0)?;
         within("exploration-noise", self.exploration_noise, 0.0, 10.0)?;
-        if !(1..=100_000).contains(&self.episode_steps) {
-            return Err(bad("episode-steps", "must lie in 1..=100000"));
-        }
-        if self.epoch_steps == 0 {
-            return Err(bad("epoch-steps", "must be at least 1"));
-        }
-        if !(1..=1000).contains(&self.test_episodes) {
-            return Err(bad("test-episodes", "must lie in 1..=1000"));
-        }
         check_budget(self.env_steps, 1, "one step")?;
         Ok(())
     }

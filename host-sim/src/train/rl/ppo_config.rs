@@ -110,21 +110,52 @@ pub fn check_budget(env_steps: f64, min: u64, what: &str) -> Result<u64, ConfigE
     Ok(env_steps as u64)
 }
 
+/// What PPO and DDPG check alike: the joints, an actor they can
+/// differentiate (sizes in bounds), the critic's widths, and the episode,
+/// epoch and test settings.
+pub fn check_common(
+    joints: usize,
+    policy: &PolicyConfig,
+    critic_hidden: &[usize],
+    episode_steps: usize,
+    epoch_steps: u64,
+    test_episodes: usize,
+) -> Result<(), ConfigError> {
+    check_joints(joints)?;
+    policy.validate()?;
+    if let PolicyConfig::Dense { .. } = policy {
+        return Err(bad(
+            "policy",
+            "dense trains with ES only (it has no differentiable form here)",
+        ));
+    }
+    if let PolicyConfig::Mlp { hidden, .. } = policy {
+        check_widths("hidden", hidden)?;
+    }
+    check_widths("critic-hidden", critic_hidden)?;
+    if !(1..=100_000).contains(&episode_steps) {
+        return Err(bad("episode-steps", "must lie in 1..=100000"));
+    }
+    if epoch_steps == 0 {
+        return Err(bad("epoch-steps", "must be at least 1"));
+    }
+    if !(1..=1000).contains(&test_episodes) {
+        return Err(bad("test-episodes", "must lie in 1..=1000"));
+    }
+    Ok(())
+}
+
 impl PpoConfig {
     /// Check every field before a long run starts.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_joints(self.joints)?;
-        self.policy.validate()?;
-        if let PolicyConfig::Dense { .. } = self.policy {
-            return Err(bad(
-                "policy",
-                "dense trains with ES only (it has no differentiable form here)",
-            ));
-        }
-        if let PolicyConfig::Mlp { hidden, .. } = &self.policy {
-            check_widths("hidden", hidden)?;
-        }
-        check_widths("critic-hidden", &self.critic_hidden)?;
+        check_common(
+            self.joints,
+            &self.policy,
+            &self.critic_hidden,
+            self.episode_steps,
+            self.epoch_steps,
+            self.test_episodes,
+        )?;
         if !(2..=1 << 20).contains(&self.segment) {
             return Err(bad(
                 "segment",
@@ -142,15 +173,6 @@ impl PpoConfig {
         positive("critic-lr", self.critic_lr)?;
         positive("ncap-action-noise", self.ncap_action_noise)?;
         within("mlp-scale-init", self.mlp_scale_init, 1e-4, 1.0)?;
-        if !(1..=100_000).contains(&self.episode_steps) {
-            return Err(bad("episode-steps", "must lie in 1..=100000"));
-        }
-        if self.epoch_steps == 0 {
-            return Err(bad("epoch-steps", "must be at least 1"));
-        }
-        if !(1..=1000).contains(&self.test_episodes) {
-            return Err(bad("test-episodes", "must lie in 1..=1000"));
-        }
         check_budget(self.env_steps, self.segment as u64, "one segment")?;
         Ok(())
     }
