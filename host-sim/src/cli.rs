@@ -602,7 +602,7 @@ pub struct CurvesArgs {
     /// Run directories (each with metrics.csv and weights.json).
     #[arg(required = true, value_name = "RUN_DIR")]
     pub runs: Vec<PathBuf>,
-    /// Output PNG.
+    /// Output image (PNG, or SVG by the extension with --log-x).
     #[arg(long, value_name = "FILE.png")]
     pub out: PathBuf,
     /// Plot title.
@@ -611,6 +611,9 @@ pub struct CurvesArgs {
         default_value = "swimmer: test return of the deterministic policy"
     )]
     pub title: String,
+    /// Logarithmic env-steps axis (for budgets of different orders; step 0 is left out).
+    #[arg(long)]
+    pub log_x: bool,
 }
 
 /// Arguments of `ncap hil`.
@@ -936,7 +939,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 .iter()
                 .map(|d| crate::curves::load(d))
                 .collect::<Result<Vec<_>, _>>()?;
-            crate::curves::plot(&runs, &a.title, &a.out)?;
+            crate::curves::plot(&runs, &a.title, a.log_x, &a.out)?;
             println!("{} curves: {}", runs.len(), a.out.display());
             Ok(())
         }

@@ -84,8 +84,32 @@ pub fn load(dir: &Path) -> Result<RunCurve, CurveError> {
     Ok(RunCurve { label, points })
 }
 
-/// Draw the curves on one env-steps axis.
-pub fn plot(runs: &[RunCurve], title: &str, out: &Path) -> Result<(), CurveError> {
+/// Draw the curves on one env-steps axis (logarithmic with `log_x`, for
+/// budgets of different orders, e.g. ES's 5e7 against PPO's 5e6 steps).
+pub fn plot(runs: &[RunCurve], title: &str, log_x: bool, out: &Path) -> Result<(), CurveError> {
+    if log_x {
+        let bands: Vec<crate::plot::Band> = runs
+            .iter()
+            .map(|r| crate::plot::Band {
+                label: r.label.clone(),
+                points: r
+                    .points
+                    .iter()
+                    .filter(|p| p.0 > 0.0)
+                    .map(|&(x, y)| (x, y, y, y))
+                    .collect(),
+            })
+            .collect();
+        crate::plot::band_plot(
+            &bands,
+            title,
+            "environment steps (log scale)",
+            "episode return",
+            crate::plot::BandStyle::LogCurves,
+            out,
+        )?;
+        return Ok(());
+    }
     let series: Vec<(&str, Vec<(f64, f64)>)> = runs
         .iter()
         .map(|r| (r.label.as_str(), r.points.clone()))

@@ -178,6 +178,8 @@ pub enum BandStyle {
     LogPoints,
     /// Markers with interval bars joined by lines (transfer against joints).
     Points,
+    /// Lines with shaded intervals, x on a log₁₀ axis (curves of very different budgets).
+    LogCurves,
 }
 
 /// Mean lines (or markers) with their 95 % intervals, as PNG or SVG by the
@@ -216,13 +218,8 @@ where
 {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     root.fill(&WHITE).map_err(e)?;
-    let fx = |x: f64| {
-        if style == BandStyle::LogPoints {
-            x.max(1.0).log10()
-        } else {
-            x
-        }
-    };
+    let log = matches!(style, BandStyle::LogPoints | BandStyle::LogCurves);
+    let fx = |x: f64| if log { x.max(1.0).log10() } else { x };
     let pts = series.iter().flat_map(|s| s.points.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64, 1.0f64);
     for &(x, m, lo, hi) in pts {
@@ -238,7 +235,8 @@ where
     if !(x0.is_finite() && x1.is_finite()) {
         (x0, x1) = (0.0, 1.0);
     }
-    let pad = if style == BandStyle::Curves { 0.0 } else { 0.5 };
+    let lines = matches!(style, BandStyle::Curves | BandStyle::LogCurves);
+    let pad = if lines { 0.0 } else { 0.5 };
     let (x0, x1) = if x1 > x0 {
         (x0 - pad, x1 + pad)
     } else {
@@ -251,7 +249,6 @@ where
         .y_label_area_size(60)
         .build_cartesian_2d(x0..x1, y0..(y1 + 0.05 * (y1 - y0)))
         .map_err(e)?;
-    let log = style == BandStyle::LogPoints;
     chart
         .configure_mesh()
         .x_desc(x_desc)
@@ -259,6 +256,7 @@ where
         .label_style((FAMILY, 15))
         .x_label_formatter(&|x| match style {
             BandStyle::LogPoints => format!("{:.0}", 10f64.powf(*x)),
+            BandStyle::LogCurves => format!("{:.0e}", 10f64.powf(*x)),
             BandStyle::Curves => format!("{:.2e}", x),
             BandStyle::Points => format!("{:.0}", x),
         })
@@ -272,7 +270,7 @@ where
             .map(|&(x, m, lo, hi)| (fx(x), m, lo, hi))
             .filter(|p| p.1.is_finite())
             .collect();
-        if style == BandStyle::Curves {
+        if lines {
             let mut outline: Vec<(f64, f64)> = p.iter().map(|&(x, _, lo, _)| (x, lo)).collect();
             outline.extend(p.iter().rev().map(|&(x, _, _, hi)| (x, hi)));
             chart
@@ -295,7 +293,11 @@ where
                 .map_err(e)?;
         }
         let line: Vec<(f64, f64)> = p.iter().map(|&(x, m, _, _)| (x, m)).collect();
-        let drawn = if log { Vec::new() } else { line };
+        let drawn = if style == BandStyle::LogPoints {
+            Vec::new()
+        } else {
+            line
+        };
         chart
             .draw_series(LineSeries::new(drawn, color.stroke_width(2)))
             .map_err(e)?
