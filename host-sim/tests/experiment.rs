@@ -232,3 +232,31 @@ fn bad_experiment_files_are_refused_with_the_field_named() {
     assert!(!ok && err.contains("shard"), "{err}");
     std::fs::remove_dir_all(&root).unwrap();
 }
+
+/// Every committed grid file reads and validates (each cell under each
+/// budget), its name is its file name, and it carries both budgets: a typo
+/// in a figure's file fails here, not hours into a run.
+#[test]
+fn committed_experiment_files_are_valid() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../experiments");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("json") {
+            continue;
+        }
+        let e = Experiment::read(&path).unwrap_or_else(|err| panic!("{}: {err}", path.display()));
+        assert_eq!(
+            Some(e.name.as_str()),
+            path.file_stem().and_then(|s| s.to_str())
+        );
+        for budget in ["quick", "paper"] {
+            for cell in &e.cells {
+                e.run_config(cell, budget, 0)
+                    .unwrap_or_else(|err| panic!("{} {budget} {}: {err}", e.name, cell.name));
+            }
+        }
+        seen += 1;
+    }
+    assert!(seen >= 5, "found {seen} experiment files");
+}

@@ -57,8 +57,15 @@ fn cell<'a>(r: &'a Reports, experiment: &str, name: &str) -> Option<&'a CellRepo
         .filter(|c| c.final_return.n > 0)
 }
 
-fn n_of(c: &CellReport) -> String {
-    format!("n = {}", c.final_return.n)
+/// Seeds behind each side of a comparison: a verdict on unequal or few
+/// seeds must say so.
+fn n_of(a: &CellReport, b: &CellReport) -> String {
+    let (na, nb) = (a.final_return.n, b.final_return.n);
+    if na == nb {
+        format!("n = {na}")
+    } else {
+        format!("n = {na} / {nb}")
+    }
 }
 
 fn comparable(a: &Estimate, b: &Estimate) -> bool {
@@ -88,7 +95,7 @@ fn above_all(
             ea.show(),
             cb.label,
             eb.show(),
-            n_of(ca)
+            n_of(ca, cb)
         ));
     }
     let verdict = match (any, all) {
@@ -99,12 +106,11 @@ fn above_all(
     (evidence.join("; "), verdict)
 }
 
-/// First env step at which a mean curve reaches `fraction` of its last value.
-fn steps_to(c: &CellReport, fraction: f64) -> Option<f64> {
-    let last = c.curve.last()?.1.mean;
+/// First env step at which a mean curve reaches `value`.
+fn steps_to_value(c: &CellReport, value: f64) -> Option<f64> {
     c.curve
         .iter()
-        .find(|(_, e)| e.mean >= fraction * last)
+        .find(|(_, e)| e.mean >= value)
         .map(|(x, _)| *x)
 }
 
@@ -146,9 +152,10 @@ pub fn check(r: &Reports) -> Vec<Checked> {
             let ok = comparable(&a.final_return, &b.final_return);
             all &= ok;
             evidence.push(format!(
-                "{exp}: final NCAP {} vs MLP(256, 256) {}",
+                "{exp}: final NCAP {} vs MLP(256, 256) {} ({})",
                 a.final_return.show(),
-                b.final_return.show()
+                b.final_return.show(),
+                n_of(a, b)
             ));
         }
     }
@@ -163,34 +170,41 @@ pub fn check(r: &Reports) -> Vec<Checked> {
         },
     });
 
-    // C3: ES needs roughly 10x the data of RL.
-    let (es, ppo) = (
-        cell(r, "es-architectures", "ncap"),
-        cell(r, "ppo-architectures", "ncap"),
-    );
+    // C3: ES needs roughly 10x the data of RL. NCAP starts near its
+    // asymptote, so data efficiency is measured on the improvement: the
+    // steps each trainer's mean curve needs to cover half the way from the
+    // untrained return (PPO's first test) to the lower of the two final
+    // test returns.
+    let es = cell(r, "es-architectures", "ncap").or_else(|| cell(r, "es-ablations", "ncap"));
+    let ppo = cell(r, "ppo-architectures", "ncap");
     let (evidence, verdict) = match (es, ppo) {
-        (Some(es), Some(ppo)) => match (steps_to(es, 0.95), steps_to(ppo, 0.95)) {
-            (Some(a), Some(b)) if b > 0.0 => {
-                let ratio = a / b;
-                (
-                    format!(
-                        "steps for the mean curve to reach 95 % of its last value: ES {a:.3e}, PPO {b:.3e}, ratio {ratio:.1}"
-                    ),
-                    if (3.0..=30.0).contains(&ratio) {
-                        Verdict::Holds
-                    } else {
-                        Verdict::DoesNotHold
-                    },
-                )
+        (Some(es), Some(ppo)) => {
+            let last = |c: &CellReport| c.curve.last().map(|p| p.1.mean);
+            match (last(es), last(ppo)) {
+                (Some(le), Some(lp)) => {
+                    let start = ppo.initial.mean;
+                    let target = start + 0.5 * (le.min(lp) - start);
+                    match (steps_to_value(es, target), steps_to_value(ppo, target)) {
+                        (Some(a), Some(b)) => {
+                            let ratio = a / b.max(1.0);
+                            (
+                                format!(
+                                    "steps for the mean curve to reach {target:.1} (half way from the untrained {start:.1} to the lower final {:.1}): ES {a:.3e}, PPO {b:.3e}, ratio {ratio:.1}",
+                                    le.min(lp)
+                                ),
+                                if (3.0..=30.0).contains(&ratio) {
+                                    Verdict::Holds
+                                } else {
+                                    Verdict::DoesNotHold
+                                },
+                            )
+                        }
+                        _ => (String::new(), Verdict::NotMeasured),
+                    }
+                }
+                _ => (String::new(), Verdict::NotMeasured),
             }
-            (Some(a), Some(_)) => (
-                format!(
-                    "PPO's mean curve is at 95 % of its last value from step 0; ES needs {a:.3e}"
-                ),
-                Verdict::Holds,
-            ),
-            _ => (String::new(), Verdict::NotMeasured),
-        },
+        }
         _ => (String::new(), Verdict::NotMeasured),
     };
     out.push(Checked {
@@ -284,7 +298,7 @@ pub fn check(r: &Reports) -> Vec<Checked> {
                     short.1.show(),
                     long.0,
                     long.1.show(),
-                    n_of(c)
+                    n_of(c, c)
                 ),
                 if swims && longer_better {
                     Verdict::Holds
