@@ -161,3 +161,49 @@ fn bad_weights_files_are_rejected_and_nothing_is_written() {
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--capacity 3"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The lines of baked Rust that are code (not comments, not blank).
+fn code_lines(source: &str) -> Vec<&str> {
+    source
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("//") && !l.trim().is_empty())
+        .collect()
+}
+
+#[test]
+fn provenance_and_paths_cannot_inject_code_into_baked_rust() {
+    let clean = WeightsFile::read(std::path::Path::new(SAMPLE_JSON)).unwrap();
+    let expected = host_sim::bake::bake(&clean, SAMPLE_JSON, "ncap bake x --out y", 16).unwrap();
+
+    let payloads = [
+        "x`\npub const EVIL: u8 = 0;\n//",
+        "x\r\npub static EVIL: u8 = 0;",
+        "x\u{2028}pub const EVIL: u8 = 0;",
+        "x\u{85}pub const EVIL: u8 = 0;",
+        "` }\n} mod evil { pub fn f() {} }\n/*",
+        "\u{0}\u{1b}[31m",
+    ];
+    for payload in payloads {
+        let mut hostile = clean.clone();
+        hostile.provenance.command = payload.to_owned();
+        hostile.provenance.git_revision = Some(payload.to_owned());
+        let command = format!("ncap bake {payload} --out y");
+        let baked = host_sim::bake::bake(&hostile, payload, &command, 16).unwrap();
+        assert_eq!(
+            code_lines(&baked),
+            code_lines(&expected),
+            "payload {payload:?} changed the baked items:\n{baked}"
+        );
+        assert!(
+            !baked.contains('\r') && !baked.contains('\u{2028}') && !baked.contains('\u{85}'),
+            "raw separators survive in {payload:?}"
+        );
+    }
+
+    // Size is bounded whatever the provenance holds.
+    let mut long = clean.clone();
+    long.provenance.command = "a".repeat(100_000);
+    let baked = host_sim::bake::bake(&long, SAMPLE_JSON, "ncap bake", 16).unwrap();
+    assert!(baked.len() < expected.len() + 2 * host_sim::bake::MAX_HEADER_TEXT + 64);
+    assert_eq!(code_lines(&baked), code_lines(&expected));
+}
