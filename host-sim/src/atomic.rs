@@ -1,37 +1,200 @@
 //! Atomic file writes: every output file is either complete or absent.
+//!
+//! The rules every output of the project follows (weights, checkpoints,
+//! metrics, baked Rust, MJCF, CSV, PNG, SVG, GIF):
+//!
+//! * The bytes go to a temporary file created **exclusively** (`O_EXCL`)
+//!   with an **unpredictable name** in the target's directory (the
+//!   `tempfile` crate), so a link planted under a guessable name cannot
+//!   redirect the write; it is flushed to disk and renamed over the target,
+//!   so a crash, a kill or a full disk leaves the previous file or none,
+//!   never a truncated one.
+//! * A target that exists and is not a regular file is never replaced by
+//!   one: a character device or FIFO (`--out /dev/stdout`, a pipe) is
+//!   written into, as a user expects; a directory is an error.
 
 use std::io::Write;
 use std::path::Path;
 
-/// Write `bytes` to `path` through a temporary file in the same directory,
-/// flushed to disk and renamed over the target. A crash at any moment leaves
-/// the old file or the new one, never a mixture.
-pub fn write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = match path.parent() {
+/// What is at the target path, following links.
+enum Target {
+    /// Nothing yet, or a regular file: replace it atomically.
+    Replace,
+    /// A device, FIFO or socket: write into it.
+    Stream,
+}
+
+fn target(path: &Path) -> std::io::Result<Target> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "is a directory",
+        )),
+        Ok(m) if !m.is_file() => Ok(Target::Stream),
+        _ => Ok(Target::Replace),
+    }
+}
+
+fn parent(path: &Path) -> &Path {
+    match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
-    };
+    }
+}
+
+/// A temporary file beside `path`, named `.<name>.<random><suffix>`.
+fn temp_beside(path: &Path, suffix: &str) -> std::io::Result<tempfile::NamedTempFile> {
     let name = path.file_name().ok_or_else(|| {
         std::io::Error::new(std::io::ErrorKind::InvalidInput, "path has no file name")
     })?;
-    let tmp = dir.join(format!(
-        ".{}.tmp{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)?;
-        // Make the rename itself durable.
-        if let Ok(d) = std::fs::File::open(dir) {
-            let _ = d.sync_all();
-        }
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+    tempfile::Builder::new()
+        .prefix(&format!(".{}.", name.to_string_lossy()))
+        .suffix(suffix)
+        .tempfile_in(parent(path))
+}
+
+/// Rename the finished temporary file over `path` and make the rename
+/// durable.
+fn persist(tmp: tempfile::TempPath, path: &Path) -> std::io::Result<()> {
+    tmp.persist(path).map_err(|e| e.error)?;
+    if let Ok(d) = std::fs::File::open(parent(path)) {
+        let _ = d.sync_all();
     }
-    result
+    Ok(())
+}
+
+/// Write `bytes` to `path` atomically (see the module's rules).
+pub fn write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    if let Target::Stream = target(path)? {
+        let mut f = std::fs::OpenOptions::new().write(true).open(path)?;
+        return f.write_all(bytes).and_then(|()| f.flush());
+    }
+    let mut tmp = temp_beside(path, ".tmp")?;
+    tmp.write_all(bytes)?;
+    tmp.as_file().sync_all()?;
+    // On error the temporary file is removed when `tmp` drops.
+    persist(tmp.into_temp_path(), path)
+}
+
+/// Produce `path` atomically with a writer that only takes a path (the
+/// plotting and GIF backends): `produce` writes a temporary file of the
+/// same extension (the backends pick the format by it), which then replaces
+/// the target, or is streamed into it if the target is a device or FIFO.
+/// If `produce` fails, the target is untouched and the temporary removed.
+pub fn write_via<E: From<std::io::Error>>(
+    path: &Path,
+    produce: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<(), E> {
+    let suffix = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    match target(path)? {
+        Target::Stream => {
+            // The device's directory (e.g. /dev) is not ours to write in.
+            let tmp = tempfile::Builder::new()
+                .prefix(".ncap-")
+                .suffix(&suffix)
+                .tempfile()?
+                .into_temp_path();
+            produce(&tmp)?;
+            let bytes = std::fs::read(&tmp)?;
+            write(path, &bytes)?;
+            Ok(())
+        }
+        Target::Replace => {
+            let tmp = temp_beside(path, &suffix)?.into_temp_path();
+            produce(&tmp)?;
+            std::fs::File::open(&tmp)?.sync_all()?;
+            persist(tmp, path)?;
+            Ok(())
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("ncap-atomic-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn entries(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn replaces_the_target_and_leaves_no_temporary() {
+        let d = scratch("replace");
+        let p = d.join("out.json");
+        write(&p, b"old").unwrap();
+        write(&p, b"new").unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"new");
+        assert_eq!(entries(&d), ["out.json"]);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_planted_link_under_the_old_temporary_name_is_not_followed() {
+        // The old scheme wrote `.<name>.tmp<pid>`: plant a link there (and
+        // under `.tmp`) pointing at a victim file; the write must not touch it.
+        let d = scratch("planted");
+        let victim = d.join("victim");
+        std::fs::write(&victim, b"precious").unwrap();
+        for guess in [
+            format!(".out.json.tmp{}", std::process::id()),
+            ".out.json.tmp".into(),
+        ] {
+            std::os::unix::fs::symlink(&victim, d.join(guess)).unwrap();
+        }
+        write(&d.join("out.json"), b"data").unwrap();
+        assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
+        assert_eq!(std::fs::read(d.join("out.json")).unwrap(), b"data");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_device_is_written_into_not_replaced() {
+        write(Path::new("/dev/null"), b"discarded").unwrap();
+        let m = std::fs::metadata("/dev/null").unwrap();
+        assert!(!m.is_file(), "/dev/null is still a device");
+        write_via(Path::new("/dev/null"), |p| std::fs::write(p, b"x")).unwrap();
+        assert!(!std::fs::metadata("/dev/null").unwrap().is_file());
+    }
+
+    #[test]
+    fn a_directory_target_is_an_error() {
+        let d = scratch("dir");
+        assert!(write(&d, b"x").is_err());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_failed_producer_leaves_the_previous_file_and_no_temporary() {
+        let d = scratch("failed");
+        let p = d.join("plot.png");
+        write(&p, b"previous").unwrap();
+        let r: Result<(), std::io::Error> = write_via(&p, |tmp| {
+            assert_eq!(tmp.extension().and_then(|e| e.to_str()), Some("png"));
+            std::fs::write(tmp, b"half an ima")?;
+            Err(std::io::Error::other("killed mid-render"))
+        });
+        assert!(r.is_err());
+        assert_eq!(std::fs::read(&p).unwrap(), b"previous");
+        assert_eq!(entries(&d), ["plot.png"]);
+        write_via::<std::io::Error>(&p, |tmp| std::fs::write(tmp, b"complete")).unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"complete");
+        assert_eq!(entries(&d), ["plot.png"]);
+        let _ = std::fs::remove_dir_all(&d);
+    }
 }

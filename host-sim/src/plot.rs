@@ -22,6 +22,37 @@ pub struct PlotError {
     pub message: String,
 }
 
+/// Why an atomic draw failed: the drawing, or the file handling around it.
+enum DrawFailure {
+    Plot(PlotError),
+    Io(std::io::Error),
+}
+
+impl From<std::io::Error> for DrawFailure {
+    fn from(e: std::io::Error) -> Self {
+        DrawFailure::Io(e)
+    }
+}
+
+/// Draw `path` atomically (the rules of [`crate::atomic`]): `draw` renders
+/// into a temporary file of the same extension, which replaces `path` only
+/// when complete, so a killed render leaves the previous image or none.
+/// Errors name `path`, not the temporary.
+pub(crate) fn atomically(
+    path: &Path,
+    draw: impl FnOnce(&Path) -> Result<(), PlotError>,
+) -> Result<(), PlotError> {
+    crate::atomic::write_via(path, |tmp| draw(tmp).map_err(DrawFailure::Plot)).map_err(|f| {
+        PlotError {
+            path: path.display().to_string(),
+            message: match f {
+                DrawFailure::Plot(e) => e.message,
+                DrawFailure::Io(e) => e.to_string(),
+            },
+        }
+    })
+}
+
 /// The font family name every plot uses.
 pub const FAMILY: &str = "sans-serif";
 
@@ -50,59 +81,61 @@ pub fn transfer_plot(
     title: &str,
     path: &Path,
 ) -> Result<(), PlotError> {
-    ensure_font().map_err(|e| err(path, e))?;
-    let root = BitMapBackend::new(path, (800, 500)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(path, e))?;
-    let x0 = rows.iter().map(|r| r.joints).min().unwrap_or(1) as f64 - 0.5;
-    let x1 = rows.iter().map(|r| r.joints).max().unwrap_or(1) as f64 + 0.5;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, (FAMILY, 22))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(x0..x1, 0.0..1000.0)
-        .map_err(|e| err(path, e))?;
-    chart
-        .configure_mesh()
-        .x_desc("joints N")
-        .y_desc("episode return (max 1000)")
-        .label_style((FAMILY, 15))
-        .x_labels(rows.len().max(2))
-        .x_label_formatter(&|x| format!("{:.0}", x))
-        .draw()
-        .map_err(|e| err(path, e))?;
-    let blue = RGBColor(31, 119, 180);
-    chart
-        .draw_series(rows.iter().map(|r| {
-            let x = r.joints as f64;
-            ErrorBar::new_vertical(
-                x,
-                r.mean_return - r.std_return,
-                r.mean_return,
-                r.mean_return + r.std_return,
+    crate::plot::atomically(path, |path| {
+        ensure_font().map_err(|e| err(path, e))?;
+        let root = BitMapBackend::new(path, (800, 500)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(path, e))?;
+        let x0 = rows.iter().map(|r| r.joints).min().unwrap_or(1) as f64 - 0.5;
+        let x1 = rows.iter().map(|r| r.joints).max().unwrap_or(1) as f64 + 0.5;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, (FAMILY, 22))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, 0.0..1000.0)
+            .map_err(|e| err(path, e))?;
+        chart
+            .configure_mesh()
+            .x_desc("joints N")
+            .y_desc("episode return (max 1000)")
+            .label_style((FAMILY, 15))
+            .x_labels(rows.len().max(2))
+            .x_label_formatter(&|x| format!("{:.0}", x))
+            .draw()
+            .map_err(|e| err(path, e))?;
+        let blue = RGBColor(31, 119, 180);
+        chart
+            .draw_series(rows.iter().map(|r| {
+                let x = r.joints as f64;
+                ErrorBar::new_vertical(
+                    x,
+                    r.mean_return - r.std_return,
+                    r.mean_return,
+                    r.mean_return + r.std_return,
+                    blue.stroke_width(2),
+                    8,
+                )
+            }))
+            .map_err(|e| err(path, e))?;
+        chart
+            .draw_series(LineSeries::new(
+                rows.iter().map(|r| (r.joints as f64, r.mean_return)),
                 blue.stroke_width(2),
-                8,
-            )
-        }))
-        .map_err(|e| err(path, e))?;
-    chart
-        .draw_series(LineSeries::new(
-            rows.iter().map(|r| (r.joints as f64, r.mean_return)),
-            blue.stroke_width(2),
-        ))
-        .map_err(|e| err(path, e))?;
-    chart
-        .draw_series(rows.iter().map(|r| {
-            let color = if r.joints == trained_joints {
-                RED
-            } else {
-                blue
-            };
-            Circle::new((r.joints as f64, r.mean_return), 5, color.filled())
-        }))
-        .map_err(|e| err(path, e))?;
-    root.present().map_err(|e| err(path, e))?;
-    Ok(())
+            ))
+            .map_err(|e| err(path, e))?;
+        chart
+            .draw_series(rows.iter().map(|r| {
+                let color = if r.joints == trained_joints {
+                    RED
+                } else {
+                    blue
+                };
+                Circle::new((r.joints as f64, r.mean_return), 5, color.filled())
+            }))
+            .map_err(|e| err(path, e))?;
+        root.present().map_err(|e| err(path, e))?;
+        Ok(())
+    })
 }
 
 /// A learning curve: `(env steps, value)` series with labels.
@@ -113,51 +146,53 @@ pub fn curve_plot(
     y_desc: &str,
     path: &Path,
 ) -> Result<(), PlotError> {
-    ensure_font().map_err(|e| err(path, e))?;
-    let root = BitMapBackend::new(path, (800, 500)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(path, e))?;
-    let all = series.iter().flat_map(|(_, s)| s.iter());
-    let (mut x1, mut y0, mut y1) = (1.0f64, 0.0f64, 1.0f64);
-    for &(x, y) in all {
-        x1 = x1.max(x);
-        y0 = y0.min(y);
-        y1 = y1.max(y);
-    }
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, (FAMILY, 22))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..x1, y0..(y1 * 1.05))
-        .map_err(|e| err(path, e))?;
-    chart
-        .configure_mesh()
-        .x_desc(x_desc)
-        .y_desc(y_desc)
-        .label_style((FAMILY, 15))
-        .x_label_formatter(&|x| format!("{:.2e}", x))
-        .draw()
-        .map_err(|e| err(path, e))?;
-    for (k, (label, s)) in series.iter().enumerate() {
-        let color = Palette99::pick(k).to_rgba();
+    crate::plot::atomically(path, |path| {
+        ensure_font().map_err(|e| err(path, e))?;
+        let root = BitMapBackend::new(path, (800, 500)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(path, e))?;
+        let all = series.iter().flat_map(|(_, s)| s.iter());
+        let (mut x1, mut y0, mut y1) = (1.0f64, 0.0f64, 1.0f64);
+        for &(x, y) in all {
+            x1 = x1.max(x);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, (FAMILY, 22))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..x1, y0..(y1 * 1.05))
+            .map_err(|e| err(path, e))?;
         chart
-            .draw_series(LineSeries::new(s.iter().copied(), color.stroke_width(2)))
-            .map_err(|e| err(path, e))?
-            .label(*label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-            });
-    }
-    chart
-        .configure_series_labels()
-        .label_font((FAMILY, 15))
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::LowerRight)
-        .draw()
-        .map_err(|e| err(path, e))?;
-    root.present().map_err(|e| err(path, e))?;
-    Ok(())
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .label_style((FAMILY, 15))
+            .x_label_formatter(&|x| format!("{:.2e}", x))
+            .draw()
+            .map_err(|e| err(path, e))?;
+        for (k, (label, s)) in series.iter().enumerate() {
+            let color = Palette99::pick(k).to_rgba();
+            chart
+                .draw_series(LineSeries::new(s.iter().copied(), color.stroke_width(2)))
+                .map_err(|e| err(path, e))?
+                .label(*label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .label_font((FAMILY, 15))
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::LowerRight)
+            .draw()
+            .map_err(|e| err(path, e))?;
+        root.present().map_err(|e| err(path, e))?;
+        Ok(())
+    })
 }
 
 /// One series of a band plot: `(x, mean, lo, hi)` points and a label.
@@ -192,17 +227,19 @@ pub fn band_plot(
     style: BandStyle,
     path: &Path,
 ) -> Result<(), PlotError> {
-    ensure_font().map_err(|e| err(path, e))?;
-    let size = (900, 560);
-    if path.extension().is_some_and(|e| e == "svg") {
-        let root = SVGBackend::new(path, size).into_drawing_area();
-        draw_bands(&root, series, title, x_desc, y_desc, style).map_err(|e| err(path, e))?;
-        root.present().map_err(|e| err(path, e))
-    } else {
-        let root = BitMapBackend::new(path, size).into_drawing_area();
-        draw_bands(&root, series, title, x_desc, y_desc, style).map_err(|e| err(path, e))?;
-        root.present().map_err(|e| err(path, e))
-    }
+    crate::plot::atomically(path, |path| {
+        ensure_font().map_err(|e| err(path, e))?;
+        let size = (900, 560);
+        if path.extension().is_some_and(|e| e == "svg") {
+            let root = SVGBackend::new(path, size).into_drawing_area();
+            draw_bands(&root, series, title, x_desc, y_desc, style).map_err(|e| err(path, e))?;
+            root.present().map_err(|e| err(path, e))
+        } else {
+            let root = BitMapBackend::new(path, size).into_drawing_area();
+            draw_bands(&root, series, title, x_desc, y_desc, style).map_err(|e| err(path, e))?;
+            root.present().map_err(|e| err(path, e))
+        }
+    })
 }
 
 fn draw_bands<DB: DrawingBackend>(
