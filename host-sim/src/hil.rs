@@ -3,9 +3,12 @@
 //! the semihosting console as exact f32 bits (the firmware's line protocol,
 //! `firmware-example/src/protocol.rs`).
 
-use std::io::{BufRead, BufReader, Write};
+use std::io::{BufRead, BufReader, Read, Write};
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
 
 use crate::policy::{ObservationKind, Policy, PolicyError};
 
@@ -30,7 +33,89 @@ pub fn qemu_command(elf: &Path) -> Command {
         "-kernel",
     ])
     .arg(elf);
+    die_with_parent(&mut c);
     c
+}
+
+/// Make QEMU die with us, however we end (`kill -9` included): the kernel
+/// sends it SIGKILL when the thread that started it exits. A `Firmware`
+/// therefore lives on the thread that started it (it is not `Send`).
+#[cfg(target_os = "linux")]
+fn die_with_parent(c: &mut Command) {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: the closure runs in the forked child before exec and calls
+    // only prctl(2) and getppid(2), which are async-signal-safe; it touches
+    // no memory shared with the parent.
+    unsafe {
+        c.pre_exec(|| {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            // The parent may have died between fork and prctl.
+            if libc::getppid() == 1 {
+                return Err(std::io::Error::other("parent exited"));
+            }
+            Ok(())
+        });
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn die_with_parent(_: &mut Command) {}
+
+/// How long to wait for the firmware.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timeouts {
+    /// From starting QEMU to the firmware's `READY` and identification.
+    pub startup: Duration,
+    /// For each reply after that.
+    pub reply: Duration,
+}
+
+impl Default for Timeouts {
+    /// 30 s to start (QEMU boots in well under a second here), 10 s per
+    /// reply (a step takes microseconds): generous for a loaded machine,
+    /// finite for a firmware that hangs.
+    fn default() -> Self {
+        Timeouts {
+            startup: Duration::from_secs(30),
+            reply: Duration::from_secs(10),
+        }
+    }
+}
+
+/// The last bytes QEMU wrote to its stderr (bounded), for error messages.
+#[derive(Debug, Clone, Default)]
+struct StderrTail(Arc<Mutex<Vec<u8>>>);
+
+impl StderrTail {
+    const KEEP: usize = 4096;
+
+    fn collect(&self, mut from: impl Read + Send + 'static) {
+        let tail = self.0.clone();
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 1024];
+            while let Ok(n) = from.read(&mut buf) {
+                if n == 0 {
+                    break;
+                }
+                let Ok(mut t) = tail.lock() else { break };
+                t.extend_from_slice(&buf[..n]);
+                let excess = t.len().saturating_sub(Self::KEEP);
+                t.drain(..excess);
+            }
+        });
+    }
+
+    fn text(&self) -> String {
+        let t = self.0.lock().map(|t| t.clone()).unwrap_or_default();
+        let s = String::from_utf8_lossy(&t).trim().to_owned();
+        if s.is_empty() {
+            "(QEMU wrote nothing to stderr)".into()
+        } else {
+            format!("QEMU's stderr: {s}")
+        }
+    }
 }
 
 /// Errors talking to the firmware.
@@ -47,6 +132,16 @@ pub enum HilError {
     /// The pipe to or from QEMU failed, or QEMU exited.
     #[error("firmware link broken: {0}")]
     Link(String),
+    /// No reply within the timeout; QEMU was killed.
+    #[error("firmware did not answer {request:?} within {seconds} s (QEMU killed); {stderr}")]
+    Timeout {
+        /// What we waited on.
+        request: String,
+        /// The timeout.
+        seconds: f64,
+        /// QEMU's stderr so far.
+        stderr: String,
+    },
     /// The firmware answered with an error or garbage.
     #[error("firmware replied {reply:?} to {request:?}")]
     Protocol {
@@ -67,9 +162,14 @@ impl From<HilError> for PolicyError {
 pub struct Firmware {
     child: Child,
     stdin: ChildStdin,
-    stdout: BufReader<ChildStdout>,
+    /// Lines of QEMU's stdout, read on a thread so that waits can time out.
+    lines: Receiver<std::io::Result<String>>,
+    stderr: StderrTail,
+    timeouts: Timeouts,
     capacity: usize,
     modules: usize,
+    /// QEMU's death signal is tied to the starting thread: keep it there.
+    _not_send: std::marker::PhantomData<*const ()>,
 }
 
 impl std::fmt::Debug for Firmware {
@@ -87,42 +187,69 @@ pub fn hex(v: f32) -> String {
 }
 
 impl Firmware {
-    /// Start the server ELF under QEMU and wait for `READY`.
+    /// Start the server ELF under QEMU and wait for `READY`, with the
+    /// default [`Timeouts`].
     pub fn start(elf: &Path) -> Result<Firmware, HilError> {
-        if !elf.exists() {
+        Self::start_with(elf, Timeouts::default())
+    }
+
+    /// Start the server ELF under QEMU with the given timeouts.
+    pub fn start_with(elf: &Path, timeouts: Timeouts) -> Result<Firmware, HilError> {
+        if !elf.is_file() {
             return Err(HilError::Missing(elf.to_path_buf()));
         }
         let mut child = qemu_command(elf)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
-            .stderr(Stdio::null())
+            .stderr(Stdio::piped())
             .spawn()
             .map_err(HilError::Spawn)?;
-        let stdin = child
-            .stdin
-            .take()
-            .ok_or_else(|| HilError::Link("no stdin".into()))?;
-        let stdout = BufReader::new(
-            child
-                .stdout
-                .take()
-                .ok_or_else(|| HilError::Link("no stdout".into()))?,
-        );
+        let (Some(stdin), Some(stdout), Some(err)) =
+            (child.stdin.take(), child.stdout.take(), child.stderr.take())
+        else {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(HilError::Link("QEMU's pipes are missing".into()));
+        };
+        let stderr = StderrTail::default();
+        stderr.collect(err);
+        let (tx, lines) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut stdout = BufReader::new(stdout);
+            loop {
+                let mut s = String::new();
+                match stdout.read_line(&mut s) {
+                    Ok(0) => break,
+                    Ok(_) => {
+                        if tx.send(Ok(s.trim_end().to_owned())).is_err() {
+                            break;
+                        }
+                    }
+                    Err(e) => {
+                        let _ = tx.send(Err(e));
+                        break;
+                    }
+                }
+            }
+        });
         let mut fw = Firmware {
             child,
             stdin,
-            stdout,
+            lines,
+            stderr,
+            timeouts,
             capacity: 0,
             modules: 0,
+            _not_send: std::marker::PhantomData,
         };
-        let ready = fw.read_line()?;
+        let ready = fw.read_line("(start: READY)", timeouts.startup)?;
         if ready != "READY" {
             return Err(HilError::Protocol {
                 request: "(start)".into(),
                 reply: ready,
             });
         }
-        let id = fw.request("I")?;
+        let id = fw.request_within("I", timeouts.startup)?;
         let f: Vec<&str> = id.split(' ').collect();
         match f.as_slice() {
             ["NCAP", cap, _joints, modules] => {
@@ -145,27 +272,51 @@ impl Firmware {
         Ok(fw)
     }
 
-    fn read_line(&mut self) -> Result<String, HilError> {
-        let mut s = String::new();
-        let n = self
-            .stdout
-            .read_line(&mut s)
-            .map_err(|e| HilError::Link(e.to_string()))?;
-        if n == 0 {
-            return Err(HilError::Link(
-                "QEMU closed its output (firmware exited?)".into(),
-            ));
+    /// The next line of QEMU's output within `timeout`; on a timeout or a
+    /// closed link QEMU is killed and the error carries its stderr.
+    fn read_line(&mut self, request: &str, timeout: Duration) -> Result<String, HilError> {
+        match self.lines.recv_timeout(timeout) {
+            Ok(Ok(line)) => Ok(line),
+            Ok(Err(e)) => Err(self.broken(&e.to_string())),
+            Err(RecvTimeoutError::Disconnected) => {
+                Err(self.broken("QEMU closed its output (firmware exited?)"))
+            }
+            Err(RecvTimeoutError::Timeout) => {
+                self.kill();
+                Err(HilError::Timeout {
+                    request: request.to_owned(),
+                    seconds: timeout.as_secs_f64(),
+                    stderr: self.stderr.text(),
+                })
+            }
         }
-        Ok(s.trim_end().to_owned())
+    }
+
+    /// A link error naming what QEMU said, after making sure it is gone.
+    fn broken(&mut self, what: &str) -> HilError {
+        self.kill();
+        // The stderr thread may still be draining the last bytes.
+        std::thread::sleep(Duration::from_millis(50));
+        HilError::Link(format!("{what}; {}", self.stderr.text()))
+    }
+
+    fn kill(&mut self) {
+        if let Ok(None) = self.child.try_wait() {
+            let _ = self.child.kill();
+        }
+        let _ = self.child.wait();
     }
 
     /// Send one request line, return the reply line.
     pub fn request(&mut self, line: &str) -> Result<String, HilError> {
-        writeln!(self.stdin, "{line}").map_err(|e| HilError::Link(e.to_string()))?;
-        self.stdin
-            .flush()
-            .map_err(|e| HilError::Link(e.to_string()))?;
-        self.read_line()
+        self.request_within(line, self.timeouts.reply)
+    }
+
+    fn request_within(&mut self, line: &str, timeout: Duration) -> Result<String, HilError> {
+        if let Err(e) = writeln!(self.stdin, "{line}").and_then(|()| self.stdin.flush()) {
+            return Err(self.broken(&e.to_string()));
+        }
+        self.read_line(line, timeout)
     }
 
     fn expect_ok(&mut self, line: &str) -> Result<(), HilError> {
@@ -243,21 +394,28 @@ impl Firmware {
     pub fn quit(mut self) -> Result<bool, HilError> {
         let _ = writeln!(self.stdin, "Q");
         let _ = self.stdin.flush();
-        let status = self
-            .child
-            .wait()
-            .map_err(|e| HilError::Link(e.to_string()))?;
-        Ok(status.success())
+        // Wait for the exit as long as for a reply, then kill.
+        let deadline = std::time::Instant::now() + self.timeouts.reply;
+        loop {
+            match self.child.try_wait() {
+                Ok(Some(status)) => return Ok(status.success()),
+                Ok(None) if std::time::Instant::now() < deadline => {
+                    std::thread::sleep(Duration::from_millis(5));
+                }
+                Ok(None) => {
+                    self.kill();
+                    return Ok(false);
+                }
+                Err(e) => return Err(HilError::Link(e.to_string())),
+            }
+        }
     }
 }
 
 impl Drop for Firmware {
     fn drop(&mut self) {
         // If still running (e.g. after an error), do not leave QEMU behind.
-        if let Ok(None) = self.child.try_wait() {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-        }
+        self.kill();
     }
 }
 
