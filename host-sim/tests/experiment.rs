@@ -260,3 +260,96 @@ fn committed_experiment_files_are_valid() {
     }
     assert!(seen >= 5, "found {seen} experiment files");
 }
+
+/// The table rows (`| …` lines) of a Markdown file.
+fn table_rows(text: &str) -> Vec<String> {
+    text.lines()
+        .filter(|l| l.starts_with('|'))
+        .map(str::to_owned)
+        .collect()
+}
+
+/// The committed results and what is shown from them agree: every
+/// committed report and claims table regenerates from the committed run
+/// directories to the same rows, and the README's claims table is the
+/// generated one. Adding results without regenerating, or editing a number
+/// or verdict by hand, fails here.
+#[test]
+fn committed_reports_and_claims_regenerate_from_committed_results() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let results = root.join("docs/experiments");
+    let scratch = scratch("committed");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(root.join("experiments")).unwrap() {
+        let file = entry.unwrap().path();
+        let exp = Experiment::read(&file).unwrap();
+        for budget in exp.budgets.keys() {
+            let committed = results
+                .join(&exp.name)
+                .join(budget)
+                .join("report/report.md");
+            let Ok(committed) = std::fs::read_to_string(&committed) else {
+                continue;
+            };
+            let out = scratch.join(&exp.name).join(budget);
+            let (ok, _, err) = ncap(&[
+                "experiment",
+                "report",
+                file.to_str().unwrap(),
+                "--budget",
+                budget,
+                "--results",
+                results.join(&exp.name).to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ]);
+            assert!(ok, "{err}");
+            let fresh = std::fs::read_to_string(out.join("report.md")).unwrap();
+            assert_eq!(
+                table_rows(&fresh),
+                table_rows(&committed),
+                "{} {budget}: the committed report is stale; rerun `ncap experiment report`",
+                exp.name
+            );
+            checked += 1;
+        }
+    }
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    for budget in ["quick", "paper"] {
+        let committed = results.join(format!("claims-{budget}.md"));
+        let Ok(committed) = std::fs::read_to_string(&committed) else {
+            continue;
+        };
+        let out = scratch.join(format!("claims-{budget}.md"));
+        let (ok, _, err) = ncap(&[
+            "experiment",
+            "claims",
+            "--budget",
+            budget,
+            "--experiments",
+            root.join("experiments").to_str().unwrap(),
+            "--results-root",
+            results.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(ok, "{err}");
+        let fresh = table_rows(&std::fs::read_to_string(&out).unwrap());
+        assert_eq!(
+            fresh,
+            table_rows(&committed),
+            "claims-{budget}.md is stale; rerun `ncap experiment claims --budget {budget}`"
+        );
+        if budget == "quick" {
+            for row in fresh.iter().filter(|r| r.starts_with("| C")) {
+                assert!(
+                    readme.contains(row.as_str()),
+                    "README lacks the claims row {row}"
+                );
+            }
+        }
+        checked += 1;
+    }
+    assert!(checked > 0, "no committed report or claims found");
+    let _ = std::fs::remove_dir_all(&scratch);
+}
