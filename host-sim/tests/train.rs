@@ -250,3 +250,64 @@ fn bad_configurations_are_refused_before_anything_runs() {
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--resume"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The files of a directory with their contents.
+fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap_or_default(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_fresh_run_refuses_a_directory_holding_anything() {
+    let dir = scratch("not-empty");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("notes.txt"), b"my notes").unwrap();
+    let before = snapshot(&dir);
+    let e = train::train(small(), &dir, "t".into(), &quiet(1)).unwrap_err();
+    assert!(matches!(e, train::TrainError::NotEmpty { .. }), "{e}");
+    assert!(e.to_string().contains("notes.txt"), "{e}");
+    assert_eq!(snapshot(&dir), before, "nothing written, nothing removed");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_run_directory_held_by_another_process_is_refused_naming_it() {
+    // A run, then a lock as a live process of this host (pid 1) holds it:
+    // both a resume and a fresh run fail at once and change nothing.
+    let dir = scratch("locked");
+    let mut config = small();
+    config.generations = Some(2);
+    train::train(config, &dir, "t".into(), &quiet(1)).unwrap();
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap();
+    std::fs::write(dir.join(".lock"), format!("{} 1\n", host.trim())).unwrap();
+    let before = snapshot(&dir);
+    let t = Instant::now();
+    for e in [
+        train::resume(&dir, &quiet(1)).unwrap_err(),
+        train::train(small(), &dir, "t".into(), &quiet(1)).unwrap_err(),
+    ] {
+        assert!(matches!(e, train::TrainError::Locked { .. }), "{e}");
+        assert!(e.to_string().contains("process 1 on host"), "{e}");
+    }
+    assert!(t.elapsed() < Duration::from_secs(5), "fails at once");
+    assert_eq!(snapshot(&dir), before);
+    // A stale lock (no such process) is taken over: the resume goes on.
+    std::fs::write(dir.join(".lock"), format!("{} 4294967294\n", host.trim())).unwrap();
+    let r = train::resume(&dir, &quiet(1));
+    assert!(!matches!(r, Err(train::TrainError::Locked { .. })), "{r:?}");
+    assert!(
+        !dir.join(".lock").exists(),
+        "the resumed run released its lock"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -20,7 +20,6 @@
 //!   written, and the checkpoint (and DDPG's action log) is removed: the
 //!   report needs only `metrics.csv`, `weights.json` and `final.json`.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -37,7 +36,6 @@ use crate::weights_file::WeightsFile;
 
 /// The file that marks a run done.
 pub const FINAL: &str = "final.json";
-const LOCK: &str = ".lock";
 
 /// What a finished run records.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -169,52 +167,15 @@ pub fn is_done(dir: &Path) -> bool {
     dir.join(FINAL).is_file()
 }
 
-/// A held lock on a run directory; removed on drop.
-struct Lock(PathBuf);
-
-impl Drop for Lock {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
-    }
-}
-
-fn hostname() -> String {
-    std::fs::read_to_string("/proc/sys/kernel/hostname")
-        .map(|h| h.trim().to_owned())
-        .unwrap_or_default()
-}
-
-/// Take the run directory's lock, or `None` if a live process holds it.
-fn lock(dir: &Path) -> std::io::Result<Option<Lock>> {
-    std::fs::create_dir_all(dir)?;
-    let path = dir.join(LOCK);
-    for _ in 0..2 {
-        match std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&path)
-        {
-            Ok(mut f) => {
-                writeln!(f, "{} {}", hostname(), std::process::id())?;
-                f.sync_all()?;
-                return Ok(Some(Lock(path)));
-            }
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                let text = std::fs::read_to_string(&path).unwrap_or_default();
-                let mut f = text.split_whitespace();
-                let (host, pid) = (f.next().unwrap_or(""), f.next().unwrap_or(""));
-                let alive = host != hostname()
-                    || (!pid.is_empty() && Path::new("/proc").join(pid).exists());
-                if alive {
-                    return Ok(None);
-                }
-                // Left by a process of this host that is gone: take it over.
-                std::fs::remove_file(&path)?;
-            }
-            Err(e) => return Err(e),
+/// Remove every file of a run directory but its lock.
+fn clear_except_lock(dir: &Path) -> std::io::Result<()> {
+    for entry in std::fs::read_dir(dir)? {
+        let entry = entry?;
+        if entry.file_name() != train::lock::LOCK && entry.file_type()?.is_file() {
+            std::fs::remove_file(entry.path())?;
         }
     }
-    Ok(None)
+    Ok(())
 }
 
 /// Train one item (fresh or resumed) and write its `final.json`.
@@ -229,6 +190,14 @@ fn run_item(
         progress: false,
     };
     let resuming = item.dir.join(train::run::CHECKPOINT).exists();
+    if !resuming {
+        // A run killed before its first checkpoint left files a fresh run
+        // would refuse to overwrite; they are this grid's own, so clear them.
+        clear_except_lock(&item.dir).map_err(|e| ExperimentError::File {
+            path: item.dir.display().to_string(),
+            message: e.to_string(),
+        })?;
+    }
     let command = format!("{command} [cell {}, seed {}]", item.cell, item.seed);
     let train_err = |source: TrainError| ExperimentError::Train {
         cell: item.cell.clone(),
@@ -337,9 +306,9 @@ pub fn run(exp: &Experiment, grid: &RunGrid) -> Result<GridSummary, ExperimentEr
                 }
                 let k = next.fetch_add(1, Ordering::Relaxed);
                 let Some(item) = pending.get(k) else { return };
-                let held = match lock(&item.dir) {
-                    Ok(Some(l)) => l,
-                    Ok(None) => {
+                let held = match crate::train::lock::try_lock(&item.dir) {
+                    Ok(Ok(l)) => l,
+                    Ok(Err(_holder)) => {
                         if let Ok(mut s) = summary.lock() {
                             s.busy += 1;
                         }
@@ -410,18 +379,5 @@ mod tests {
         assert!("3/3".parse::<Shard>().is_err());
         assert!("0/0".parse::<Shard>().is_err());
         assert!("x".parse::<Shard>().is_err());
-    }
-
-    #[test]
-    fn a_live_lock_is_respected_and_a_dead_one_taken_over() {
-        let dir = std::env::temp_dir().join(format!("ncap-lock-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        let held = lock(&dir).unwrap().expect("free");
-        assert!(lock(&dir).unwrap().is_none(), "held by this live process");
-        drop(held);
-        // A lock of a process that no longer exists (pid beyond pid_max).
-        std::fs::write(dir.join(LOCK), format!("{} 4294967294\n", hostname())).unwrap();
-        assert!(lock(&dir).unwrap().is_some(), "stale lock taken over");
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

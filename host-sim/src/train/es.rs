@@ -130,7 +130,7 @@ pub fn train(
     opts: &RunOptions,
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
-    run::create_fresh(dir)?;
+    let _lock = run::create_fresh(dir)?;
     let policy = config.initial_policy().map_err(EpisodeError::from)?;
     let theta = policy.params();
     let ckpt = Checkpoint {
@@ -150,6 +150,7 @@ pub fn train(
 /// Continue the run in `dir` from its last checkpoint.
 pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
     let path = dir.join(run::CHECKPOINT);
+    let _lock = run::lock(dir)?;
     let ckpt: Checkpoint =
         run::read_checkpoint(dir, CHECKPOINT_FORMAT, |c: &Checkpoint| &c.format)?;
     ckpt.config.validate()?;

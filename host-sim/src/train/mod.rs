@@ -6,6 +6,7 @@ pub mod adam;
 pub mod config;
 pub mod es;
 pub mod es_config;
+pub mod lock;
 pub mod rl;
 pub mod run;
 

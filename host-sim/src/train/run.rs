@@ -16,6 +16,7 @@ use std::time::Instant;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 
+use super::lock::RunLock;
 use crate::episode::EpisodeError;
 use crate::policy::AnyPolicy;
 use crate::train::config::ConfigError;
@@ -58,6 +59,24 @@ pub enum TrainError {
     /// A fresh run into a directory that already holds one.
     #[error("{0} already holds a training run (checkpoint.json); use --resume {0} to continue it, or choose another --out")]
     Exists(String),
+    /// A fresh run into a directory that holds other files.
+    #[error(
+        "{dir} is not empty (it holds {entry}); a fresh run needs a new or empty --out directory"
+    )]
+    NotEmpty {
+        /// The directory.
+        dir: String,
+        /// One of its entries.
+        entry: String,
+    },
+    /// Another process is training in the directory.
+    #[error("{dir} is being trained by {holder} (lock file {dir}/.lock); wait for it, or remove the lock if that process is gone")]
+    Locked {
+        /// The run directory.
+        dir: String,
+        /// Who holds the lock.
+        holder: String,
+    },
     /// The evaluation of the current policy went unstable: the run cannot be trusted.
     #[error("after {at}: the policy's evaluation failed: {source}")]
     Evaluation {
@@ -141,13 +160,41 @@ pub fn git_revision() -> Option<String> {
     (!rev.is_empty()).then(|| rev.to_owned())
 }
 
-/// Create `dir` for a fresh run; refuse one that already holds a run.
-pub fn create_fresh(dir: &Path) -> Result<(), TrainError> {
+/// Lock `dir` for training (see [`super::lock`]); fails at once, naming the
+/// holder, if another process trains there.
+pub fn lock(dir: &Path) -> Result<RunLock, TrainError> {
+    if !dir.is_dir() {
+        return Err(io(dir, "no such run directory"));
+    }
+    match super::lock::lock_for_training(dir) {
+        Ok(Ok(l)) => Ok(l),
+        Ok(Err(holder)) => Err(TrainError::Locked {
+            dir: dir.display().to_string(),
+            holder,
+        }),
+        Err(e) => Err(io(dir, e)),
+    }
+}
+
+/// Create and lock `dir` for a fresh run; refuse one that already holds a
+/// run or anything else, so a fresh run never overwrites files.
+pub fn create_fresh(dir: &Path) -> Result<RunLock, TrainError> {
     std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    let held = lock(dir)?;
     if dir.join(CHECKPOINT).exists() {
         return Err(TrainError::Exists(dir.display().to_string()));
     }
-    Ok(())
+    let entries = std::fs::read_dir(dir).map_err(|e| io(dir, e))?;
+    for entry in entries {
+        let name = entry.map_err(|e| io(dir, e))?.file_name();
+        if name != super::lock::LOCK {
+            return Err(TrainError::NotEmpty {
+                dir: dir.display().to_string(),
+                entry: name.to_string_lossy().into_owned(),
+            });
+        }
+    }
+    Ok(held)
 }
 
 /// Write the checkpoint atomically.

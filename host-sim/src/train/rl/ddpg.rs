@@ -184,7 +184,7 @@ pub fn train(
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
     single_threaded();
-    run::create_fresh(dir)?;
+    let _lock = run::create_fresh(dir)?;
     let (nets, actor, critic) = Networks::new(&config)?;
     // A fresh, empty action log.
     std::fs::File::create(dir.join(ACTIONS)).map_err(|e| io(&dir.join(ACTIONS), e))?;
@@ -226,6 +226,7 @@ pub fn train(
 /// Continue the run in `dir` from its last checkpoint.
 pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
     single_threaded();
+    let _lock = run::lock(dir)?;
     let ckpt: DdpgCheckpoint =
         run::read_checkpoint(dir, CHECKPOINT_FORMAT, |c: &DdpgCheckpoint| &c.format)?;
     let config = &ckpt.config;

@@ -235,7 +235,7 @@ pub fn train(
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
     single_threaded();
-    run::create_fresh(dir)?;
+    let _lock = run::create_fresh(dir)?;
     let (nets, actor, critic) = Networks::new(&config)?;
     let ckpt = PpoCheckpoint {
         format: CHECKPOINT_FORMAT.into(),
@@ -267,6 +267,7 @@ pub fn train(
 /// Continue the run in `dir` from its last checkpoint.
 pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
     single_threaded();
+    let _lock = run::lock(dir)?;
     let ckpt: PpoCheckpoint =
         run::read_checkpoint(dir, CHECKPOINT_FORMAT, |c: &PpoCheckpoint| &c.format)?;
     ckpt.config.validate()?;
