@@ -311,3 +311,36 @@ fn a_run_directory_held_by_another_process_is_refused_naming_it() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_corrupt_or_edited_checkpoint_is_refused_and_nothing_changes() {
+    let dir = scratch("corrupt");
+    let mut config = small();
+    config.generations = Some(2);
+    train::train(config, &dir, "t".into(), &quiet(1)).unwrap();
+    let path = dir.join("checkpoint.json");
+    let good = std::fs::read_to_string(&path).unwrap();
+    assert!(good.contains("\"checksum\":\"crc32:"), "checksum recorded");
+    // An edit that keeps the JSON valid (one digit of the parameters), a
+    // truncation, and the generation moved by hand.
+    let digit = good.find("\"theta\":[").unwrap() + 12;
+    let mut edited = good.clone().into_bytes();
+    edited[digit] = if edited[digit] == b'7' { b'3' } else { b'7' };
+    let cases = [
+        String::from_utf8(edited).unwrap(),
+        good[..good.len() / 2].to_owned(),
+        good.replacen("\"generation\":2", "\"generation\":1", 1),
+    ];
+    for (i, bad) in cases.iter().enumerate() {
+        assert_ne!(bad, &good, "case {i} changes the file");
+        std::fs::write(&path, bad).unwrap();
+        let before = snapshot(&dir);
+        let e = train::resume(&dir, &quiet(1)).unwrap_err();
+        assert!(
+            e.to_string().contains("corrupt") || e.to_string().contains("malformed"),
+            "case {i}: {e}"
+        );
+        assert_eq!(snapshot(&dir), before, "case {i}: nothing changed");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -197,11 +197,30 @@ pub fn create_fresh(dir: &Path) -> Result<RunLock, TrainError> {
     Ok(held)
 }
 
-/// Write the checkpoint atomically.
+/// The checkpoint field holding [`checksum`] of the rest.
+const CHECKSUM: &str = "checksum";
+
+/// CRC-32 of a checkpoint's content: its JSON without the checksum field,
+/// written canonically (object keys sorted, floats in shortest round-trip
+/// form), so the value does not depend on how the file was formatted. It
+/// catches truncation, flipped bits and hand edits; it is not a signature.
+fn checksum(content: &serde_json::Value) -> String {
+    format!(
+        "crc32:{:08x}",
+        crc32fast::hash(content.to_string().as_bytes())
+    )
+}
+
+/// Write the checkpoint atomically, with its checksum.
 pub fn write_checkpoint<T: Serialize>(dir: &Path, ckpt: &T) -> Result<(), TrainError> {
     let path = dir.join(CHECKPOINT);
-    let text = serde_json::to_string(ckpt).map_err(|e| io(&path, e))?;
-    crate::atomic::write(&path, text.as_bytes()).map_err(|e| io(&path, e))
+    let mut value = serde_json::to_value(ckpt).map_err(|e| io(&path, e))?;
+    let sum = checksum(&value);
+    let serde_json::Value::Object(fields) = &mut value else {
+        return Err(io(&path, "a checkpoint must serialise as an object"));
+    };
+    fields.insert(CHECKSUM.into(), sum.into());
+    crate::atomic::write(&path, value.to_string().as_bytes()).map_err(|e| io(&path, e))
 }
 
 /// Read a checkpoint and check its `format` field is `format`.
@@ -215,8 +234,21 @@ pub fn read_checkpoint<T: DeserializeOwned>(
         crate::files::read_text(&path, crate::files::CHECKPOINT_LIMIT).map_err(|e| io(&path, e))?;
     // Name the format first: resuming a PPO run with `train ddpg` should
     // say so, not complain about a missing field.
-    let probe: serde_json::Value =
+    let mut probe: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| io(&path, format!("malformed checkpoint: {e}")))?;
+    // Checkpoints written before checksums existed have none and are
+    // accepted; one that has a checksum must match it.
+    if let Some(recorded) = probe.as_object_mut().and_then(|o| o.remove(CHECKSUM)) {
+        let actual = checksum(&probe);
+        if recorded.as_str() != Some(actual.as_str()) {
+            return Err(io(
+                &path,
+                format!(
+                    "checkpoint is corrupt or was edited: checksum {recorded} recorded, {actual} computed; nothing was changed"
+                ),
+            ));
+        }
+    }
     let found = probe.get("format").and_then(|f| f.as_str()).unwrap_or("");
     if found != format {
         return Err(io(
