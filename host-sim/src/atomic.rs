@@ -47,10 +47,23 @@ fn temp_beside(path: &Path, suffix: &str) -> std::io::Result<tempfile::NamedTemp
     let name = path.file_name().ok_or_else(|| {
         std::io::Error::new(std::io::ErrorKind::InvalidInput, "path has no file name")
     })?;
-    tempfile::Builder::new()
-        .prefix(&format!(".{}.", name.to_string_lossy()))
-        .suffix(suffix)
-        .tempfile_in(parent(path))
+    let prefix = format!(".{}.", name.to_string_lossy());
+    let mut b = tempfile::Builder::new();
+    b.prefix(&prefix).suffix(suffix);
+    // tempfile creates 0600; an output keeps the mode of the file it
+    // replaces, and a new one gets the usual 0644.
+    #[cfg(unix)]
+    let mode = {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::metadata(path)
+            .ok()
+            .filter(|m| m.is_file())
+            .map(|m| m.permissions())
+            .unwrap_or_else(|| std::fs::Permissions::from_mode(0o644))
+    };
+    #[cfg(unix)]
+    b.permissions(mode);
+    b.tempfile_in(parent(path))
 }
 
 /// Rename the finished temporary file over `path` and make the rename
@@ -170,6 +183,24 @@ mod tests {
         assert!(!m.is_file(), "/dev/null is still a device");
         write_via(Path::new("/dev/null"), |p| std::fs::write(p, b"x")).unwrap();
         assert!(!std::fs::metadata("/dev/null").unwrap().is_file());
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_new_file_is_0644_and_a_replaced_one_keeps_its_mode() {
+        use std::os::unix::fs::PermissionsExt;
+        let d = scratch("mode");
+        let p = d.join("weights.json");
+        write(&p, b"a").unwrap();
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&p), 0o644);
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o600)).unwrap();
+        write(&p, b"b").unwrap();
+        assert_eq!(mode(&p), 0o600);
+        let png = d.join("plot.png");
+        write_via::<std::io::Error>(&png, |t| std::fs::write(t, b"x")).unwrap();
+        assert_eq!(mode(&png), 0o644);
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]
