@@ -3,6 +3,10 @@
 
 use cortex_m_semihosting::{debug, hio, nr, syscall};
 
+use crate::protocol::{handle, REPLY};
+use crate::text::Text;
+use crate::Controller;
+
 /// Longest protocol line (a step at 16 modules is 2 + 16 × 9 bytes).
 pub const LINE: usize = 256;
 
@@ -124,5 +128,27 @@ pub fn exit(success: bool) -> ! {
     // debugger attached, park the core.
     loop {
         cortex_m::asm::wfi();
+    }
+}
+
+/// Serve requests from the host until `Q` or end of input. Returns whether
+/// the session ended cleanly.
+pub fn serve(c: &mut Controller, input: &mut HostIn, out: &mut HostOut) -> bool {
+    let mut line = [0u8; LINE];
+    loop {
+        let mut reply = Text::<REPLY>::new();
+        match input.read_line(&mut line) {
+            Line::Eof => return true,
+            Line::TooLong => {
+                reply.str("ERR line-too-long");
+            }
+            Line::Ok(len) => {
+                if handle(c, line.get(..len).unwrap_or(&[]), &mut reply).is_none() {
+                    return true;
+                }
+            }
+        }
+        reply.newline();
+        out.write(reply.as_bytes());
     }
 }

@@ -13,13 +13,16 @@
 //! | `Q` | quit | (exit code 0) |
 //!
 //! Anything else gets `ERR …` and changes nothing.
+//!
+//! This module is plain `no_std` code with no hardware or semihosting
+//! dependency (the serving loop is `hostio::serve`), so the host can build
+//! it: `fuzz/fuzz_targets/protocol.rs` fuzzes [`handle`].
 
-use crate::hostio::{HostIn, HostOut, Line, LINE};
 use crate::text::{parse_hex32, parse_u32, Text};
 use crate::Controller;
 
 /// Reply buffer size: `A` plus 16 × 9 bytes, with room to spare.
-const REPLY: usize = 8 + 9 * crate::weights::CAPACITY;
+pub const REPLY: usize = 8 + 9 * crate::weights::CAPACITY;
 
 /// Split on spaces into at most `MAX` fields.
 fn fields<const MAX: usize>(line: &[u8]) -> ([&[u8]; MAX], usize) {
@@ -124,26 +127,4 @@ pub fn handle(c: &mut Controller, line: &[u8], reply: &mut Text<REPLY>) -> Optio
         }
     }
     Some(())
-}
-
-/// Serve requests from the host until `Q` or end of input. Returns whether
-/// the session ended cleanly.
-pub fn serve(c: &mut Controller, input: &mut HostIn, out: &mut HostOut) -> bool {
-    let mut line = [0u8; LINE];
-    loop {
-        let mut reply = Text::<REPLY>::new();
-        match input.read_line(&mut line) {
-            Line::Eof => return true,
-            Line::TooLong => {
-                reply.str("ERR line-too-long");
-            }
-            Line::Ok(len) => {
-                if handle(c, line.get(..len).unwrap_or(&[]), &mut reply).is_none() {
-                    return true;
-                }
-            }
-        }
-        reply.newline();
-        out.write(reply.as_bytes());
-    }
 }

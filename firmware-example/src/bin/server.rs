@@ -5,8 +5,8 @@
 #![no_main]
 
 use cortex_m_rt::entry;
-use ncap_firmware::hostio::{exit, HostIn, HostOut};
-use ncap_firmware::{baked_controller, protocol};
+use ncap_firmware::baked_controller;
+use ncap_firmware::hostio::{self, exit, HostIn, HostOut};
 
 #[entry]
 fn main() -> ! {
@@ -17,6 +17,6 @@ fn main() -> ! {
     };
     let mut ncap = baked_controller();
     out.write(b"READY\n");
-    let clean = protocol::serve(&mut ncap, &mut input, &mut out);
+    let clean = hostio::serve(&mut ncap, &mut input, &mut out);
     exit(clean)
 }

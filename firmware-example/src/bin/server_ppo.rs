@@ -7,8 +7,8 @@
 #![no_main]
 
 use cortex_m_rt::entry;
-use ncap_firmware::hostio::{exit, HostIn, HostOut};
-use ncap_firmware::{ppo_controller, protocol};
+use ncap_firmware::hostio::{self, exit, HostIn, HostOut};
+use ncap_firmware::ppo_controller;
 
 #[entry]
 fn main() -> ! {
@@ -19,6 +19,6 @@ fn main() -> ! {
     };
     let mut ncap = ppo_controller();
     out.write(b"READY\n");
-    let clean = protocol::serve(&mut ncap, &mut input, &mut out);
+    let clean = hostio::serve(&mut ncap, &mut input, &mut out);
     exit(clean)
 }

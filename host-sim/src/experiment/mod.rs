@@ -224,13 +224,18 @@ impl Experiment {
                 path: p.clone(),
                 message: e.to_string(),
             })?;
-        let de = &mut serde_json::Deserializer::from_str(&text);
+        Self::parse(&text, &p)
+    }
+
+    /// Parse and validate experiment-file text (`label` names it in errors).
+    pub fn parse(text: &str, label: &str) -> Result<Experiment, ExperimentError> {
+        let de = &mut serde_json::Deserializer::from_str(text);
         let exp: Experiment =
             serde_path_to_error::deserialize(de).map_err(|e| ExperimentError::File {
-                path: p.clone(),
+                path: label.to_owned(),
                 message: format!("field `{}`: {}", e.path(), e.inner()),
             })?;
-        exp.validate(&p)?;
+        exp.validate(label)?;
         Ok(exp)
     }
 

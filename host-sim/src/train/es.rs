@@ -33,7 +33,8 @@ use crate::train::run::{
     EVAL_SEED_BASE,
 };
 
-const CHECKPOINT_FORMAT: &str = "ncap-es-checkpoint";
+/// The `format` field of this trainer's checkpoints.
+pub const CHECKPOINT_FORMAT: &str = "ncap-es-checkpoint";
 
 /// One row of `metrics.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

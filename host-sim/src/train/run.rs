@@ -232,10 +232,22 @@ pub fn read_checkpoint<T: DeserializeOwned>(
     let path = dir.join(CHECKPOINT);
     let text =
         crate::files::read_text(&path, crate::files::CHECKPOINT_LIMIT).map_err(|e| io(&path, e))?;
+    parse_checkpoint(&text, &path, format, found_format)
+}
+
+/// Parse checkpoint text read from `path` (named in errors): its checksum,
+/// its `format`, then its fields.
+pub fn parse_checkpoint<T: DeserializeOwned>(
+    text: &str,
+    path: &Path,
+    format: &str,
+    found_format: impl Fn(&T) -> &str,
+) -> Result<T, TrainError> {
+    let path = path.to_path_buf();
     // Name the format first: resuming a PPO run with `train ddpg` should
     // say so, not complain about a missing field.
     let mut probe: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| io(&path, format!("malformed checkpoint: {e}")))?;
+        serde_json::from_str(text).map_err(|e| io(&path, format!("malformed checkpoint: {e}")))?;
     // Checkpoints written before checksums existed have none and are
     // accepted; one that has a checksum must match it.
     if let Some(recorded) = probe.as_object_mut().and_then(|o| o.remove(CHECKSUM)) {

@@ -47,7 +47,8 @@ use crate::train::run::{
     self, derive_seed, git_revision, io, Progress, RunOptions, TrainError, TrainSummary,
 };
 
-const CHECKPOINT_FORMAT: &str = "ncap-ddpg-checkpoint";
+/// The `format` field of this trainer's checkpoints.
+pub const CHECKPOINT_FORMAT: &str = "ncap-ddpg-checkpoint";
 /// The action log of a run directory.
 pub const ACTIONS: &str = "actions.bin";
 const EXPLORE_STREAM: u64 = 0x4558_504c_4f52_4544;

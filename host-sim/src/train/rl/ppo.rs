@@ -50,7 +50,8 @@ use crate::train::run::{
     self, derive_seed, git_revision, Progress, RunOptions, TrainError, TrainSummary,
 };
 
-const CHECKPOINT_FORMAT: &str = "ncap-ppo-checkpoint";
+/// The `format` field of this trainer's checkpoints.
+pub const CHECKPOINT_FORMAT: &str = "ncap-ppo-checkpoint";
 /// Stream of the action noise.
 const NOISE_STREAM: u64 = 0x4e4f_4953_4550_504f;
 /// Stream of the critic's initial weights.
