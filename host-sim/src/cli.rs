@@ -842,6 +842,9 @@ pub fn load_policy(weights: Option<&Path>, joints: Option<usize>) -> Result<(Any
 fn threads(t: Option<usize>) -> Result<usize> {
     match t {
         Some(0) => bail!("--threads 0: need at least one thread"),
+        Some(t) if t > crate::limits::MAX_THREADS => {
+            bail!("--threads {t}: at most {}", crate::limits::MAX_THREADS)
+        }
         Some(t) => Ok(t),
         None => Ok(crate::parallel::available_threads()),
     }

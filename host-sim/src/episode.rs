@@ -14,6 +14,9 @@ pub enum EpisodeError {
     /// The policy failed.
     #[error(transparent)]
     Policy(#[from] PolicyError),
+    /// A requested size is past its stated limit ([`crate::limits`]).
+    #[error("{0}")]
+    Limit(String),
     /// Policy and task disagree on the number of joints.
     #[error("policy drives {policy} joints, the swimmer has {task}")]
     Joints {

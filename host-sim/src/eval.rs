@@ -90,6 +90,13 @@ pub fn evaluate_on(
     joints: usize,
     config: &EvalConfig,
 ) -> Result<EvalReport, EpisodeError> {
+    use crate::limits::{check, MAX_EPISODES, MAX_EPISODE_STEPS, MAX_THREADS};
+    fn limit(what: &'static str) -> impl Fn(String) -> EpisodeError {
+        move |m| EpisodeError::Limit(format!("{what} {m}"))
+    }
+    check(config.episodes, MAX_EPISODES).map_err(limit("episodes"))?;
+    check(config.steps, MAX_EPISODE_STEPS).map_err(limit("episode steps"))?;
+    check(config.threads, MAX_THREADS).map_err(limit("threads"))?;
     let returns = map_indexed(
         config.episodes,
         config.threads,

@@ -22,6 +22,7 @@ pub mod eval;
 pub mod experiment;
 pub mod files;
 pub mod hil;
+pub mod limits;
 pub mod mujoco;
 pub mod parallel;
 pub mod plot;

@@ -82,6 +82,8 @@ pub fn record(
     start: Start,
     steps: usize,
 ) -> Result<Recording, EpisodeError> {
+    crate::limits::check(steps, crate::limits::MAX_RECORD_STEPS)
+        .map_err(|m| EpisodeError::Limit(format!("recorded steps {m}")))?;
     let mut policy = policy.adapt(joints)?;
     let mut task = SwimTask::new(joints)?;
     let mut out = Vec::with_capacity(steps);

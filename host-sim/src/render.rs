@@ -9,6 +9,11 @@ use plotters::prelude::*;
 use crate::plot::{ensure_font, err, PlotError, FAMILY};
 use crate::recording::Recording;
 
+/// Smallest GIF frame side, pixels.
+pub const MIN_SIZE: u32 = 16;
+/// Largest GIF frame side, pixels.
+pub const MAX_SIZE: u32 = 4096;
+
 /// GIF settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GifConfig {
@@ -34,6 +39,17 @@ impl Default for GifConfig {
 /// follows the body's centre; a fixed 0.1 m world grid and the head's trail
 /// show the motion.
 pub fn gif(rec: &Recording, config: &GifConfig, path: &Path) -> Result<(), PlotError> {
+    // The GIF encoder takes 16-bit sizes and would panic past them; a frame
+    // is size² bytes per step in memory.
+    if !(MIN_SIZE..=MAX_SIZE).contains(&config.size) {
+        return Err(err(
+            path,
+            format!(
+                "--size {} must lie in {MIN_SIZE}..={MAX_SIZE} pixels",
+                config.size
+            ),
+        ));
+    }
     crate::plot::atomically(path, |path| {
         ensure_font().map_err(|e| err(path, e))?;
         let stride = config.stride.max(1);

@@ -454,6 +454,24 @@ impl WeightsFile {
                         ));
                     }
                 }
+                // Check the count the shape implies against the values the
+                // file holds before allocating the network: a short file
+                // must not make us reserve memory for a huge one.
+                crate::train::config::check_widths("policy.hidden", hidden)
+                    .map_err(|e| bad("policy.hidden", e.message))?;
+                let mut sizes = vec![*inputs];
+                sizes.extend_from_slice(hidden);
+                sizes.push(self.joints);
+                let expected = MlpPolicy::param_count_for(&sizes);
+                if expected != self.params.len() {
+                    return Err(bad(
+                        "params",
+                        format!(
+                            "{} values, but an MLP {sizes:?} has {expected}",
+                            self.params.len()
+                        ),
+                    ));
+                }
                 let mut p = MlpPolicy::new(*inputs, hidden, self.joints, *activation, 0)
                     .map_err(|e| bad("policy", e.to_string()))?
                     .with_time_feature(*time_feature)

@@ -211,3 +211,129 @@ fn curves_plot_training_runs() {
     ]);
     assert!(!o.status.success() && stderr(&o).contains("metrics.csv"));
 }
+
+#[test]
+fn sizes_past_their_limits_are_refused_naming_the_field_not_aborted() {
+    let dir = scratch("limits");
+    // A 1 KB weights file claiming an MLP of two 1e8-wide layers.
+    let mut w: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../docs/runs/ppo-mlp-n5/weights.json"
+        ))
+        .unwrap(),
+    )
+    .unwrap();
+    w["policy"]["hidden"] = serde_json::json!([100_000_000, 100_000_000]);
+    w["params"] = serde_json::json!([0.5]);
+    w["effective"] = serde_json::json!([0.5]);
+    w["param_names"] = serde_json::json!([]);
+    let evil = dir.join("evil.json");
+    std::fs::write(&evil, w.to_string()).unwrap();
+    let config = dir.join("config.json");
+    std::fs::write(
+        &config,
+        r#"{"policy":{"kind":"mlp","hidden":[100000000,100000000],"activation":"tanh"}}"#,
+    )
+    .unwrap();
+    let out = |name: &str| dir.join(name).to_string_lossy().into_owned();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec![
+                "eval".into(),
+                "--weights".into(),
+                evil.to_string_lossy().into(),
+            ],
+            "policy.hidden",
+        ),
+        (
+            vec!["eval".into(), "--episodes".into(), "100000000000".into()],
+            "episodes",
+        ),
+        (
+            vec!["eval".into(), "--steps".into(), "100000000000".into()],
+            "episode steps",
+        ),
+        (
+            vec![
+                "transfer".into(),
+                "--episodes".into(),
+                "100000000000".into(),
+                "--plot".into(),
+                out("t.png"),
+            ],
+            "episodes",
+        ),
+        (
+            vec![
+                "trace".into(),
+                "--steps".into(),
+                "100000000000".into(),
+                "--out".into(),
+                out("t.csv"),
+            ],
+            "recorded steps",
+        ),
+        (
+            vec![
+                "render".into(),
+                "--size".into(),
+                "4000000000".into(),
+                "--out".into(),
+                out("r.gif"),
+            ],
+            "--size",
+        ),
+        (
+            vec!["eval".into(), "--threads".into(), "100000".into()],
+            "--threads",
+        ),
+        (
+            vec![
+                "train".into(),
+                "es".into(),
+                "--config".into(),
+                config.to_string_lossy().into(),
+                "--out".into(),
+                out("a"),
+            ],
+            "hidden",
+        ),
+        (
+            vec![
+                "train".into(),
+                "es".into(),
+                "--population".into(),
+                "18446744073709551614".into(),
+                "--out".into(),
+                out("b"),
+            ],
+            "population",
+        ),
+        (
+            vec![
+                "train".into(),
+                "es".into(),
+                "--generations".into(),
+                "18446744073709551614".into(),
+                "--out".into(),
+                out("c"),
+            ],
+            "generations",
+        ),
+    ];
+    for (args, field) in cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = ncap(&args);
+        // Exit code 1 is a reported error; a panic is 101, an allocation
+        // abort a signal.
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(
+            e.starts_with("error: ") && e.contains(field),
+            "{args:?}: {e}"
+        );
+        assert!(!e.contains("panicked"), "{args:?}: {e}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -155,9 +155,15 @@ impl MlpPolicy {
         activation: Activation,
         seed: u64,
     ) -> Result<Self, PolicyError> {
-        if inputs == 0 || joints == 0 || hidden.contains(&0) {
+        use crate::limits::{MAX_DEPTH, MAX_WIDTH};
+        let widths_ok = |w: usize| (1..=MAX_WIDTH).contains(&w);
+        if !widths_ok(inputs)
+            || !widths_ok(joints)
+            || hidden.len() > MAX_DEPTH
+            || !hidden.iter().all(|&w| widths_ok(w))
+        {
             return Err(PolicyError::Params(format!(
-                "layer widths must be positive: {inputs} → {hidden:?} → {joints}"
+                "layer widths must lie in 1..={MAX_WIDTH}, with at most {MAX_DEPTH} hidden layers: {inputs} → {hidden:?} → {joints}"
             )));
         }
         let mut sizes = vec![inputs];

@@ -116,12 +116,7 @@ impl PolicyConfig {
     /// Check the switches.
     pub fn validate(&self) -> Result<(), ConfigError> {
         if let PolicyConfig::Mlp { hidden, .. } = self {
-            if hidden.is_empty() || hidden.contains(&0) {
-                return Err(bad(
-                    "hidden",
-                    format!("= {hidden:?} needs one or more positive widths"),
-                ));
-            }
+            check_widths("hidden", hidden)?;
         }
         Ok(())
     }
@@ -200,6 +195,26 @@ pub fn overlay<T: DeserializeOwned>(
             format!("field `{field}`: {}", e.into_inner())
         }
     })
+}
+
+/// Check MLP widths: 1..=MAX_DEPTH layers of 1..=MAX_WIDTH units ([`crate::limits`]).
+pub fn check_widths(field: &'static str, widths: &[usize]) -> Result<(), ConfigError> {
+    if widths.is_empty()
+        || widths.len() > crate::limits::MAX_DEPTH
+        || widths
+            .iter()
+            .any(|&w| w == 0 || w > crate::limits::MAX_WIDTH)
+    {
+        return Err(bad(
+            field,
+            format!(
+                "= {widths:?} needs 1..={} widths in 1..={}",
+                crate::limits::MAX_DEPTH,
+                crate::limits::MAX_WIDTH
+            ),
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

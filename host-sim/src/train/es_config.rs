@@ -60,12 +60,16 @@ impl EsConfig {
     /// Check every field before a long run starts.
     pub fn validate(&self) -> Result<(), ConfigError> {
         check_joints(self.joints)?;
-        if self.population < 2 || self.population % 2 != 0 {
+        if self.population < 2
+            || self.population % 2 != 0
+            || self.population > crate::limits::MAX_POPULATION
+        {
             return Err(bad(
                 "population",
                 format!(
-                    "= {} must be even and at least 2 (candidates come in antithetic pairs)",
-                    self.population
+                    "= {} must be even and in 2..={} (candidates come in antithetic pairs)",
+                    self.population,
+                    crate::limits::MAX_POPULATION
                 ),
             ));
         }
@@ -77,21 +81,29 @@ impl EsConfig {
                 format!("= {} must be a finite number >= 0", self.l2),
             ));
         }
-        if self.episode_steps == 0 {
-            return Err(bad("episode-steps", "must be at least 1"));
-        }
-        if self.eval_episodes == 0 {
-            return Err(bad("eval-episodes", "must be at least 1"));
-        }
+        crate::limits::check(self.episode_steps, crate::limits::MAX_EPISODE_STEPS)
+            .map_err(|m| bad("episode-steps", m))?;
+        crate::limits::check(self.eval_episodes, 1000).map_err(|m| bad("eval-episodes", m))?;
         match (self.generations, self.env_steps) {
             (Some(0), _) => return Err(bad("generations", "must be at least 1")),
-            (Some(_), _) => {}
+            (Some(g), _) => {
+                // Population and episode length are bounded above, so this
+                // product cannot overflow; a budget past 1e10 steps (a year
+                // of this machine) could never finish.
+                let steps = g as f64 * (self.population * self.episode_steps) as f64;
+                if steps > 1e10 {
+                    return Err(bad(
+                        "generations",
+                        format!("= {g} means {steps:e} environment steps, past the limit of 1e10"),
+                    ));
+                }
+            }
             (None, Some(e)) => {
                 let per_gen = (self.population * self.episode_steps) as f64;
-                if !e.is_finite() || e < per_gen {
+                if !e.is_finite() || e < per_gen || e > 1e10 {
                     return Err(bad(
                         "env-steps",
-                        format!("= {e} is less than one generation ({per_gen} steps = population x episode steps)"),
+                        format!("= {e} must lie in [one generation ({per_gen} steps = population x episode steps), 1e10]"),
                     ));
                 }
             }

@@ -8,11 +8,8 @@ use crate::policy::Activation;
 use crate::swimmer::EPISODE_STEPS;
 use crate::train::config::{bad, check_joints, positive, within, ConfigError, PolicyConfig};
 
-/// Largest hidden width accepted for any network (a 4096² layer is 16.8 M
-/// parameters: beyond anything this project trains).
-pub const MAX_WIDTH: usize = 4096;
-/// Most hidden layers accepted.
-pub const MAX_DEPTH: usize = 8;
+pub use crate::limits::{MAX_DEPTH, MAX_WIDTH};
+pub use crate::train::config::check_widths;
 
 /// PPO settings. Defaults are the paper's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -82,20 +79,6 @@ impl Default for PpoConfig {
             test_episodes: 5,
         }
     }
-}
-
-/// Check MLP widths: 1..=MAX_DEPTH layers of 1..=MAX_WIDTH units.
-pub fn check_widths(field: &'static str, widths: &[usize]) -> Result<(), ConfigError> {
-    if widths.is_empty()
-        || widths.len() > MAX_DEPTH
-        || widths.iter().any(|&w| w == 0 || w > MAX_WIDTH)
-    {
-        return Err(bad(
-            field,
-            format!("= {widths:?} needs 1..={MAX_DEPTH} widths in 1..={MAX_WIDTH}"),
-        ));
-    }
-    Ok(())
 }
 
 /// Check a budget in environment steps: finite, whole, at least `min`, and
