@@ -76,6 +76,14 @@ fn persist(tmp: tempfile::TempPath, path: &Path) -> std::io::Result<()> {
     Ok(())
 }
 
+/// Whether `name` is one of the temporary files [`write`] or
+/// [`write_via`] create for the target file named `target`.
+pub fn is_temporary_of(name: &str, target: &str) -> bool {
+    name.strip_prefix('.')
+        .and_then(|rest| rest.strip_prefix(target))
+        .is_some_and(|rest| rest.starts_with('.') && rest.len() > 1)
+}
+
 /// Write `bytes` to `path` atomically (see the module's rules).
 pub fn write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     if let Target::Stream = target(path)? {
@@ -201,6 +209,22 @@ mod tests {
         write_via::<std::io::Error>(&png, |t| std::fs::write(t, b"x")).unwrap();
         assert_eq!(mode(&png), 0o644);
         let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn temporaries_are_recognised_by_their_target() {
+        assert!(is_temporary_of(
+            ".checkpoint.json.Xy12ab.tmp",
+            "checkpoint.json"
+        ));
+        assert!(is_temporary_of(
+            ".learning_curve.png.Q1w2e3.png",
+            "learning_curve.png"
+        ));
+        assert!(!is_temporary_of("checkpoint.json", "checkpoint.json"));
+        assert!(!is_temporary_of(".checkpoint.json", "checkpoint.json"));
+        assert!(!is_temporary_of(".checkpoint.jsonx.tmp", "checkpoint.json"));
+        assert!(!is_temporary_of(".notes", "checkpoint.json"));
     }
 
     #[test]

@@ -196,11 +196,42 @@ fn resume_after_kill_9_gives_exactly_the_uninterrupted_weights() {
     assert_eq!(bits(&got.params), bits(&want.params));
     assert_eq!(bits(&got.effective), bits(&want.effective));
     assert_eq!(checkpoint_generation(&dir), 6);
-    // No temporary files are left behind by atomic writes that completed.
+    // Every other output equals the uninterrupted run's: the metrics to the
+    // byte but for the wall clock, and the recorded configuration.
     let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
     assert_eq!(csv.lines().count(), 7);
+    assert_eq!(
+        without_wall_clock(&csv),
+        without_wall_clock(&std::fs::read_to_string(reference.join("metrics.csv")).unwrap())
+    );
+    assert_eq!(got.provenance.config, want.provenance.config);
+    assert_eq!(got.provenance.seed, want.provenance.seed);
+    // The kills left no temporary file behind (atomic writes use hidden
+    // temporaries beside their target), and no lock.
+    let hidden: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(hidden.is_empty(), "left behind: {hidden:?}");
     std::fs::remove_dir_all(&dir).unwrap();
     std::fs::remove_dir_all(&reference).unwrap();
+}
+
+/// A metrics CSV's cells with the wall-clock column removed.
+fn without_wall_clock(csv: &str) -> Vec<Vec<String>> {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let wall = header.iter().position(|h| *h == "wall_seconds").unwrap();
+    std::iter::once(header.iter().map(|s| s.to_string()).collect())
+        .chain(lines.map(|l| {
+            l.split(',')
+                .enumerate()
+                .filter(|(i, _)| *i != wall)
+                .map(|(_, c)| c.to_owned())
+                .collect()
+        }))
+        .collect()
 }
 
 #[test]

@@ -167,12 +167,40 @@ pub fn lock(dir: &Path) -> Result<RunLock, TrainError> {
         return Err(io(dir, "no such run directory"));
     }
     match super::lock::lock_for_training(dir) {
-        Ok(Ok(l)) => Ok(l),
+        Ok(Ok(l)) => {
+            remove_stale_temporaries(dir);
+            Ok(l)
+        }
         Ok(Err(holder)) => Err(TrainError::Locked {
             dir: dir.display().to_string(),
             holder,
         }),
         Err(e) => Err(io(dir, e)),
+    }
+}
+
+/// Remove the temporaries a killed writer left beside the run's outputs.
+/// Called with the lock held, so no live writer owns them.
+fn remove_stale_temporaries(dir: &Path) {
+    const OUTPUTS: [&str; 6] = [
+        CHECKPOINT,
+        WEIGHTS,
+        METRICS,
+        CURVE,
+        "final.json",
+        "learning_curve.svg",
+    ];
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if OUTPUTS
+            .iter()
+            .any(|t| crate::atomic::is_temporary_of(&name, t))
+        {
+            let _ = std::fs::remove_file(e.path());
+        }
     }
 }
 
