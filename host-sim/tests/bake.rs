@@ -86,12 +86,52 @@ fn bake_is_deterministic_and_written_atomically() {
             .join("\n")
     };
     assert_eq!(strip(&a), strip(&b));
-    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+    // Atomic: the output is replaced by a rename, never rewritten in place.
+    // A hard link to the old file keeps the old bytes (an in-place write
+    // would change them, and a crash mid-write would leave half a file).
+    let old = dir.join("old-link.rs");
+    std::fs::write(&a, "// the previous bake\n").unwrap();
+    std::fs::hard_link(&a, &old).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_ncap"))
+        .args(["bake", SAMPLE_JSON, "--out", a.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert_eq!(
+        std::fs::read_to_string(&old).unwrap(),
+        "// the previous bake\n"
+    );
+    assert_eq!(strip(&a), strip(&b));
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
-        .filter_map(|e| e.ok())
-        .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
-    assert!(leftovers.is_empty());
+    names.sort();
+    assert_eq!(
+        names,
+        ["a.rs", "b.rs", "old-link.rs"],
+        "no temporaries left"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn only_ncap_weights_bake() {
+    // An MLP has no circuit constants for ncap-core: refused, nothing written.
+    let mlp = std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../docs/runs/ppo-mlp-n5/weights.json"
+    ));
+    let file = WeightsFile::read(mlp).unwrap();
+    let r = host_sim::bake::bake(&file, "mlp.json", "ncap bake mlp.json", 16);
+    assert!(
+        matches!(r, Err(host_sim::bake::BakeError::NotNcap(_))),
+        "{r:?}"
+    );
+    let dir = scratch("mlp");
+    let out = dir.join("w.rs");
+    assert!(host_sim::bake::bake_file(mlp, &out, 16).is_err());
+    assert!(!out.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -280,16 +280,24 @@ fn no_glitch_where_a_u32_counter_wraps() {
     osc.seek(wrap - 100);
     let mut run = 0u32; // length of the current constant stretch
     let mut last = osc.output();
+    let mut stretches = 0; // complete stretches seen (the first is partial)
     for _ in 0..200 {
         osc.advance();
         let now = osc.output();
         if now == last {
             run += 1;
         } else {
-            assert!(run + 1 == 30 || run < 30, "stretch of {} steps", run + 1);
+            if stretches > 0 {
+                assert_eq!(run + 1, 30, "a half period of {} steps", run + 1);
+            }
+            stretches += 1;
             run = 0;
         }
         assert!(run < 30, "a half period lasted more than 30 steps");
         last = now;
     }
+    assert!(
+        stretches >= 6,
+        "200 steps cross the wrap in whole half periods"
+    );
 }

@@ -175,7 +175,7 @@ fn firmware_actions_equal_the_host_bit_for_bit() {
 }
 
 #[test]
-fn turn_and_speed_inputs_match_the_host() {
+fn turn_and_speed_are_refused_by_the_swim_firmware_and_gate_the_host_circuit() {
     // The baked swim controller has these inputs off; check the firmware
     // refuses them, and check the host circuit with them on against the
     // same constants (the firmware demo exercises them on the chip).
