@@ -97,6 +97,19 @@ pub fn evaluate_on(
     check(config.episodes, MAX_EPISODES).map_err(limit("episodes"))?;
     check(config.steps, MAX_EPISODE_STEPS).map_err(limit("episode steps"))?;
     check(config.threads, MAX_THREADS).map_err(limit("threads"))?;
+    if !config.zero_state
+        && config
+            .seed
+            .checked_add(config.episodes as u64 - 1)
+            .is_none()
+    {
+        return Err(EpisodeError::Limit(format!(
+            "seed {} + {} episodes passes the largest seed ({}); episode seeds would wrap",
+            config.seed,
+            config.episodes,
+            u64::MAX
+        )));
+    }
     let returns = map_indexed(
         config.episodes,
         config.threads,
@@ -107,7 +120,7 @@ pub fn evaluate_on(
             let start = if config.zero_state {
                 Start::Zero
             } else {
-                Start::Seed(config.seed.wrapping_add(k as u64))
+                Start::Seed(config.seed + k as u64)
             };
             episode_return(task, policy.as_policy(), start, config.steps)
         },

@@ -290,6 +290,16 @@ fn sizes_past_their_limits_are_refused_naming_the_field_not_aborted() {
         ),
         (
             vec![
+                "eval".into(),
+                "--seed".into(),
+                "18446744073709551615".into(),
+                "--episodes".into(),
+                "2".into(),
+            ],
+            "wrap",
+        ),
+        (
+            vec![
                 "train".into(),
                 "es".into(),
                 "--config".into(),
