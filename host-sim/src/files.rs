@@ -11,6 +11,9 @@ pub const CONFIG_LIMIT: u64 = 1 << 20;
 pub const WEIGHTS_LIMIT: u64 = 64 << 20;
 /// Largest checkpoint read: 1 GiB (DDPG networks and Adam moments are ~10 MB).
 pub const CHECKPOINT_LIMIT: u64 = 1 << 30;
+/// Largest result file an experiment report reads (`final.json`,
+/// `metrics.csv`): 64 MiB (a paper-budget ES run's metrics are ~100 KB).
+pub const RESULT_LIMIT: u64 = 64 << 20;
 
 /// Read `path` as UTF-8 text: it must be a regular file of at most `limit`
 /// bytes. The error says which rule was broken.
@@ -22,7 +25,23 @@ pub fn read_text(path: &Path, limit: u64) -> std::io::Result<String> {
 
 /// Read `path` as bytes: it must be a regular file of at most `limit` bytes.
 pub fn read_bytes(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
-    let file = std::fs::File::open(path)?;
+    // Look before opening: opening a FIFO for reading blocks until a writer
+    // appears. The open is non-blocking as well, for a path swapped for a
+    // FIFO in between, and the opened file is checked again.
+    if !std::fs::metadata(path)?.is_file() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file",
+        ));
+    }
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NONBLOCK);
+    }
+    let file = options.open(path)?;
     let meta = file.metadata()?;
     if !meta.is_file() {
         return Err(std::io::Error::new(
@@ -51,6 +70,26 @@ pub fn read_bytes(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_fifo_or_device_is_refused_without_blocking() {
+        let dir = std::env::temp_dir().join(format!("ncap-files-fifo-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let fifo = dir.join("weights.json");
+        let status = std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap();
+        assert!(status.success());
+        // No writer ever opens it: a blocking open would hang here.
+        let e = read_text(&fifo, CONFIG_LIMIT).unwrap_err();
+        assert!(e.to_string().contains("not a regular file"), "{e}");
+        let e = read_text(Path::new("/dev/zero"), CONFIG_LIMIT).unwrap_err();
+        assert!(e.to_string().contains("not a regular file"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn refuses_devices_and_oversized_files() {

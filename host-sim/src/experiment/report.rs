@@ -104,7 +104,7 @@ pub fn gather(
         let (mut done, mut partial, mut missing) = (Vec::new(), Vec::new(), Vec::new());
         for &seed in seeds {
             let dir = exp.run_dir(results, budget, &cell.name, seed);
-            let result = std::fs::read_to_string(dir.join(FINAL))
+            let result = crate::files::read_text(&dir.join(FINAL), crate::files::RESULT_LIMIT)
                 .ok()
                 .and_then(|t| serde_json::from_str::<SeedResult>(&t).ok());
             match (result, read_curve(&dir.join(crate::train::run::METRICS))) {

@@ -277,7 +277,8 @@ fn run_item(
 
 /// The wall time of the last metrics row.
 fn read_last_wall(dir: &Path) -> Option<f64> {
-    let text = std::fs::read_to_string(dir.join(train::run::METRICS)).ok()?;
+    let text =
+        crate::files::read_text(&dir.join(train::run::METRICS), crate::files::RESULT_LIMIT).ok()?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next()?.split(',').collect();
     let col = header.iter().position(|h| *h == "wall_seconds")?;
