@@ -9,7 +9,12 @@
 #![no_std]
 #![deny(missing_docs)]
 
-// The panic handler, chosen by feature, for every binary of the crate.
+// The panic handler, chosen by feature, for every binary of the crate:
+// exactly one, or the link fails with a message far from the cause.
+#[cfg(all(feature = "panic-halt", feature = "panic-never"))]
+compile_error!("features `panic-halt` and `panic-never` both select a panic handler: choose one");
+#[cfg(not(any(feature = "panic-halt", feature = "panic-never")))]
+compile_error!("no panic handler: enable `panic-never` (release) or `panic-halt` (debug)");
 #[cfg(feature = "panic-halt")]
 use panic_halt as _;
 #[cfg(feature = "panic-never")]
