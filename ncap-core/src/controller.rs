@@ -89,11 +89,13 @@ impl<const CAP: usize> Controller<CAP> {
         &self.weights
     }
 
-    /// The weights, for trainers. [`Weights`] keeps its own invariants (every
-    /// setter validates), but changing its module count through this borrow
-    /// would bypass the joint-limit update: use [`Controller::set_modules`].
-    pub fn weights_mut(&mut self) -> &mut Weights<CAP> {
-        &mut self.weights
+    /// Overwrite the trainable raw parameters (for trainers), as
+    /// [`Weights::write_params`]: every value finite, the count exact, or
+    /// nothing changes. There is no `&mut Weights` access: changing the
+    /// module count behind the controller's back would skip the joint-limit
+    /// update, so that goes through [`Controller::set_modules`] only.
+    pub fn write_params(&mut self, raw: &[f32]) -> Result<(), Error> {
+        self.weights.write_params(raw)
     }
 
     /// The oscillator.
@@ -351,9 +353,7 @@ mod tests {
     #[test]
     fn muscle_by_hand() {
         let mut c = Controller::<4>::swim(1).unwrap();
-        c.weights_mut()
-            .write_params(&[1.0, 1.0, 0.5, -0.25])
-            .unwrap();
+        c.write_params(&[1.0, 1.0, 0.5, -0.25]).unwrap();
         // A single module is the head: bd = f(osc * od) = 1, bv = 0 at t = 0.
         let mut a = [0.0];
         c.step(&[0.0], &mut a).unwrap();
@@ -365,9 +365,7 @@ mod tests {
         let w = Weights::<4>::constant(arch, 1).unwrap();
         let mut c = Controller::new(w, Oscillator::SWIM);
         // params: prop, osc, ipsi, contra, turn
-        c.weights_mut()
-            .write_params(&[1.0, 1.0, 0.5, -0.25, 1.0])
-            .unwrap();
+        c.write_params(&[1.0, 1.0, 0.5, -0.25, 1.0]).unwrap();
         c.set_turn(0.0, 0.8).unwrap();
         c.step(&[0.0], &mut a).unwrap();
         let m = *c.activity().module(0).unwrap();

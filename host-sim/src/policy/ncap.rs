@@ -93,6 +93,6 @@ impl Parametric for NcapPolicy {
     }
 
     fn set_params(&mut self, params: &[f32]) -> Result<(), PolicyError> {
-        Ok(self.controller.weights_mut().write_params(params)?)
+        Ok(self.controller.write_params(params)?)
     }
 }
