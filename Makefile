@@ -2,17 +2,18 @@
 CARGO ?= cargo
 CORE_TARGETS := thumbv7em-none-eabihf thumbv6m-none-eabi
 
-.PHONY: test demo deps fmt lint unit core-targets firmware hil mcu-cost bench
+.PHONY: test demo deps fmt lint unit core-targets firmware hil mcu-cost bench fuzz
 
 deps:
 	./scripts/install-deps.sh
 
 ## make test: everything CI checks, from a fresh clone.
-test: deps fmt lint firmware unit core-targets hil mcu-cost
+test: deps fmt lint firmware unit core-targets hil mcu-cost fuzz
 
 fmt:
 	$(CARGO) fmt --all -- --check
 	cd firmware-example && $(CARGO) fmt -- --check
+	cd fuzz && $(CARGO) fmt -- --check
 
 lint:
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
@@ -47,6 +48,11 @@ hil: firmware
 	$(CARGO) build --release -p host-sim --bin ncap
 	target/release/ncap hil --seed 0
 	target/release/ncap hil --seed 0 --firmware firmware-example/target/thumbv7em-none-eabihf/release/server_ppo --weights docs/runs/ppo-ncap-n5/weights.json
+
+## make fuzz: every fuzz target for 10 s (skipped, saying so, without a
+## nightly toolchain); longer: scripts/fuzz.sh 3600 [TARGET].
+fuzz:
+	./scripts/fuzz.sh 10
 
 ## make mcu-cost: flash, RAM, stack and instructions per step on the Cortex-M4F.
 mcu-cost: firmware

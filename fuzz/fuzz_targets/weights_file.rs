@@ -1,0 +1,21 @@
+//! A weights file from anywhere: parsing, validation, building the policy
+//! it describes and baking it must return errors, never panic, abort or
+//! allocate without bound.
+#![no_main]
+
+use host_sim::weights_file::WeightsFile;
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    let Ok(file) = WeightsFile::parse(text, "fuzz.json") else {
+        return;
+    };
+    if file.validate("fuzz.json").is_err() {
+        return;
+    }
+    let _ = file.policy();
+    let _ = host_sim::bake::bake(&file, "fuzz.json", "ncap bake fuzz.json", 16);
+});
