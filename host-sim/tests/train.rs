@@ -375,3 +375,36 @@ fn a_corrupt_or_edited_checkpoint_is_refused_and_nothing_changes() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_checkpoint_that_disagrees_with_itself_is_refused() {
+    // Without a checksum (as older checkpoints were written), content that
+    // does not add up is still caught by the consistency checks.
+    let dir = scratch("inconsistent");
+    let mut config = small();
+    config.generations = Some(3);
+    train::train(config, &dir, "t".into(), &quiet(1)).unwrap();
+    let path = dir.join("checkpoint.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    v.as_object_mut().unwrap().remove("checksum");
+    let edits: [(&str, serde_json::Value); 3] = [
+        ("generation", 2.into()),
+        ("generation", 99.into()),
+        ("theta", serde_json::json!([1.0, 1.0, 1.0])),
+    ];
+    for (field, value) in edits {
+        let mut bad = v.clone();
+        bad[field] = value.clone();
+        std::fs::write(&path, bad.to_string()).unwrap();
+        let e = train::resume(&dir, &quiet(1)).unwrap_err().to_string();
+        assert!(
+            e.contains("inconsistent") || e.contains("do not fit"),
+            "{field} = {value}: {e}"
+        );
+    }
+    // Unedited and without its checksum, it is accepted (finished: 3 of 3).
+    std::fs::write(&path, v.to_string()).unwrap();
+    train::resume(&dir, &quiet(1)).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -163,6 +163,42 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError>
             "parameters do not fit the configured policy, or are not finite",
         ));
     }
+    // The rest must agree with itself: one metrics row per generation done,
+    // optimiser state of the parameters' size that took one step per
+    // generation, and its settings those of the run.
+    let inconsistent = |what: String| Err(io(&path, format!("inconsistent checkpoint: {what}")));
+    let total = ckpt.config.total_generations();
+    if ckpt.generation > total {
+        return inconsistent(format!(
+            "generation {} of a {total}-generation run",
+            ckpt.generation
+        ));
+    }
+    if ckpt.metrics.len() != ckpt.generation
+        || ckpt
+            .metrics
+            .iter()
+            .enumerate()
+            .any(|(i, m)| m.generation != i + 1)
+    {
+        return inconsistent(format!(
+            "{} metrics rows for {} generations",
+            ckpt.metrics.len(),
+            ckpt.generation
+        ));
+    }
+    let a = &ckpt.adam;
+    if a.m.len() != ckpt.theta.len()
+        || a.v.len() != ckpt.theta.len()
+        || a.t != ckpt.generation as u64
+        || a.lr != ckpt.config.lr
+        || a.weight_decay != ckpt.config.l2
+        || !a.m.iter().chain(&a.v).all(|x| x.is_finite())
+    {
+        return inconsistent(
+            "the optimiser's state does not match the parameters, generation or settings".into(),
+        );
+    }
     run(ckpt, dir, opts)
 }
 
