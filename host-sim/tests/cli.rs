@@ -347,3 +347,28 @@ fn sizes_past_their_limits_are_refused_naming_the_field_not_aborted() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_reader_that_goes_away_ends_ncap_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    // `ncap trace --out /dev/stdout | true`: the reader is gone before
+    // anything is written. Like any Unix tool, ncap ends by SIGPIPE at its
+    // first write: no error message, no panic.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ncap"))
+        .args(["trace", "--steps", "20", "--out", "/dev/stdout"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(
+        o.status.signal(),
+        Some(13),
+        "{:?}: {}",
+        o.status,
+        stderr(&o)
+    );
+    assert!(stderr(&o).is_empty(), "{}", stderr(&o));
+}

@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    restore_sigpipe();
     let cli = host_sim::cli::Cli::parse();
     match host_sim::cli::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -28,4 +29,16 @@ fn message(e: &anyhow::Error) -> String {
         }
     }
     out
+}
+
+/// End quietly when the reader of our output goes away (`ncap trace --out
+/// /dev/stdout | head`), as Unix tools do, instead of panicking in
+/// `println!`: Rust programs start with SIGPIPE ignored.
+fn restore_sigpipe() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: called first thing in main, before any thread exists;
+    // `signal` only replaces the disposition of SIGPIPE with the default.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
 }
