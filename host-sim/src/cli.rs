@@ -94,6 +94,9 @@ pub struct ExperimentRunArgs {
     /// This process's share of the grid, i/k.
     #[arg(long, value_name = "i/k", default_value = "0/1")]
     pub shard: crate::experiment::runner::Shard,
+    /// Only these cells, comma-separated (default: every cell).
+    #[arg(long, value_name = "NAMES", value_delimiter = ',')]
+    pub cells: Option<Vec<String>>,
     /// Runs at once.
     #[arg(long, value_name = "J", default_value_t = 1)]
     pub jobs: usize,
@@ -1208,6 +1211,7 @@ fn experiment_cmd(c: ExperimentCommand) -> Result<()> {
                 results: results.clone(),
                 progress: !a.quiet,
                 command: command_line(),
+                cells: a.cells.clone(),
             };
             let s = runner::run(&exp, &grid)?;
             println!(

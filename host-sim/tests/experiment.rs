@@ -353,3 +353,35 @@ fn committed_reports_and_claims_regenerate_from_committed_results() {
     assert!(checked > 0, "no committed report or claims found");
     let _ = std::fs::remove_dir_all(&scratch);
 }
+
+#[test]
+fn cells_can_be_selected_and_unknown_ones_are_named() {
+    let root = scratch("cells");
+    let file = root.join("tiny.json");
+    std::fs::write(&file, TINY).unwrap();
+    let results = root.join("results");
+    let (f, r) = (file.to_str().unwrap(), results.to_str().unwrap());
+    let (ok, _, err) = ncap(&["experiment", "run", f, "--results", r, "--cells", "nope"]);
+    assert!(!ok);
+    assert!(
+        err.contains("no cell \"nope\"") && err.contains("es-ncap, ppo-mlp"),
+        "{err}"
+    );
+    let (ok, out, err) = ncap(&[
+        "experiment",
+        "run",
+        f,
+        "--results",
+        r,
+        "--cells",
+        "es-ncap",
+        "--seeds",
+        "1..2",
+        "--quiet",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("1 runs in this shard"), "{out}");
+    assert!(results.join("quick/es-ncap/seed-1/final.json").exists());
+    assert!(!results.join("quick/ppo-mlp").exists());
+    let _ = std::fs::remove_dir_all(&root);
+}

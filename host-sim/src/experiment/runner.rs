@@ -111,6 +111,9 @@ pub struct RunGrid {
     pub progress: bool,
     /// The command line, recorded in each run's provenance.
     pub command: String,
+    /// Only these cells (all when `None`); the shard split is over the
+    /// whole grid, so it is the same whichever cells are selected.
+    pub cells: Option<Vec<String>>,
 }
 
 /// What a grid run did.
@@ -137,6 +140,21 @@ struct Item {
 
 /// The grid items of this shard, in grid order.
 fn items(exp: &Experiment, grid: &RunGrid) -> Result<Vec<Item>, ExperimentError> {
+    if let Some(cells) = &grid.cells {
+        if let Some(unknown) = cells.iter().find(|c| exp.cell(c).is_none()) {
+            return Err(ExperimentError::Invalid {
+                experiment: exp.name.clone(),
+                message: format!(
+                    "--cells: no cell {unknown:?} (cells: {})",
+                    exp.cells
+                        .iter()
+                        .map(|c| c.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            });
+        }
+    }
     let mut all = Vec::new();
     for cell in &exp.cells {
         for &seed in &grid.seeds {
@@ -159,6 +177,11 @@ fn items(exp: &Experiment, grid: &RunGrid) -> Result<Vec<Item>, ExperimentError>
         .enumerate()
         .filter(|(i, _)| i % grid.shard.count == grid.shard.index)
         .map(|(_, it)| it)
+        .filter(|it| {
+            grid.cells
+                .as_ref()
+                .is_none_or(|cells| cells.contains(&it.cell))
+        })
         .collect())
 }
 
