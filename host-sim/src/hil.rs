@@ -7,7 +7,6 @@ use std::io::{BufRead, BufReader, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
-use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use crate::policy::{ObservationKind, Policy, PolicyError};
@@ -84,31 +83,38 @@ impl Default for Timeouts {
     }
 }
 
-/// The last bytes QEMU wrote to its stderr (bounded), for error messages.
-#[derive(Debug, Clone, Default)]
-struct StderrTail(Arc<Mutex<Vec<u8>>>);
+/// QEMU's stderr, read on a thread that keeps the last bytes (bounded) for
+/// error messages.
+#[derive(Debug)]
+struct StderrTail(Option<std::thread::JoinHandle<Vec<u8>>>);
 
 impl StderrTail {
     const KEEP: usize = 4096;
 
-    fn collect(&self, mut from: impl Read + Send + 'static) {
-        let tail = self.0.clone();
-        std::thread::spawn(move || {
+    fn collect(mut from: impl Read + Send + 'static) -> Self {
+        StderrTail(Some(std::thread::spawn(move || {
+            let mut tail = Vec::new();
             let mut buf = [0u8; 1024];
             while let Ok(n) = from.read(&mut buf) {
                 if n == 0 {
                     break;
                 }
-                let Ok(mut t) = tail.lock() else { break };
-                t.extend_from_slice(&buf[..n]);
-                let excess = t.len().saturating_sub(Self::KEEP);
-                t.drain(..excess);
+                tail.extend_from_slice(&buf[..n]);
+                let excess = tail.len().saturating_sub(Self::KEEP);
+                tail.drain(..excess);
             }
-        });
+            tail
+        })))
     }
 
-    fn text(&self) -> String {
-        let t = self.0.lock().map(|t| t.clone()).unwrap_or_default();
+    /// Everything QEMU wrote, once it has exited (its end of the pipe is
+    /// then closed, so the reader has seen all of it).
+    fn text(&mut self) -> String {
+        let t = self
+            .0
+            .take()
+            .and_then(|h| h.join().ok())
+            .unwrap_or_default();
         let s = String::from_utf8_lossy(&t).trim().to_owned();
         if s.is_empty() {
             "(QEMU wrote nothing to stderr)".into()
@@ -211,8 +217,7 @@ impl Firmware {
             let _ = child.wait();
             return Err(HilError::Link("QEMU's pipes are missing".into()));
         };
-        let stderr = StderrTail::default();
-        stderr.collect(err);
+        let stderr = StderrTail::collect(err);
         let (tx, lines) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
             let mut stdout = BufReader::new(stdout);
@@ -295,8 +300,6 @@ impl Firmware {
     /// A link error naming what QEMU said, after making sure it is gone.
     fn broken(&mut self, what: &str) -> HilError {
         self.kill();
-        // The stderr thread may still be draining the last bytes.
-        std::thread::sleep(Duration::from_millis(50));
         HilError::Link(format!("{what}; {}", self.stderr.text()))
     }
 

@@ -17,6 +17,9 @@ pub const MAX_POPULATION: usize = 1 << 16;
 pub const MAX_EPISODE_STEPS: usize = 1_000_000;
 /// Most episodes one evaluation or transfer point runs.
 pub const MAX_EPISODES: usize = 100_000;
+/// Most test episodes a trainer runs per evaluation (ES's per-generation
+/// evaluation, PPO's and DDPG's tests; the paper's is 5).
+pub const MAX_TEST_EPISODES: usize = 1000;
 /// Most steps a trace, render or firmware-in-the-loop run records (each
 /// step is kept in memory with every unit's activity).
 pub const MAX_RECORD_STEPS: usize = 100_000;

@@ -55,12 +55,18 @@ fn params(dir: &Path) -> Vec<u32> {
         .collect()
 }
 
-#[test]
-fn a_tiny_grid_runs_resumes_and_reports() {
-    let root = scratch("grid");
+/// A scratch directory holding the tiny grid's file, and where its results go.
+fn tiny_grid(name: &str) -> (PathBuf, PathBuf, PathBuf) {
+    let root = scratch(name);
     let file = root.join("tiny.json");
     std::fs::write(&file, TINY).unwrap();
     let results = root.join("results");
+    (root, file, results)
+}
+
+#[test]
+fn a_tiny_grid_runs_resumes_and_reports() {
+    let (root, file, results) = tiny_grid("grid");
     let (f, r) = (file.to_str().unwrap(), results.to_str().unwrap());
 
     // Shard 0 of 2 takes grid items 0 and 2: seed 0 of each cell.
@@ -356,10 +362,7 @@ fn committed_reports_and_claims_regenerate_from_committed_results() {
 
 #[test]
 fn cells_can_be_selected_and_unknown_ones_are_named() {
-    let root = scratch("cells");
-    let file = root.join("tiny.json");
-    std::fs::write(&file, TINY).unwrap();
-    let results = root.join("results");
+    let (root, file, results) = tiny_grid("cells");
     let (f, r) = (file.to_str().unwrap(), results.to_str().unwrap());
     let (ok, _, err) = ncap(&["experiment", "run", f, "--results", r, "--cells", "nope"]);
     assert!(!ok);

@@ -282,6 +282,18 @@ fn bad_configurations_are_refused_before_anything_runs() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A finished small run of `generations` generations in a fresh scratch
+/// directory.
+fn finished_run(name: &str, generations: usize) -> PathBuf {
+    let dir = scratch(name);
+    let config = EsConfig {
+        generations: Some(generations),
+        ..small()
+    };
+    train::train(config, &dir, "t".into(), &quiet(1)).unwrap();
+    dir
+}
+
 /// The files of a directory with their contents.
 fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
@@ -315,10 +327,7 @@ fn a_fresh_run_refuses_a_directory_holding_anything() {
 fn a_run_directory_held_by_another_process_is_refused_naming_it() {
     // A run, then a lock as a live process of this host (pid 1) holds it:
     // both a resume and a fresh run fail at once and change nothing.
-    let dir = scratch("locked");
-    let mut config = small();
-    config.generations = Some(2);
-    train::train(config, &dir, "t".into(), &quiet(1)).unwrap();
+    let dir = finished_run("locked", 2);
     let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap();
     std::fs::write(dir.join(".lock"), format!("{} 1\n", host.trim())).unwrap();
     let before = snapshot(&dir);
@@ -345,10 +354,7 @@ fn a_run_directory_held_by_another_process_is_refused_naming_it() {
 
 #[test]
 fn a_corrupt_or_edited_checkpoint_is_refused_and_nothing_changes() {
-    let dir = scratch("corrupt");
-    let mut config = small();
-    config.generations = Some(2);
-    train::train(config, &dir, "t".into(), &quiet(1)).unwrap();
+    let dir = finished_run("corrupt", 2);
     let path = dir.join("checkpoint.json");
     let good = std::fs::read_to_string(&path).unwrap();
     assert!(good.contains("\"checksum\":\"crc32:"), "checksum recorded");
@@ -380,10 +386,7 @@ fn a_corrupt_or_edited_checkpoint_is_refused_and_nothing_changes() {
 fn a_checkpoint_that_disagrees_with_itself_is_refused() {
     // Without a checksum (as older checkpoints were written), content that
     // does not add up is still caught by the consistency checks.
-    let dir = scratch("inconsistent");
-    let mut config = small();
-    config.generations = Some(3);
-    train::train(config, &dir, "t".into(), &quiet(1)).unwrap();
+    let dir = finished_run("inconsistent", 3);
     let path = dir.join("checkpoint.json");
     let mut v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();

@@ -114,6 +114,27 @@ fn steps_to_value(c: &CellReport, value: f64) -> Option<f64> {
         .map(|(x, _)| *x)
 }
 
+/// C3's measurement: the steps ES's and PPO's mean curves need to reach
+/// half the way from the untrained return (PPO's first test) to the lower
+/// of their last values, and the verdict on their ratio; `None` when a
+/// curve is empty or never gets there.
+fn data_ratio(es: &CellReport, ppo: &CellReport) -> Option<(String, Verdict)> {
+    let lower_final = es.curve.last()?.1.mean.min(ppo.curve.last()?.1.mean);
+    let start = ppo.initial.mean;
+    let target = start + 0.5 * (lower_final - start);
+    let (a, b) = (steps_to_value(es, target)?, steps_to_value(ppo, target)?);
+    let ratio = a / b.max(1.0);
+    let evidence = format!(
+        "steps for the mean curve to reach {target:.1} (half way from the untrained {start:.1} to the lower final {lower_final:.1}): ES {a:.3e}, PPO {b:.3e}, ratio {ratio:.1}"
+    );
+    let verdict = if (3.0..=30.0).contains(&ratio) {
+        Verdict::Holds
+    } else {
+        Verdict::DoesNotHold
+    };
+    Some((evidence, verdict))
+}
+
 /// Check every claim.
 pub fn check(r: &Reports) -> Vec<Checked> {
     let mut out = Vec::new();
@@ -177,36 +198,10 @@ pub fn check(r: &Reports) -> Vec<Checked> {
     // test returns.
     let es = cell(r, "es-architectures", "ncap").or_else(|| cell(r, "es-ablations", "ncap"));
     let ppo = cell(r, "ppo-architectures", "ncap");
-    let (evidence, verdict) = match (es, ppo) {
-        (Some(es), Some(ppo)) => {
-            let last = |c: &CellReport| c.curve.last().map(|p| p.1.mean);
-            match (last(es), last(ppo)) {
-                (Some(le), Some(lp)) => {
-                    let start = ppo.initial.mean;
-                    let target = start + 0.5 * (le.min(lp) - start);
-                    match (steps_to_value(es, target), steps_to_value(ppo, target)) {
-                        (Some(a), Some(b)) => {
-                            let ratio = a / b.max(1.0);
-                            (
-                                format!(
-                                    "steps for the mean curve to reach {target:.1} (half way from the untrained {start:.1} to the lower final {:.1}): ES {a:.3e}, PPO {b:.3e}, ratio {ratio:.1}",
-                                    le.min(lp)
-                                ),
-                                if (3.0..=30.0).contains(&ratio) {
-                                    Verdict::Holds
-                                } else {
-                                    Verdict::DoesNotHold
-                                },
-                            )
-                        }
-                        _ => (String::new(), Verdict::NotMeasured),
-                    }
-                }
-                _ => (String::new(), Verdict::NotMeasured),
-            }
-        }
-        _ => (String::new(), Verdict::NotMeasured),
-    };
+    let (evidence, verdict) = es
+        .zip(ppo)
+        .and_then(|(es, ppo)| data_ratio(es, ppo))
+        .unwrap_or((String::new(), Verdict::NotMeasured));
     out.push(Checked {
         id: "C3",
         claim: "ES needs roughly 10× the data of the RL methods",

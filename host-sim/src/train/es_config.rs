@@ -83,7 +83,8 @@ impl EsConfig {
         }
         crate::limits::check(self.episode_steps, crate::limits::MAX_EPISODE_STEPS)
             .map_err(|m| bad("episode-steps", m))?;
-        crate::limits::check(self.eval_episodes, 1000).map_err(|m| bad("eval-episodes", m))?;
+        crate::limits::check(self.eval_episodes, crate::limits::MAX_TEST_EPISODES)
+            .map_err(|m| bad("eval-episodes", m))?;
         match (self.generations, self.env_steps) {
             (Some(0), _) => return Err(bad("generations", "must be at least 1")),
             (Some(g), _) => {

@@ -182,14 +182,7 @@ pub fn lock(dir: &Path) -> Result<RunLock, TrainError> {
 /// Remove the temporaries a killed writer left beside the run's outputs.
 /// Called with the lock held, so no live writer owns them.
 fn remove_stale_temporaries(dir: &Path) {
-    const OUTPUTS: [&str; 6] = [
-        CHECKPOINT,
-        WEIGHTS,
-        METRICS,
-        CURVE,
-        "final.json",
-        "learning_curve.svg",
-    ];
+    const OUTPUTS: [&str; 5] = [CHECKPOINT, WEIGHTS, METRICS, CURVE, "final.json"];
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };

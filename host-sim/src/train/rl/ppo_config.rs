@@ -6,10 +6,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::policy::Activation;
 use crate::swimmer::EPISODE_STEPS;
-use crate::train::config::{bad, check_joints, positive, within, ConfigError, PolicyConfig};
-
-pub use crate::limits::{MAX_DEPTH, MAX_WIDTH};
-pub use crate::train::config::check_widths;
+use crate::train::config::{
+    bad, check_joints, check_widths, positive, within, ConfigError, PolicyConfig,
+};
 
 /// PPO settings. Defaults are the paper's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -112,9 +111,6 @@ pub fn check_common(
             "dense trains with ES only (it has no differentiable form here)",
         ));
     }
-    if let PolicyConfig::Mlp { hidden, .. } = policy {
-        check_widths("hidden", hidden)?;
-    }
     check_widths("critic-hidden", critic_hidden)?;
     if !(1..=100_000).contains(&episode_steps) {
         return Err(bad("episode-steps", "must lie in 1..=100000"));
@@ -122,9 +118,12 @@ pub fn check_common(
     if epoch_steps == 0 {
         return Err(bad("epoch-steps", "must be at least 1"));
     }
-    if !(1..=1000).contains(&test_episodes) {
-        return Err(bad("test-episodes", "must lie in 1..=1000"));
-    }
+    crate::limits::check(test_episodes, crate::limits::MAX_TEST_EPISODES).map_err(|_| {
+        bad(
+            "test-episodes",
+            format!("must lie in 1..={}", crate::limits::MAX_TEST_EPISODES),
+        )
+    })?;
     Ok(())
 }
 
