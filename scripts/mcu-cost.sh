@@ -39,7 +39,10 @@ awk -v cap="$capacity" '
         stats("NCAP step, N = 5", 8, 120)
         stats("NCAP step, N = 13", 128, 120)
         stats("NCAP step, N = " cap " (full capacity)", 248, 120)
-        stats("MLP(64, 64) forward, 23 -> 5", 368, 8)
+        stats("NCAP lean step, N = 5", 368, 120)
+        stats("NCAP lean step, N = 13", 488, 120)
+        stats("NCAP lean step, N = " cap " (full capacity)", 608, 120)
+        stats("MLP(64, 64) forward, 23 -> 5", 728, 8)
     }' "$log"
 grep "controller RAM" "$log" | sed 's/^/  /'
 

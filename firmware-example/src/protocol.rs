@@ -5,6 +5,7 @@
 //! | request | effect | reply |
 //! |---------|--------|-------|
 //! | `S q0 q1 …` | one controller step on N joint angles | `A a0 a1 …` |
+//! | `L q0 q1 …` | the same step without the activity record (`step_lean`) | `A a0 a1 …` |
 //! | `N n` | change the module count (and reset) | `OK` or `ERR module-count` |
 //! | `R` | reset (oscillator to step 0) | `OK` |
 //! | `T r l` | turn inputs | `OK` or `ERR turn` |
@@ -47,7 +48,7 @@ pub fn handle(c: &mut Controller, line: &[u8], reply: &mut Text<REPLY>) -> Optio
     let (f, n) = fields::<MAX>(line);
     let args = f.get(1..n.min(MAX)).unwrap_or(&[]);
     match f.first().copied().unwrap_or(&[]) {
-        b"S" => {
+        cmd @ (b"S" | b"L") => {
             let modules = c.modules();
             let mut q = [0.0f32; crate::weights::CAPACITY];
             let mut a = [0.0f32; crate::weights::CAPACITY];
@@ -68,7 +69,12 @@ pub fn handle(c: &mut Controller, line: &[u8], reply: &mut Text<REPLY>) -> Optio
                 reply.str("ERR observation-length");
                 return Some(());
             };
-            match c.step(q, a) {
+            let stepped = if cmd == b"L" {
+                c.step_lean(q, a)
+            } else {
+                c.step(q, a)
+            };
+            match stepped {
                 Ok(()) => {
                     reply.str("A");
                     for v in a.iter() {

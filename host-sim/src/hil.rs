@@ -366,10 +366,21 @@ impl Firmware {
         self.expect_ok(&format!("V {}", hex(s)))
     }
 
-    /// One controller step on the firmware.
+    /// One controller step on the firmware (`Controller::step`).
     pub fn step(&mut self, joint_angles: &[f32]) -> Result<Vec<f32>, HilError> {
+        self.step_with('S', joint_angles)
+    }
+
+    /// One step through the firmware's `Controller::step_lean` (no activity
+    /// record): the same actions as [`Firmware::step`] by contract, which
+    /// the parity tests check on every board.
+    pub fn step_lean(&mut self, joint_angles: &[f32]) -> Result<Vec<f32>, HilError> {
+        self.step_with('L', joint_angles)
+    }
+
+    fn step_with(&mut self, command: char, joint_angles: &[f32]) -> Result<Vec<f32>, HilError> {
         let mut line = String::with_capacity(2 + 9 * joint_angles.len());
-        line.push('S');
+        line.push(command);
         for q in joint_angles {
             line.push(' ');
             line.push_str(&hex(*q));

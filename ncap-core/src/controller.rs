@@ -6,7 +6,7 @@ use crate::error::{CommandInput, Error};
 use crate::observation::{joint_limit, proprioception};
 use crate::oscillator::Oscillator;
 use crate::synapse::activation as f;
-use crate::weights::{Sharing, Weights};
+use crate::weights::{Sharing, SignConstraint, Weights};
 
 /// The turn and speed command signals, each in `[0, 1]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -260,6 +260,198 @@ impl<const CAP: usize> Controller<CAP> {
         self.activity.ov = ov;
         self.oscillator.advance();
         Ok(())
+    }
+}
+
+impl<const CAP: usize> Controller<CAP> {
+    /// One control step like [`Controller::step`] — the same actions to the
+    /// bit, the same errors, the same oscillator advance — without recording
+    /// the unit activities: afterwards [`Controller::activity`] holds no
+    /// modules. For firmware whose only output is the action.
+    /// (`scripts/mcu-cost.sh` measures both steps on every Cortex-M board.)
+    ///
+    /// Why it is cheaper: in a body module the normalised angle `x` is
+    /// either dorsal or ventral, so one of `q^d`, `q^v` is `0`, its B-neuron
+    /// is `f(±0) = 0`, and that neuron's products drop out of both muscles
+    /// exactly (`y + ±0 = y` wherever `y` is not a zero, and `f` maps both
+    /// zeros to `+0`). With sign constraints the muscle driven only through
+    /// the contralateral (inhibitory) synapse is `f(≤ 0) = +0` as well, and
+    /// every remaining product is `≥ +0`, so `f` needs only its upper clamp.
+    /// With the speed input on, both B-neurons are driven in every module and
+    /// this is [`Controller::step`].
+    pub fn step_lean(&mut self, joint_angles: &[f32], actions: &mut [f32]) -> Result<(), Error> {
+        let arch = self.weights.architecture();
+        if arch.speed {
+            return self.step(joint_angles, actions);
+        }
+        let n = self.modules();
+        if joint_angles.len() != n {
+            return Err(Error::ObservationLength {
+                expected: n,
+                found: joint_angles.len(),
+            });
+        }
+        if actions.len() != n {
+            return Err(Error::ActionLength {
+                expected: n,
+                found: actions.len(),
+            });
+        }
+        let w = &self.weights;
+        let (od, ov) = self.oscillator.output();
+        let limit = self.joint_limit;
+        let (prop, ipsi, contra) = (w.eff_prop(), w.eff_ipsi(), w.eff_contra());
+        let Some((head_action, body_actions)) = actions.split_first_mut() else {
+            return Ok(());
+        };
+        let constrained = arch.signs == SignConstraint::Constrained;
+        let osc = w.eff_osc();
+        *head_action = if arch.turn {
+            let turn = w.eff_turn();
+            let d = osc[0] * od + turn[0] * self.commands.turn_right;
+            let v = osc[1] * ov + turn[1] * self.commands.turn_left;
+            let head = module(0.0, 0.0, d, v, ipsi[0], contra[0]);
+            head.md - head.mv
+        } else {
+            // Without turn inputs the head is a body module whose "angle" is
+            // od − ov: the oscillator drives one side at a time (see
+            // `Oscillator::output`), so od − ov is od or −ov exactly, and its
+            // clamp to [−1, 1] changes nothing.
+            let m = LeanModule::new(osc, ipsi[0], contra[0]);
+            let x = od - ov;
+            if constrained {
+                m.constrained_unclamped(x)
+            } else {
+                m.general(x)
+            }
+        };
+
+        let body = body_actions.iter_mut().zip(joint_angles);
+        match (arch.sharing, constrained) {
+            (Sharing::Shared, true) => {
+                let m = match (prop.get(1), ipsi.get(1), contra.get(1)) {
+                    (Some(p), Some(i), Some(c)) => LeanModule::new(*p, *i, *c),
+                    _ => LeanModule::new([0.0; 2], [0.0; 2], [0.0; 2]),
+                };
+                if m.prop[0] >= 1.0 && m.prop[1] >= 1.0 {
+                    // p ≥ 1 (typical of trained swimmers): clamping x to 1
+                    // before the product changes nothing after it, since
+                    // x ≥ 1 gives p·x ≥ p ≥ 1 and the B-neuron saturates
+                    // either way.
+                    for (action, &q) in body {
+                        *action = m.constrained_unclamped(q / limit);
+                    }
+                } else {
+                    for (action, &q) in body {
+                        *action = m.constrained(q / limit);
+                    }
+                }
+            }
+            (Sharing::Shared, false) => {
+                let m = match (prop.get(1), ipsi.get(1), contra.get(1)) {
+                    (Some(p), Some(i), Some(c)) => LeanModule::new(*p, *i, *c),
+                    _ => LeanModule::new([0.0; 2], [0.0; 2], [0.0; 2]),
+                };
+                for (action, &q) in body {
+                    *action = m.general(q / limit);
+                }
+            }
+            (Sharing::Unshared, _) => {
+                let per_module = prop.iter().zip(ipsi).zip(contra).skip(1);
+                for ((action, &q), ((p, i), c)) in body.zip(per_module) {
+                    let m = LeanModule::new(*p, *i, *c);
+                    let x = q / limit;
+                    *action = if constrained {
+                        m.constrained(x)
+                    } else {
+                        m.general(x)
+                    };
+                }
+            }
+        }
+        // Nothing recorded: say so, rather than leave a stale record looking
+        // current (its step and oscillator values stay those of the last
+        // recorded step).
+        self.activity.modules = 0;
+        self.oscillator.advance();
+        Ok(())
+    }
+}
+
+/// A body module's weights for [`Controller::step_lean`]: `[dorsal, ventral]`
+/// proprioceptive, ipsilateral and contralateral weights.
+#[derive(Clone, Copy)]
+struct LeanModule {
+    prop: [f32; 2],
+    ipsi: [f32; 2],
+    contra: [f32; 2],
+}
+
+impl LeanModule {
+    /// Under sign constraints `prop` and `ipsi` are `≥ +0` (a constrained
+    /// effective zero is never `-0.0`, see [`Weights`]), so every product
+    /// below is `≥ +0` bit for bit.
+    #[inline(always)]
+    fn new(prop: [f32; 2], ipsi: [f32; 2], contra: [f32; 2]) -> Self {
+        LeanModule { prop, ipsi, contra }
+    }
+
+    /// The module's action `m^d − m^v` from its normalised angle `x`, any
+    /// weight signs. `x` neither positive nor negative (a zero or NaN) leaves
+    /// both B-neurons at 0 and the action `+0`, as in the full step.
+    #[inline(always)]
+    fn general(&self, x: f32) -> f32 {
+        if x > 0.0 {
+            let bd = f(self.prop[0] * upper(x));
+            f(self.ipsi[0] * bd) - f(self.contra[1] * bd)
+        } else if x < 0.0 {
+            let bv = f(self.prop[1] * upper(-x));
+            f(self.contra[0] * bv) - f(self.ipsi[1] * bv)
+        } else {
+            0.0
+        }
+    }
+
+    /// [`LeanModule::general`] when the weights are sign-constrained
+    /// (`prop, ipsi ≥ +0`, `contra ≤ 0`): the
+    /// contralaterally driven muscle is `+0`, and `f` of a product `≥ +0`
+    /// is its upper clamp.
+    #[inline(always)]
+    fn constrained(&self, x: f32) -> f32 {
+        self.constrained_with(x, upper)
+    }
+
+    /// [`LeanModule::constrained`] without the input clamp `min(|x|, 1)`:
+    /// equal when `x` is already in `[-1, 1]` (the head's od − ov), and when
+    /// both proprioceptive weights are `≥ 1` (then `x ≥ 1` saturates the
+    /// B-neuron with or without the clamp, `±∞` included).
+    #[inline(always)]
+    fn constrained_unclamped(&self, x: f32) -> f32 {
+        self.constrained_with(x, |q| q)
+    }
+
+    #[inline(always)]
+    fn constrained_with(&self, x: f32, clamp_input: impl Fn(f32) -> f32) -> f32 {
+        let (positive, negative) = (x > 0.0, x < 0.0);
+        if negative {
+            // (+0) − m^v: a subtraction, not a negation, so m^v = +0 gives +0.
+            0.0 - upper(self.ipsi[1] * upper(self.prop[1] * clamp_input(-x)))
+        } else if positive {
+            // m^d − (+0) = m^d.
+            upper(self.ipsi[0] * upper(self.prop[0] * clamp_input(x)))
+        } else {
+            0.0
+        }
+    }
+}
+
+/// `min(z, 1)` for `z ≥ +0` (never NaN here): `f` without its lower clamp.
+#[inline(always)]
+fn upper(z: f32) -> f32 {
+    if z >= 1.0 {
+        1.0
+    } else {
+        z
     }
 }
 

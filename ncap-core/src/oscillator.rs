@@ -121,7 +121,9 @@ impl Oscillator {
         self.steps = self.steps.wrapping_add(1);
     }
 
-    /// The outputs `(o^d, o^v)` at the current phase, each in `[0, 1]`.
+    /// The outputs `(o^d, o^v)` at the current phase, each in `[0, 1]`, at
+    /// most one of them non-zero (the two sides fire in turn; the lean step,
+    /// `Controller::step_lean`, relies on it).
     #[inline]
     pub fn output(&self) -> (f32, f32) {
         match self.waveform {

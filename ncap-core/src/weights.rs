@@ -283,7 +283,8 @@ struct Location {
 ///
 /// Invariants, kept by every method: raw weights are finite; effective
 /// weights are the constrained raw weights (or, for [`Weights::from_effective`],
-/// the given values, checked to have the right signs); `1 <= modules <= CAP`.
+/// the given values, checked to have the right signs); a constrained
+/// effective zero is always `+0.0`; `1 <= modules <= CAP`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Weights<const CAP: usize> {
     arch: Architecture,
@@ -369,7 +370,8 @@ impl<const CAP: usize> Weights<CAP> {
                 found: values.len(),
             });
         }
-        let mut slots = Slots::filled(DEFAULT_UNITS);
+        let mut raw = Slots::filled(DEFAULT_UNITS);
+        let mut effective = raw;
         let mut index = 0;
         while index < expected {
             let v = values[index];
@@ -385,17 +387,30 @@ impl<const CAP: usize> Weights<CAP> {
             if matches!(arch.signs, SignConstraint::Constrained) && !loc.synapse.sign().admits(v) {
                 return Err(Error::WrongSign { index });
             }
+            // A constrained effective zero is +0.0 whichever zero was given,
+            // as `Sign::constrain` makes it (the lean step relies on it).
+            let e = if matches!(arch.signs, SignConstraint::Constrained) && v == 0.0 {
+                0.0
+            } else {
+                v
+            };
             match loc.slot {
-                None => slots.broadcast(loc.synapse, v),
-                Some((m, s)) => slots.set(loc.synapse, m, s, v),
+                None => {
+                    raw.broadcast(loc.synapse, v);
+                    effective.broadcast(loc.synapse, e);
+                }
+                Some((m, s)) => {
+                    raw.set(loc.synapse, m, s, v);
+                    effective.set(loc.synapse, m, s, e);
+                }
             }
             index += 1;
         }
         let mut w = Weights {
             arch,
             modules,
-            raw: slots,
-            effective: slots,
+            raw,
+            effective,
         };
         w.fill_from_tail(modules);
         Ok(w)

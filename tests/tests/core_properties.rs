@@ -38,6 +38,23 @@ fn finite_f32() -> impl Strategy<Value = f32> {
     ]
 }
 
+/// Finite weights with the values that test the lean step's zero handling:
+/// `-0.0`, subnormals, and magnitudes whose products underflow or exceed 1.
+fn weight_f32() -> impl Strategy<Value = f32> {
+    prop_oneof![
+        Just(0.0),
+        Just(-0.0),
+        Just(1e-45),
+        Just(-1e-45),
+        Just(1e-30),
+        Just(-1e-30),
+        Just(f32::MAX),
+        Just(f32::MIN),
+        -3.0f32..3.0,
+        -1e30f32..1e30,
+    ]
+}
+
 fn any_arch() -> impl Strategy<Value = Architecture> {
     (any::<bool>(), any::<bool>(), any::<bool>(), any::<bool>()).prop_map(
         |(shared, constrained, turn, speed)| Architecture {
@@ -147,6 +164,89 @@ proptest! {
             }
             for &a in &actions[..modules] {
                 prop_assert!(a.is_finite() && (-1.0..=1.0).contains(&a), "action {a}");
+            }
+        }
+    }
+
+    /// The lean step (no activity record) gives the recording step's actions
+    /// bit for bit, for any architecture, any finite weights (zeros of both
+    /// signs and underflowing products included, set raw or as effective
+    /// values), any joint angles, commands and waveform, over several steps.
+    #[test]
+    fn lean_step_equals_step_bit_for_bit(
+        arch in any_arch(),
+        modules in 1usize..=CAP,
+        weights in proptest::collection::vec(weight_f32(), 200),
+        as_effective in any::<bool>(),
+        angles in proptest::collection::vec(any_f32(), CAP * 8),
+        commands in (0.0f32..=1.0, 0.0f32..=1.0, 0.0f32..=1.0),
+        sine in any::<bool>(),
+        start in 0u64..200,
+    ) {
+        let count = arch.param_count(modules);
+        let w = if as_effective {
+            // from_effective admits only the right signs when constrained:
+            // give every value its synapse's sign (zeros keep theirs).
+            let probe = Weights::<CAP>::constant(arch, modules).unwrap();
+            let values: Vec<f32> = (0..count)
+                .map(|i| {
+                    let v = weights[i];
+                    match (arch.signs, probe.param_info(i).unwrap().synapse.sign()) {
+                        (SignConstraint::Unconstrained, _) => v,
+                        (_, Sign::Excitatory) => if v < 0.0 { -v } else { v },
+                        (_, Sign::Inhibitory) => if v > 0.0 { -v } else { v },
+                    }
+                })
+                .collect();
+            Weights::<CAP>::from_effective(arch, modules, &values).unwrap()
+        } else {
+            let mut w = Weights::<CAP>::constant(arch, modules).unwrap();
+            w.write_params(&weights[..count]).unwrap();
+            w
+        };
+        let osc = if sine {
+            Oscillator::new(Waveform::Sine, 37, 0).unwrap()
+        } else {
+            Oscillator::SWIM
+        };
+        let mut full = Controller::new(w, osc);
+        if arch.turn {
+            full.set_turn(commands.0, commands.1).unwrap();
+        }
+        if arch.speed {
+            full.set_speed(commands.2).unwrap();
+        }
+        full.seek(start);
+        let mut lean = full;
+        let (mut a, mut b) = ([0.0f32; CAP], [0.0f32; CAP]);
+        for chunk in angles.chunks(CAP) {
+            full.step(&chunk[..modules], &mut a[..modules]).unwrap();
+            lean.step_lean(&chunk[..modules], &mut b[..modules]).unwrap();
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            prop_assert_eq!(bits(&a[..modules]), bits(&b[..modules]), "input {:?}", &chunk[..modules]);
+            prop_assert_eq!(full.oscillator(), lean.oscillator());
+        }
+        // Wrong lengths: the same errors, and nothing changes.
+        let before = lean;
+        prop_assert_eq!(
+            lean.step_lean(&angles[..modules + 1], &mut b[..modules]),
+            full.step(&angles[..modules + 1], &mut a[..modules])
+        );
+        prop_assert_eq!(lean, before);
+    }
+
+    /// The oscillator drives one side at a time: both outputs in [0, 1] and
+    /// at most one non-zero, for either waveform at any period and phase.
+    #[test]
+    fn oscillator_sides_fire_in_turn(period in 2u32..400, width in 1u32..400, t in any::<u64>()) {
+        for waveform in [Waveform::Square, Waveform::Sine] {
+            let Ok(mut osc) = Oscillator::new(waveform, period, width) else { continue };
+            osc.seek(t);
+            for _ in 0..8 {
+                let (od, ov) = osc.output();
+                prop_assert!((0.0..=1.0).contains(&od) && (0.0..=1.0).contains(&ov));
+                prop_assert!(od == 0.0 || ov == 0.0, "{waveform:?} {od} {ov}");
+                osc.advance();
             }
         }
     }

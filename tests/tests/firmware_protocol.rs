@@ -45,6 +45,21 @@ fn a_step_over_the_protocol_equals_a_direct_step_bit_for_bit() {
 }
 
 #[test]
+fn a_lean_step_over_the_protocol_equals_a_direct_step_bit_for_bit() {
+    let mut over_wire = controller();
+    let mut direct = controller();
+    let q = [-0.3f32, 0.2, f32::NAN, f32::NEG_INFINITY, -0.0];
+    let line = format!("L {}", q.map(hex).join(" "));
+    for _ in 0..70 {
+        let reply = ask(&mut over_wire, &line).unwrap();
+        let mut a = [0.0f32; 5];
+        direct.step(&q, &mut a).unwrap();
+        assert_eq!(reply, format!("A {}", a.map(hex).join(" ")));
+    }
+    assert_eq!(over_wire.oscillator(), direct.oscillator());
+}
+
+#[test]
 fn every_request_of_the_table_is_answered() {
     let mut c = controller();
     assert_eq!(
@@ -74,6 +89,8 @@ fn malformed_requests_get_err_and_change_nothing() {
         "S 0 0 0 0 0 0",                                   // too many
         "S 00000000 00000000 00000000 00000000 zzzzzzzz",  // not hex
         "S 00000000 00000000 00000000 00000000 123456789", // 9 digits
+        "L 00000000",                                      // lean: too few
+        "L 00000000 00000000 00000000 00000000 zzzzzzzz",  // lean: not hex
         "N 0",
         "N 17",
         "N 99999999999",

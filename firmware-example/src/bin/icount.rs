@@ -4,7 +4,8 @@
 //!
 //! 1. 8 empty windows (the probe's own overhead),
 //! 2. for N in [5, 13, CAPACITY]: 120 windows of one controller step each,
-//! 3. 8 windows of one MLP(64, 64) forward pass.
+//! 3. the same for the lean step (`step_lean`, no activity record),
+//! 4. 8 windows of one MLP(64, 64) forward pass.
 //!
 //! Inputs come through `black_box` so nothing is computed at compile time.
 #![no_std]
@@ -25,7 +26,12 @@ fn main() -> ! {
     }
     let mut ok = true;
     let mut a = [0.0f32; weights::CAPACITY];
-    for n in [5usize, 13, weights::CAPACITY] {
+    let sizes = [5usize, 13, weights::CAPACITY];
+    for (lean, n) in sizes
+        .map(|n| (false, n))
+        .into_iter()
+        .chain(sizes.map(|n| (true, n)))
+    {
         let mut c = baked_controller();
         ok &= c.set_modules(n).is_ok();
         for t in 0..120u32 {
@@ -34,7 +40,12 @@ fn main() -> ! {
             let (Some(q), Some(act)) = (q.get(..n), a.get_mut(..n)) else {
                 exit(false)
             };
-            ok &= measure(|| c.step(black_box(q), act)).is_ok();
+            ok &= if lean {
+                measure(|| c.step_lean(black_box(q), act))
+            } else {
+                measure(|| c.step(black_box(q), act))
+            }
+            .is_ok();
             black_box(&act);
         }
     }
