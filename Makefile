@@ -1,6 +1,6 @@
 # The two commands of the quick start: `make demo` and `make test`.
 CARGO ?= cargo
-CORE_TARGETS := thumbv7em-none-eabihf thumbv6m-none-eabi
+CORE_TARGETS := thumbv7em-none-eabihf thumbv6m-none-eabi thumbv7m-none-eabi thumbv8m.main-none-eabihf
 
 .PHONY: test demo deps fmt lint unit core-targets firmware hil mcu-cost bench fuzz
 
@@ -33,6 +33,8 @@ core-targets:
 
 # The firmware (thumbv7em, panic-never release build), its defmt variant
 # (run once: it must write defmt frames), the small-part layout, and lints. Built from inside the folder so its .cargo/config.toml applies.
+# Then the demo firmware on every board of scripts/boards.tsv (M0 to M55),
+# each on its QEMU machine; it exits non-zero if a check fails.
 firmware:
 	cd firmware-example && $(CARGO) run --release --features defmt --bin ncap-firmware
 	test -s firmware-example/ncap-defmt.bin && rm firmware-example/ncap-defmt.bin
@@ -41,12 +43,18 @@ firmware:
 	cd firmware-example && $(CARGO) clippy --release --features defmt -- -D warnings
 	cd firmware-example && $(CARGO) build --release
 	cd firmware-example && $(CARGO) run --release --bin ncap-firmware
+	for b in $$(scripts/firmware.sh --boards); do \
+		scripts/firmware.sh $$b run --release --quiet --bin ncap-firmware || exit 1; \
+	done
 
 # Firmware in the loop: MuJoCo here, every action from the firmware in QEMU,
-# for the ES-trained controller and the PPO-trained one.
+# for the ES-trained controller on every board, and the PPO-trained one.
 hil: firmware
 	$(CARGO) build --release -p host-sim --bin ncap
-	target/release/ncap hil --seed 0
+	for b in $$(scripts/firmware.sh --boards); do \
+		scripts/firmware.sh $$b build --release --quiet --bin server || exit 1; \
+		target/release/ncap hil --seed 0 --board $$b || exit 1; \
+	done
 	target/release/ncap hil --seed 0 --firmware firmware-example/target/thumbv7em-none-eabihf/release/server_ppo --weights docs/runs/ppo-ncap-n5/weights.json
 
 ## make fuzz: every fuzz target for 10 s (skipped, saying so, without a
@@ -54,7 +62,8 @@ hil: firmware
 fuzz:
 	./scripts/fuzz.sh 10
 
-## make mcu-cost: flash, RAM, stack and instructions per step on the Cortex-M4F.
+## make mcu-cost: instructions per step, flash, RAM and stack on every
+## Cortex-M board (the matrix), and the M4F against an MLP(64, 64).
 mcu-cost: firmware
 	./scripts/mcu-cost.sh
 

@@ -5,7 +5,8 @@ set -euo pipefail
 
 # gcc builds the QEMU instruction-counting plugin (scripts/mcu-cost.sh).
 APT_PACKAGES=(libmujoco-dev qemu-system-arm binutils-arm-none-eabi fonts-dejavu-core gcc)
-RUST_TARGETS=(thumbv7em-none-eabihf thumbv6m-none-eabi)
+# Every Cortex-M class of scripts/boards.tsv: M0, M3, M4F/M7, M33/M55.
+RUST_TARGETS=(thumbv7em-none-eabihf thumbv6m-none-eabi thumbv7m-none-eabi thumbv8m.main-none-eabihf)
 
 missing=()
 for p in "${APT_PACKAGES[@]}"; do

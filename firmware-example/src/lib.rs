@@ -1,4 +1,5 @@
-//! Firmware support for the NCAP controller on a Cortex-M4F: host I/O over
+//! Firmware support for the NCAP controller on every Cortex-M class (M0 to
+//! M55, one source tree; build.rs picks the board's memory): host I/O over
 //! semihosting, a line protocol for stepping the controller from the host,
 //! and the weights baked by `ncap bake`: the ES-trained controller
 //! (`weights`, the default) and a PPO-trained one (`weights_ppo`).
@@ -32,6 +33,9 @@ pub mod text;
 pub mod weights;
 #[allow(missing_docs)]
 pub mod weights_ppo;
+
+/// The board this firmware was built for (a name of `scripts/boards.tsv`).
+pub const BOARD: &str = env!("NCAP_BOARD");
 
 /// The firmware's controller: the baked weights' capacity.
 pub type Controller = ncap_core::Controller<{ weights::CAPACITY }>;

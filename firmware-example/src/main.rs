@@ -1,5 +1,6 @@
-//! `cargo run --release`: the baked NCAP controller on a Cortex-M4F under
-//! QEMU. Steps the controller, changes the module count at run time
+//! `cargo run --release`: the baked NCAP controller on a Cortex-M under
+//! QEMU (the M4F by default; any board: `scripts/firmware.sh BOARD run`).
+//! Steps the controller, changes the module count at run time
 //! (5 → 8 → 3 joints), exercises the turn and speed inputs, and reports the
 //! stack used; exits with status 0 if every check held.
 #![no_std]
@@ -32,7 +33,14 @@ fn wave(t: u32, j: usize) -> f32 {
 fn main() -> ! {
     let mut out = HostOut::open();
     let mut ok = true;
-    out.write(b"ncap-firmware: NCAP on Cortex-M4F, weights baked by ncap bake\n");
+    out.write(
+        concat!(
+            "ncap-firmware: NCAP on board ",
+            env!("NCAP_BOARD"),
+            " (scripts/boards.tsv), weights baked by ncap bake\n"
+        )
+        .as_bytes(),
+    );
     #[cfg(feature = "defmt")]
     defmt::println!(
         "ncap-firmware: {} joints baked, capacity {}",

@@ -622,9 +622,14 @@ pub struct CurvesArgs {
 /// Arguments of `ncap hil`.
 #[derive(Debug, Args)]
 pub struct HilArgs {
-    /// The firmware server ELF.
-    #[arg(long, value_name = "ELF", default_value = crate::hil::DEFAULT_FIRMWARE)]
-    pub firmware: PathBuf,
+    /// The board (scripts/boards.tsv: m0, m3, m4f, m7, m33, m55): its QEMU
+    /// machine runs the firmware.
+    #[arg(long, value_name = "BOARD", default_value = "m4f")]
+    pub board: String,
+    /// The firmware server ELF (default: the board's `server`, built by
+    /// `scripts/firmware.sh BOARD build --release`).
+    #[arg(long, value_name = "ELF")]
+    pub firmware: Option<PathBuf>,
     /// The weights the firmware was baked from (for the host-only reference run).
     #[arg(
         long,
@@ -1126,8 +1131,13 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
 
 fn hil_cmd(a: HilArgs) -> Result<()> {
     let (policy, joints) = load_policy(Some(&a.weights), a.joints)?;
+    let board = crate::board::Board::named(&a.board)?;
+    let elf = a
+        .firmware
+        .unwrap_or_else(|| board.release_dir().join("server"));
     let report = crate::hil::compare(
-        &a.firmware,
+        board,
+        &elf,
         &policy,
         joints,
         start(a.seed, a.zero_state),
@@ -1137,8 +1147,8 @@ fn hil_cmd(a: HilArgs) -> Result<()> {
         println!("{}", serde_json::to_string(&report)?);
     } else {
         println!(
-            "firmware in the loop, N = {joints}, {} control steps ({:.2} s)",
-            a.steps, report.seconds
+            "firmware in the loop on {} ({}), N = {joints}, {} control steps ({:.2} s)",
+            board.name, board.machine, a.steps, report.seconds
         );
         println!(
             "  return, actions from the firmware in QEMU: {:.6}",

@@ -1,5 +1,5 @@
-//! Firmware in the loop: the controller runs on the Cortex-M4F firmware
-//! under QEMU, MuJoCo runs here, and every observation and action crosses
+//! Firmware in the loop: the controller runs on the firmware under QEMU, on
+//! any board of `scripts/boards.tsv` (the Cortex-M4F by default), MuJoCo runs here, and every observation and action crosses
 //! the semihosting console as exact f32 bits (the firmware's line protocol,
 //! `firmware-example/src/protocol.rs`).
 
@@ -9,29 +9,17 @@ use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::Duration;
 
+use crate::board::{Board, BoardError};
 use crate::policy::{ObservationKind, Policy, PolicyError};
 
-/// Where `make`/`cargo build --release` in `firmware-example/` puts the server.
+/// Where `make`/`cargo build --release` in `firmware-example/` puts the
+/// M4F server (other boards: [`Board::release_dir`]).
 pub const DEFAULT_FIRMWARE: &str = "firmware-example/target/thumbv7em-none-eabihf/release/server";
 
-/// QEMU command line for the mps2-an386 (Cortex-M4F) with semihosting on stdio.
-pub fn qemu_command(elf: &Path) -> Command {
+/// QEMU command line for `board` running `elf`, semihosting on stdio.
+pub fn qemu_command(board: &Board, elf: &Path) -> Command {
     let mut c = Command::new("qemu-system-arm");
-    c.args([
-        "-machine",
-        "mps2-an386",
-        "-cpu",
-        "cortex-m4",
-        "-nographic",
-        "-monitor",
-        "none",
-        "-serial",
-        "none",
-        "-semihosting-config",
-        "enable=on,target=native",
-        "-kernel",
-    ])
-    .arg(elf);
+    c.args(board.qemu_args()).arg(elf);
     die_with_parent(&mut c);
     c
 }
@@ -129,9 +117,12 @@ impl StderrTail {
 pub enum HilError {
     /// The ELF is missing.
     #[error(
-        "firmware {0} not found: build it with `cd firmware-example && cargo build --release`"
+        "firmware {0} not found: build it with `scripts/firmware.sh BOARD build --release` (the M4F: `cd firmware-example && cargo build --release`)"
     )]
     Missing(PathBuf),
+    /// The board is not in `scripts/boards.tsv`.
+    #[error(transparent)]
+    Board(#[from] BoardError),
     /// QEMU could not be started.
     #[error("cannot start qemu-system-arm (apt-get install qemu-system-arm): {0}")]
     Spawn(std::io::Error),
@@ -193,18 +184,23 @@ pub fn hex(v: f32) -> String {
 }
 
 impl Firmware {
-    /// Start the server ELF under QEMU and wait for `READY`, with the
-    /// default [`Timeouts`].
+    /// Start the server ELF on the Cortex-M4F under QEMU and wait for
+    /// `READY`, with the default [`Timeouts`].
     pub fn start(elf: &Path) -> Result<Firmware, HilError> {
         Self::start_with(elf, Timeouts::default())
     }
 
-    /// Start the server ELF under QEMU with the given timeouts.
+    /// Start the server ELF on the Cortex-M4F with the given timeouts.
     pub fn start_with(elf: &Path, timeouts: Timeouts) -> Result<Firmware, HilError> {
+        Self::start_on(Board::m4f()?, elf, timeouts)
+    }
+
+    /// Start the server ELF, built for `board`, on that board's QEMU machine.
+    pub fn start_on(board: &Board, elf: &Path, timeouts: Timeouts) -> Result<Firmware, HilError> {
         if !elf.is_file() {
             return Err(HilError::Missing(elf.to_path_buf()));
         }
-        let mut child = qemu_command(elf)
+        let mut child = qemu_command(board, elf)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
@@ -524,6 +520,7 @@ pub enum HilRunError {
 /// Run one episode with the firmware `elf` computing every action, and the
 /// same episode with `policy` on the host, and compare them bit for bit.
 pub fn compare(
+    board: &Board,
     elf: &Path,
     policy: &crate::policy::AnyPolicy,
     joints: usize,
@@ -531,7 +528,7 @@ pub fn compare(
     steps: usize,
 ) -> Result<HilReport, HilRunError> {
     let host = crate::recording::record(policy, joints, start, steps)?;
-    let firmware = Firmware::start(elf)?;
+    let firmware = Firmware::start_on(board, elf, Timeouts::default())?;
     let capacity = firmware.capacity();
     let mut fw = FirmwarePolicy::new(firmware, joints)?;
     let mut task =

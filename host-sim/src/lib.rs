@@ -15,6 +15,7 @@
 
 pub mod atomic;
 pub mod bake;
+pub mod board;
 pub mod cli;
 pub mod curves;
 pub mod episode;

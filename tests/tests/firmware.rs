@@ -1,17 +1,18 @@
-//! The firmware on a real Cortex-M4F instruction set (QEMU mps2-an386)
-//! against ncap-core on the host, bit for bit; and the firmware swimming in
-//! the loop with MuJoCo.
+//! The firmware on real Cortex-M instruction sets (QEMU) against ncap-core
+//! on the host, bit for bit: in depth on the Cortex-M4F (mps2-an386), and on
+//! every board of `scripts/boards.tsv` (M0 and M3 with soft float, M7, M33
+//! and M55 with FPv5); and the firmware swimming in the loop with MuJoCo.
 //!
-//! The firmware is built here (`cargo build --release` in firmware-example/,
-//! thumbv7em-none-eabihf, panic-never) so the test always checks the current
-//! sources.
+//! The firmware is built here (release, panic-never; `scripts/firmware.sh`
+//! for every board) so the test always checks the current sources.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
+use host_sim::board::Board;
 use host_sim::episode::run_episode;
-use host_sim::hil::{Firmware, FirmwarePolicy};
+use host_sim::hil::{Firmware, FirmwarePolicy, Timeouts};
 use host_sim::policy::NcapPolicy;
 use host_sim::swimmer::{Start, SwimTask};
 use host_sim::weights_file::WeightsFile;
@@ -29,26 +30,36 @@ fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// Build the firmware once per test process; the path of the server ELF.
-fn firmware() -> &'static Path {
-    static BUILT: OnceLock<PathBuf> = OnceLock::new();
-    BUILT.get_or_init(|| {
-        let dir = repo().join("firmware-example");
-        let status = Command::new(env!("CARGO"))
-            .args(["build", "--release", "--quiet"])
-            .current_dir(&dir)
-            // The host test's own flags must not leak into the thumbv7em build.
+/// Build the firmware for `board` once per test process (`scripts/firmware.sh
+/// BOARD build --release`); the path of its server ELF.
+fn firmware_on(board: &str) -> PathBuf {
+    static BUILT: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+    let mut built = BUILT.lock().unwrap_or_else(|e| e.into_inner());
+    let b = Board::named(board).unwrap();
+    if !built.iter().any(|n| n == board) {
+        let status = Command::new(repo().join("scripts/firmware.sh"))
+            .args([board, "build", "--release", "--quiet"])
+            // The host test's own flags must not leak into the firmware build.
             .env_remove("RUSTFLAGS")
             .env_remove("CARGO_TARGET_DIR")
             .env_remove("CARGO_BUILD_TARGET")
+            .env("CARGO", env!("CARGO"))
             .status()
-            .expect("run cargo for the firmware");
+            .expect("run scripts/firmware.sh");
         assert!(
             status.success(),
-            "firmware build failed (needs: rustup target add thumbv7em-none-eabihf)"
+            "firmware build for {board} failed (needs: rustup target add {})",
+            b.target
         );
-        dir.join("target/thumbv7em-none-eabihf/release/server")
-    })
+        built.push(board.to_owned());
+    }
+    repo().join(b.release_dir()).join("server")
+}
+
+/// The M4F server ELF (built once).
+fn firmware() -> &'static Path {
+    static ELF: OnceLock<PathBuf> = OnceLock::new();
+    ELF.get_or_init(|| firmware_on("m4f"))
 }
 
 fn host_controller() -> Controller<{ baked::CAPACITY }> {
@@ -119,18 +130,41 @@ fn edge_cases(joints: usize) -> Vec<Vec<f32>> {
     out
 }
 
+/// Send `inputs` to the firmware, through its recording step or (`lean`)
+/// its lean step, and to the host's recording step; every action must agree
+/// bit for bit.
+fn compare_steps(
+    fw: &mut Firmware,
+    host: &mut Controller<{ baked::CAPACITY }>,
+    inputs: &[Vec<f32>],
+    lean: bool,
+    what: &str,
+) {
+    let n = host.modules();
+    let mut want = vec![0.0f32; n];
+    for (t, q) in inputs.iter().enumerate() {
+        let got = if lean { fw.step_lean(q) } else { fw.step(q) }.unwrap();
+        host.step(q, &mut want).unwrap();
+        assert_eq!(
+            bits(&got),
+            bits(&want),
+            "{what}, {} step {t}, input {q:?}",
+            if lean { "lean" } else { "recording" }
+        );
+    }
+}
+
+/// Both firmware steps against the host, each from a reset.
 fn compare(
     fw: &mut Firmware,
     host: &mut Controller<{ baked::CAPACITY }>,
     inputs: &[Vec<f32>],
     what: &str,
 ) {
-    let n = host.modules();
-    let mut want = vec![0.0f32; n];
-    for (t, q) in inputs.iter().enumerate() {
-        let got = fw.step(q).unwrap();
-        host.step(q, &mut want).unwrap();
-        assert_eq!(bits(&got), bits(&want), "{what}, step {t}, input {q:?}");
+    for lean in [false, true] {
+        fw.reset().unwrap();
+        host.reset();
+        compare_steps(fw, host, inputs, lean, what);
     }
 }
 
@@ -144,13 +178,9 @@ fn firmware_actions_equal_the_host_bit_for_bit() {
         fw.set_modules(joints).unwrap();
         host.set_modules(joints).unwrap();
         for seq in recorded_sequences(joints, seeds, 400) {
-            fw.reset().unwrap();
-            host.reset();
             compare(&mut fw, &mut host, &seq, &format!("recorded, N = {joints}"));
             steps += seq.len();
         }
-        fw.reset().unwrap();
-        host.reset();
         let edges = edge_cases(joints);
         compare(
             &mut fw,
@@ -172,6 +202,38 @@ fn firmware_actions_equal_the_host_bit_for_bit() {
         "the swim controller has no speed input"
     );
     assert!(fw.quit().unwrap(), "firmware exits cleanly");
+}
+
+/// The parity test on every board QEMU models: recorded sequences at
+/// N = 5 and 13 and the edge cases at N = 5, 13 and the capacity, through
+/// both firmware steps. Soft float (M0, M3) is IEEE arithmetic too, and the
+/// FPv5 parts' VMINNM/VMAXNM/VSEL clamps (chosen by LLVM from the target
+/// features) must give the same bits, so every board must agree exactly.
+#[test]
+fn every_board_gives_the_host_actions_bit_for_bit() {
+    let recorded5 = recorded_sequences(5, &[0], 300);
+    let recorded13 = recorded_sequences(13, &[3], 150);
+    for board in Board::all().unwrap() {
+        let elf = firmware_on(&board.name);
+        let mut fw = Firmware::start_on(board, &elf, Timeouts::default()).unwrap();
+        assert_eq!(fw.capacity(), baked::CAPACITY, "{}", board.name);
+        let mut host = host_controller();
+        for (joints, recorded) in [(5usize, &recorded5), (13, &recorded13)] {
+            fw.set_modules(joints).unwrap();
+            host.set_modules(joints).unwrap();
+            for seq in recorded.iter() {
+                let what = format!("{}: recorded, N = {joints}", board.name);
+                compare(&mut fw, &mut host, seq, &what);
+            }
+        }
+        for joints in [5, 13, baked::CAPACITY] {
+            fw.set_modules(joints).unwrap();
+            host.set_modules(joints).unwrap();
+            let what = format!("{}: edge cases, N = {joints}", board.name);
+            compare(&mut fw, &mut host, &edge_cases(joints), &what);
+        }
+        assert!(fw.quit().unwrap(), "{} exits cleanly", board.name);
+    }
 }
 
 #[test]
@@ -205,7 +267,9 @@ fn turn_and_speed_are_refused_by_the_swim_firmware_and_gate_the_host_circuit() {
 fn the_firmware_demo_passes_its_own_checks() {
     firmware();
     let elf = repo().join("firmware-example/target/thumbv7em-none-eabihf/release/ncap-firmware");
-    let out = host_sim::hil::qemu_command(&elf).output().unwrap();
+    let out = host_sim::hil::qemu_command(Board::m4f().unwrap(), &elf)
+        .output()
+        .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{text}");
     assert!(text.contains("all checks passed"), "{text}");
@@ -259,8 +323,6 @@ fn a_ppo_trained_controller_runs_on_the_firmware_bit_for_bit() {
         fw.set_modules(joints).unwrap();
         host.set_modules(joints).unwrap();
         for seq in recorded_with(weights, joints, &[seed], 500) {
-            fw.reset().unwrap();
-            host.reset();
             compare(
                 &mut fw,
                 &mut host,
@@ -268,8 +330,6 @@ fn a_ppo_trained_controller_runs_on_the_firmware_bit_for_bit() {
                 &format!("PPO weights, N = {joints}"),
             );
         }
-        fw.reset().unwrap();
-        host.reset();
         compare(
             &mut fw,
             &mut host,
