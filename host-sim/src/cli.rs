@@ -1130,8 +1130,8 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
 }
 
 fn hil_cmd(a: HilArgs) -> Result<()> {
-    let (policy, joints) = load_policy(Some(&a.weights), a.joints)?;
     let board = crate::board::Board::named(&a.board)?;
+    let (policy, joints) = load_policy(Some(&a.weights), a.joints)?;
     let elf = a
         .firmware
         .unwrap_or_else(|| board.release_dir().join("server"));

@@ -88,6 +88,25 @@ fn errors_name_the_argument_and_exit_non_zero() {
     assert!(!o.status.success() && stderr(&o).contains("three"));
     let o = ncap(&["eval", "--bogus"]);
     assert!(!o.status.success());
+    // An unknown board names the ones there are; a board's missing ELF
+    // says how to build it.
+    let o = ncap(&["hil", "--board", "m85"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("m85") && stderr(&o).contains("m0, m3, m4f, m7, m33, m55"));
+    let weights = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../firmware-example/weights.json"
+    );
+    let o = ncap(&[
+        "hil",
+        "--board",
+        "m7",
+        "--firmware",
+        "/nonexistent/server",
+        "--weights",
+        weights,
+    ]);
+    assert!(!o.status.success() && stderr(&o).contains("scripts/firmware.sh BOARD build"));
 }
 
 #[test]
