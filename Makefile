@@ -2,13 +2,13 @@
 CARGO ?= cargo
 CORE_TARGETS := thumbv7em-none-eabihf thumbv6m-none-eabi thumbv7m-none-eabi thumbv8m.main-none-eabihf
 
-.PHONY: test demo deps fmt lint unit core-targets firmware hil mcu-cost bench fuzz
+.PHONY: test demo deps fmt lint unit core-targets firmware hil mcu-cost bench fuzz mpi
 
 deps:
 	./scripts/install-deps.sh
 
 ## make test: everything CI checks, from a fresh clone.
-test: deps fmt lint firmware unit core-targets hil mcu-cost fuzz
+test: deps fmt lint firmware unit core-targets hil mcu-cost mpi fuzz
 
 fmt:
 	$(CARGO) fmt --all -- --check
@@ -57,6 +57,13 @@ hil: firmware
 	done
 	target/release/ncap hil --seed 0 --firmware firmware-example/target/thumbv7em-none-eabihf/release/server_ppo --weights docs/runs/ppo-ncap-n5/weights.json
 
+## make mpi: host-sim with the `mpi` feature (Open MPI): lints, and ES on
+## 1, 2 and 3 ranks giving one process's weights to the bit, resume across
+## a change of K, a rank killed mid-run (host-sim/tests/mpi.rs).
+mpi:
+	$(CARGO) clippy -p host-sim --all-targets --features mpi -- -D warnings
+	$(CARGO) test --release -p host-sim --features mpi --test mpi
+
 ## make fuzz: every fuzz target for 10 s (skipped, saying so, without a
 ## nightly toolchain); longer: scripts/fuzz.sh 3600 [TARGET].
 fuzz:
@@ -78,3 +85,6 @@ bench:
 	$(CARGO) bench -p host-sim --bench es_throughput
 	$(CARGO) bench -p host-sim --bench rl_throughput
 	./scripts/bench-instructions.sh
+	$(CARGO) build --release -p host-sim --features mpi
+	./scripts/bench-mpi.sh
+	python3 scripts/mpi-model.py

@@ -3,8 +3,10 @@
 # skipping whatever is already present (so repeated runs cost nothing).
 set -euo pipefail
 
-# gcc builds the QEMU instruction-counting plugin (scripts/mcu-cost.sh).
-APT_PACKAGES=(libmujoco-dev qemu-system-arm binutils-arm-none-eabi fonts-dejavu-core gcc)
+# gcc builds the QEMU instruction-counting plugin (scripts/mcu-cost.sh);
+# Open MPI and libclang (rsmpi's bindgen) the `mpi` feature of host-sim.
+APT_PACKAGES=(libmujoco-dev qemu-system-arm binutils-arm-none-eabi fonts-dejavu-core gcc
+    libopenmpi-dev openmpi-bin libclang-dev)
 # Every Cortex-M class of scripts/boards.tsv: M0, M3, M4F/M7, M33/M55.
 RUST_TARGETS=(thumbv7em-none-eabihf thumbv6m-none-eabi thumbv7m-none-eabi thumbv8m.main-none-eabihf)
 

@@ -48,6 +48,7 @@ fn main() {
             &RunOptions {
                 threads: cores,
                 progress: false,
+                ranks: host_sim::ranks::Ranks::LOCAL,
             },
         )
         .expect("training");

@@ -32,6 +32,7 @@ fn opts(threads: usize) -> RunOptions {
     RunOptions {
         threads,
         progress: false,
+        ranks: host_sim::ranks::Ranks::LOCAL,
     }
 }
 

@@ -91,9 +91,14 @@ pub struct ExperimentRunArgs {
     #[command(flatten)]
     #[allow(missing_docs)]
     pub select: ExperimentSelect,
-    /// This process's share of the grid, i/k.
+    /// This process's share of the grid, i/k (under MPI each rank takes
+    /// its share of that).
     #[arg(long, value_name = "i/k", default_value = "0/1")]
     pub shard: crate::experiment::runner::Shard,
+    /// Spread the cells over the ranks of an MPI job (implied when started
+    /// by `mpirun`/`srun`). Needs a build with `--features mpi`.
+    #[arg(long)]
+    pub mpi: bool,
     /// Only these cells, comma-separated (default: every cell).
     #[arg(long, value_name = "NAMES", value_delimiter = ',')]
     pub cells: Option<Vec<String>>,
@@ -305,7 +310,7 @@ pub struct RunFlags {
     /// Run directory (weights.json, metrics.csv, checkpoint, learning_curve.png).
     #[arg(long, value_name = "DIR", required_unless_present = "resume")]
     pub out: Option<PathBuf>,
-    /// Continue the run in DIR from its checkpoint (only --threads and --quiet may be given).
+    /// Continue the run in DIR from its checkpoint (only --threads, --quiet and --mpi may be given).
     #[arg(long, value_name = "DIR", conflicts_with = "out")]
     pub resume: Option<PathBuf>,
     /// Worker threads (default: every core available; never changes the result).
@@ -314,6 +319,10 @@ pub struct RunFlags {
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
+    /// Spread the run over the ranks of an MPI job (ES; implied when started
+    /// by `mpirun`/`srun`). Needs a build with `--features mpi`.
+    #[arg(long)]
+    pub mpi: bool,
 }
 
 /// ES settings (`train::EsConfig`).
@@ -573,6 +582,7 @@ fn run_options(run: &RunFlags) -> Result<RunOptions> {
     Ok(RunOptions {
         threads: threads(run.threads)?,
         progress: !run.quiet,
+        ranks: crate::ranks::Ranks::LOCAL,
     })
 }
 
@@ -589,7 +599,7 @@ fn refuse_settings_on_resume(
         || flags.as_object().is_some_and(|m| !m.is_empty());
     if given {
         bail!(
-            "--resume {}: the run's configuration is in its checkpoint; only --threads and --quiet may be given",
+            "--resume {}: the run's configuration is in its checkpoint; only --threads, --quiet and --mpi may be given",
             dir.display()
         );
     }
@@ -882,6 +892,48 @@ fn print_summary(s: &train::TrainSummary) {
 
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
+    let session = mpi_session(&cli.command)?;
+    let ranks = session
+        .as_ref()
+        .map_or(crate::ranks::Ranks::LOCAL, |s| s.ranks());
+    let result = dispatch(cli, ranks);
+    if let (Err(e), Some(s)) = (&result, &session) {
+        if ranks.size() > 1 {
+            // The other ranks may be waiting for this one in a collective:
+            // end the whole job rather than let them wait forever.
+            eprintln!(
+                "error (MPI rank {} of {}): {e:#}",
+                ranks.rank(),
+                ranks.size()
+            );
+            s.abort(1);
+        }
+    }
+    result
+}
+
+/// Join an MPI job for the commands that can be spread over one (`train
+/// es`, `experiment run`) when `--mpi` is given or an MPI launcher started
+/// us; refuse the trainers that cannot.
+fn mpi_session(command: &Command) -> Result<Option<crate::ranks::Session>> {
+    let launched = crate::ranks::launched_by_mpi();
+    let (wants, allowed) = match command {
+        Command::Train(TrainCommand::Es(a)) => (a.run.mpi, true),
+        Command::Train(TrainCommand::Ppo(a)) => (a.run.mpi, false),
+        Command::Train(TrainCommand::Ddpg(a)) => (a.run.mpi, false),
+        Command::Experiment(ExperimentCommand::Run(a)) => (a.mpi, true),
+        _ => (false, true),
+    };
+    if !allowed && (wants || launched) {
+        bail!("PPO and DDPG train in one process; MPI spreads ES runs (`train es`) and experiment grids (`experiment run`)");
+    }
+    if !(wants || launched) || !allowed {
+        return Ok(None);
+    }
+    Ok(Some(crate::ranks::Session::start()?))
+}
+
+fn dispatch(cli: Cli, ranks: crate::ranks::Ranks) -> Result<()> {
     match cli.command {
         Command::Eval(a) => eval_cmd(a),
         Command::Transfer(a) => transfer_cmd(a),
@@ -904,6 +956,7 @@ pub fn run(cli: Cli) -> Result<()> {
             es_budget(&a.settings)?,
             &a.policy,
             &a.run,
+            ranks,
             PolicyConfig::mlp(&[64, 64], Activation::Tanh),
             train::EsConfig::validate,
             train::train,
@@ -916,6 +969,7 @@ pub fn run(cli: Cli) -> Result<()> {
             ]),
             &a.policy,
             &a.run,
+            ranks,
             PolicyConfig::mlp(&[64, 64], Activation::Tanh),
             train::rl::PpoConfig::validate,
             train::rl::ppo::train,
@@ -928,6 +982,7 @@ pub fn run(cli: Cli) -> Result<()> {
             ]),
             &a.policy,
             &a.run,
+            ranks,
             PolicyConfig::mlp(&[256, 256], Activation::Relu),
             train::rl::DdpgConfig::validate,
             train::rl::ddpg::train,
@@ -954,7 +1009,7 @@ pub fn run(cli: Cli) -> Result<()> {
             println!("{} curves: {}", runs.len(), a.out.display());
             Ok(())
         }
-        Command::Experiment(c) => experiment_cmd(c),
+        Command::Experiment(c) => experiment_cmd(c, ranks),
         Command::Mjcf(a) => {
             let n = check_joints(a.joints, "--joints")?;
             let xml = crate::swimmer::mjcf::swimmer_xml(n)
@@ -975,10 +1030,12 @@ pub fn run(cli: Cli) -> Result<()> {
 /// build the config from defaults, `--config` and flags (`flags`,
 /// `policy`; `--policy mlp` starts from `default_mlp`), validate it, and
 /// train into `--out DIR`.
+#[allow(clippy::too_many_arguments)]
 fn train_cmd<C>(
     flags: Value,
     policy: &PolicyFlags,
     run: &RunFlags,
+    ranks: crate::ranks::Ranks,
     default_mlp: PolicyConfig,
     validate: fn(&C) -> Result<(), train::ConfigError>,
     fresh: fn(C, &Path, String, &RunOptions) -> Result<train::TrainSummary, train::TrainError>,
@@ -987,7 +1044,10 @@ fn train_cmd<C>(
 where
     C: Default + Serialize + serde::de::DeserializeOwned,
 {
-    let opts = run_options(run)?;
+    let opts = RunOptions {
+        ranks,
+        ..run_options(run)?
+    };
     let summary = match &run.resume {
         Some(dir) => {
             refuse_settings_on_resume(dir, run, &flags, policy)?;
@@ -1000,7 +1060,9 @@ where
             fresh(config, &out, command_line(), &opts)?
         }
     };
-    print_summary(&summary);
+    if ranks.is_root() {
+        print_summary(&summary);
+    }
     Ok(())
 }
 
@@ -1200,7 +1262,7 @@ fn experiment_selection(
     Ok((exp, seeds, results))
 }
 
-fn experiment_cmd(c: ExperimentCommand) -> Result<()> {
+fn experiment_cmd(c: ExperimentCommand, ranks: crate::ranks::Ranks) -> Result<()> {
     use crate::experiment::{claims, report, runner};
     match c {
         ExperimentCommand::Run(a) => {
@@ -1212,10 +1274,15 @@ fn experiment_cmd(c: ExperimentCommand) -> Result<()> {
                 Some(t) => threads(Some(t))?,
                 None => (crate::parallel::available_threads() / a.jobs).max(1),
             };
+            // Under MPI each rank is a shard of this process's shard.
+            let shard = runner::Shard {
+                index: a.shard.index * ranks.size() + ranks.rank(),
+                count: a.shard.count * ranks.size(),
+            };
             let grid = runner::RunGrid {
                 budget: a.select.budget.clone(),
                 seeds,
-                shard: a.shard,
+                shard,
                 jobs: a.jobs,
                 threads,
                 results: results.clone(),

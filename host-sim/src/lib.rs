@@ -29,6 +29,7 @@ pub mod parallel;
 pub mod plot;
 pub mod policy;
 pub mod random;
+pub mod ranks;
 pub mod recording;
 pub mod render;
 pub mod swimmer;

@@ -160,6 +160,7 @@ fn a_tiny_grid_runs_resumes_and_reports() {
         &RunOptions {
             threads: 1,
             progress: false,
+            ranks: host_sim::ranks::Ranks::LOCAL,
         },
     )
     .unwrap();

@@ -22,6 +22,7 @@ fn quiet(threads: usize) -> RunOptions {
     RunOptions {
         threads,
         progress: false,
+        ranks: host_sim::ranks::Ranks::LOCAL,
     }
 }
 

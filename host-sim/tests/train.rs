@@ -46,6 +46,7 @@ fn quiet(threads: usize) -> RunOptions {
     RunOptions {
         threads,
         progress: false,
+        ranks: host_sim::ranks::Ranks::LOCAL,
     }
 }
 

@@ -211,6 +211,7 @@ fn run_item(
     let opts = RunOptions {
         threads,
         progress: false,
+        ranks: crate::ranks::Ranks::LOCAL,
     };
     let resuming = item.dir.join(train::run::CHECKPOINT).exists();
     if !resuming {

@@ -22,9 +22,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::episode::{episode_return, EpisodeError};
-use crate::eval::{evaluate_on, EvalConfig};
-use crate::parallel::map_indexed;
 use crate::policy::AnyPolicy;
+use crate::ranks::RankFailure;
 use crate::swimmer::{Start, SwimTask, TaskError};
 use crate::train::adam::Adam;
 use crate::train::es_config::EsConfig;
@@ -131,7 +130,13 @@ pub fn train(
     opts: &RunOptions,
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
-    let _lock = run::create_fresh(dir)?;
+    // Rank 0 alone owns the run directory; the others hold everything in
+    // memory (on a cluster they may not even see the directory).
+    let _lock = if opts.ranks.is_root() {
+        Some(run::create_fresh(dir)?)
+    } else {
+        None
+    };
     let policy = config.initial_policy().map_err(EpisodeError::from)?;
     let theta = policy.params();
     let ckpt = Checkpoint {
@@ -144,16 +149,28 @@ pub fn train(
         theta,
         metrics: Vec::new(),
     };
-    run::write_checkpoint(dir, &ckpt)?;
+    if opts.ranks.is_root() {
+        run::write_checkpoint(dir, &ckpt)?;
+    }
     run(ckpt, dir, opts)
 }
 
 /// Continue the run in `dir` from its last checkpoint.
 pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
     let path = dir.join(run::CHECKPOINT);
-    let _lock = run::lock(dir)?;
+    // Rank 0 reads the checkpoint and sends its text to the others, so a
+    // resume works with any number of ranks, whatever wrote it.
+    let (_lock, text) = if opts.ranks.is_root() {
+        let lock = run::lock(dir)?;
+        let text = crate::files::read_text(&path, crate::files::CHECKPOINT_LIMIT)
+            .map_err(|e| io(&path, e))?;
+        (Some(lock), opts.ranks.broadcast(text.into_bytes()))
+    } else {
+        (None, opts.ranks.broadcast(Vec::new()))
+    };
+    let text = String::from_utf8(text).map_err(|_| io(&path, "checkpoint is not UTF-8"))?;
     let ckpt: Checkpoint =
-        run::read_checkpoint(dir, CHECKPOINT_FORMAT, |c: &Checkpoint| &c.format)?;
+        run::parse_checkpoint(&text, &path, CHECKPOINT_FORMAT, |c: &Checkpoint| &c.format)?;
     ckpt.config.validate()?;
     if ckpt.theta.len() != ckpt.config.param_count().map_err(EpisodeError::from)?
         || ckpt.theta.iter().any(|t| !t.is_finite())
@@ -278,22 +295,50 @@ fn write_outputs(
 
 /// Evaluate parameters on the fixed evaluation seeds (`ncap eval --seed
 /// 2^62 --episodes K` reproduces the logged value).
+/// The mean return of θ over the evaluation episodes, shared out over the
+/// ranks like the population (the same returns as `eval::evaluate_on`, in
+/// the same order, so the same mean to the bit).
 fn evaluate_mean(
     model: &std::sync::Arc<crate::mujoco::Model>,
     base: &AnyPolicy,
     theta: &[f32],
     config: &EsConfig,
-    threads: usize,
-) -> Result<f64, EpisodeError> {
-    let eval = EvalConfig {
-        episodes: config.eval_episodes,
-        seed: EVAL_SEED_BASE,
-        zero_state: false,
-        steps: config.episode_steps,
-        threads,
-    };
-    let report = evaluate_on(model, &policy_with(base, theta)?, config.joints, &eval)?;
-    Ok(report.mean_return)
+    opts: &RunOptions,
+    at: String,
+) -> Result<f64, TrainError> {
+    let policy = policy_with(base, theta)?;
+    let returns = opts
+        .ranks
+        .map(
+            config.eval_episodes,
+            opts.threads,
+            || -> Result<_, EpisodeError> {
+                Ok((SwimTask::with_model(model, config.joints)?, policy.clone()))
+            },
+            |(task, policy), k| {
+                episode_return(
+                    task,
+                    policy.as_policy(),
+                    Start::Seed(EVAL_SEED_BASE + k as u64),
+                    config.episode_steps,
+                )
+            },
+        )
+        .map_err(|e| rank_failure(e, at, |source, at| TrainError::Evaluation { at, source }))?;
+    Ok(crate::eval::mean_std(&returns).0)
+}
+
+/// A failed share of the work as a training error: this rank's own error
+/// as `here` makes it, another rank's as [`TrainError::Rank`].
+fn rank_failure(
+    e: RankFailure<EpisodeError>,
+    at: String,
+    here: impl FnOnce(EpisodeError, String) -> TrainError,
+) -> TrainError {
+    match e {
+        RankFailure::Here(source) => here(source, at),
+        RankFailure::Elsewhere { rank } => TrainError::Rank { at, rank },
+    }
 }
 
 fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
@@ -305,7 +350,12 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
     let pairs = config.population / 2;
     let session = Instant::now();
     let wall0 = ckpt.metrics.last().map(|m| m.wall_seconds).unwrap_or(0.0);
-    let mut progress = Progress::new(opts.progress, "gen", total as u64, ckpt.generation as u64);
+    let mut progress = Progress::new(
+        opts.progress && opts.ranks.is_root(),
+        "gen",
+        total as u64,
+        ckpt.generation as u64,
+    );
     let first_generation = ckpt.generation;
 
     while ckpt.generation < total {
@@ -313,36 +363,39 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
         let eps: Vec<Vec<f32>> = (0..pairs).map(|j| noise(&config, g, j, dim)).collect();
         let theta = ckpt.theta.clone();
         // Candidate returns; an unstable episode is NaN (ranked last, counted).
-        let fitness: Vec<f64> = map_indexed(
-            config.population,
-            opts.threads,
-            || -> Result<_, EpisodeError> {
-                Ok((
-                    SwimTask::with_model(&model, config.joints)?,
-                    base.clone(),
-                    vec![0.0f32; dim],
-                ))
-            },
-            |(task, policy, params), i| {
-                let (j, sign) = (i / 2, if i % 2 == 0 { 1.0 } else { -1.0 });
-                for ((p, t), e) in params.iter_mut().zip(&theta).zip(&eps[j]) {
-                    *p = t + sign * e;
-                }
-                policy.as_parametric().set_params(params)?;
-                match episode_return(
-                    task,
-                    policy.as_policy(),
-                    Start::Seed(start_seed(&config, g, j)),
-                    config.episode_steps,
-                ) {
-                    Ok(r) => Ok(r),
-                    Err(EpisodeError::Task(
-                        TaskError::Unstable { .. } | TaskError::NonFiniteAction { .. },
-                    )) => Ok(f64::NAN),
-                    Err(e) => Err(e),
-                }
-            },
-        )?;
+        let fitness: Vec<f64> = opts
+            .ranks
+            .map(
+                config.population,
+                opts.threads,
+                || -> Result<_, EpisodeError> {
+                    Ok((
+                        SwimTask::with_model(&model, config.joints)?,
+                        base.clone(),
+                        vec![0.0f32; dim],
+                    ))
+                },
+                |(task, policy, params), i| {
+                    let (j, sign) = (i / 2, if i % 2 == 0 { 1.0 } else { -1.0 });
+                    for ((p, t), e) in params.iter_mut().zip(&theta).zip(&eps[j]) {
+                        *p = t + sign * e;
+                    }
+                    policy.as_parametric().set_params(params)?;
+                    match episode_return(
+                        task,
+                        policy.as_policy(),
+                        Start::Seed(start_seed(&config, g, j)),
+                        config.episode_steps,
+                    ) {
+                        Ok(r) => Ok(r),
+                        Err(EpisodeError::Task(
+                            TaskError::Unstable { .. } | TaskError::NonFiniteAction { .. },
+                        )) => Ok(f64::NAN),
+                        Err(e) => Err(e),
+                    }
+                },
+            )
+            .map_err(|e| rank_failure(e, format!("generation {}", g + 1), |e, _| e.into()))?;
         let shaped = centred_ranks(&fitness);
         // ĝ = Σ_i shaped_i ε_i / (P σ), summed in index order in f64.
         let scale = 1.0 / (config.population as f64 * config.sigma);
@@ -361,11 +414,8 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
                 format!("generation {}: parameters became non-finite", g + 1),
             ));
         }
-        let eval_return = evaluate_mean(&model, &base, &ckpt.theta, &config, opts.threads)
-            .map_err(|source| TrainError::Evaluation {
-                at: format!("generation {}", g + 1),
-                source,
-            })?;
+        let at = format!("generation {}", g + 1);
+        let eval_return = evaluate_mean(&model, &base, &ckpt.theta, &config, opts, at)?;
         let stable: Vec<f64> = fitness.iter().copied().filter(|f| f.is_finite()).collect();
         let (mean, min, max) = if stable.is_empty() {
             (f64::NAN, f64::NAN, f64::NAN)
@@ -388,9 +438,11 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
             unstable: fitness.len() - stable.len(),
         });
         // Checkpoint first: if we die after it, the outputs are rewritten on resume.
-        run::write_checkpoint(dir, &ckpt)?;
-        if ckpt.generation < total {
-            write_outputs(dir, &ckpt, &base, false)?;
+        if opts.ranks.is_root() {
+            run::write_checkpoint(dir, &ckpt)?;
+            if ckpt.generation < total {
+                write_outputs(dir, &ckpt, &base, false)?;
+            }
         }
         let m = &ckpt.metrics[ckpt.metrics.len() - 1];
         progress.update(
@@ -402,8 +454,25 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
     }
     // Once, after the last generation, and also when resuming a run whose
     // final checkpoint was written but whose outputs may not have been.
-    write_outputs(dir, &ckpt, &base, true)?;
+    if opts.ranks.is_root() {
+        write_outputs(dir, &ckpt, &base, true)?;
+    }
     progress.finish();
+    // Under an MPI launcher (any number of ranks, one included), for
+    // scripts/bench-mpi.sh and the scaling model.
+    if crate::ranks::launched_by_mpi() && opts.ranks.is_root() && opts.progress {
+        let generations = (ckpt.generation - first_generation).max(1) as f64;
+        let seconds = session.elapsed().as_secs_f64();
+        let (waiting, exchanging) = crate::ranks::communication_seconds();
+        println!(
+            "MPI: {} ranks, {:.4} s per generation, {:.0} env steps/s; per generation {:.4} s waiting for the slowest rank, {:.6} s exchanging returns",
+            opts.ranks.size(),
+            seconds / generations,
+            generations * config.steps_per_generation() as f64 / seconds,
+            waiting / generations,
+            exchanging / generations,
+        );
+    }
     Ok(TrainSummary {
         dir: dir.to_path_buf(),
         progress: format!("{} generations", ckpt.generation),

@@ -85,6 +85,17 @@ pub enum TrainError {
         /// Why.
         source: EpisodeError,
     },
+    /// Another MPI rank's share of the work failed (that rank reports why).
+    #[error("{at}: MPI rank {rank} failed its share of the work (its own error says why)")]
+    Rank {
+        /// Where in the run.
+        at: String,
+        /// The rank that failed.
+        rank: usize,
+    },
+    /// MPI was asked for where it cannot be used.
+    #[error("{0}")]
+    Mpi(String),
     /// The autodiff library failed (a shape or internal error: a bug).
     #[error("autodiff: {0}")]
     Autodiff(String),
@@ -120,12 +131,17 @@ pub fn io(path: &Path, e: impl std::fmt::Display) -> TrainError {
 }
 
 /// How to run (none of this changes the result).
+///
+/// [`Ranks::LOCAL`]: crate::ranks::Ranks::LOCAL
 #[derive(Debug, Clone)]
 pub struct RunOptions {
     /// Worker threads.
     pub threads: usize,
     /// Print a progress bar (terminal) or log lines.
     pub progress: bool,
+    /// The processes the run is spread over (ES only; [`Ranks::LOCAL`]
+    /// for one process). Rank 0 alone writes the run directory.
+    pub ranks: crate::ranks::Ranks,
 }
 
 /// A finished run.

@@ -945,6 +945,7 @@ mod tests {
         let opts = RunOptions {
             threads: 1,
             progress: false,
+            ranks: crate::ranks::Ranks::LOCAL,
         };
         let seg = collect(
             &mut ckpt,
