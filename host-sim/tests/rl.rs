@@ -523,3 +523,81 @@ fn bad_configurations_are_refused_before_anything_runs() {
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--resume"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Edit one field of a finished run's checkpoint (removing its checksum, as
+/// older checkpoints were written, so only the consistency checks can
+/// catch it) and expect the resume to refuse it, changing nothing.
+fn refuses_edits(
+    dir: &Path,
+    resume: fn(
+        &Path,
+        &RunOptions,
+    ) -> Result<host_sim::train::TrainSummary, host_sim::train::TrainError>,
+    edits: &[(&str, serde_json::Value)],
+) {
+    let path = dir.join("checkpoint.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    v.as_object_mut().unwrap().remove("checksum");
+    for (pointer, value) in edits {
+        let mut bad = v.clone();
+        *bad.pointer_mut(pointer)
+            .unwrap_or_else(|| panic!("{pointer}")) = value.clone();
+        let text = bad.to_string();
+        std::fs::write(&path, &text).unwrap();
+        let e = resume(dir, &quiet(1)).unwrap_err().to_string();
+        assert!(
+            e.contains("inconsistent checkpoint"),
+            "{pointer} = {value}: {e}"
+        );
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            text,
+            "{pointer}: unchanged"
+        );
+    }
+    std::fs::write(&path, v.to_string()).unwrap();
+    resume(dir, &quiet(1)).unwrap();
+}
+
+#[test]
+fn ppo_and_ddpg_checkpoints_that_disagree_with_themselves_are_refused() {
+    let optimiser_edits = |adam: &str| -> Vec<(String, serde_json::Value)> {
+        vec![
+            (format!("/{adam}/lr"), 0.5.into()),
+            (format!("/{adam}/beta1"), 0.5.into()),
+            (format!("/{adam}/v"), serde_json::json!([1.0])),
+            (format!("/{adam}/m/0"), serde_json::json!(-1e39)),
+        ]
+    };
+    let dir = scratch("ppo-inconsistent");
+    ppo::train(
+        small_ppo(PolicyConfig::default()),
+        &dir,
+        "test".into(),
+        &quiet(1),
+    )
+    .unwrap();
+    let mut edits: Vec<(String, serde_json::Value)> = optimiser_edits("actor_adam");
+    edits.extend(optimiser_edits("critic_adam"));
+    edits.push(("/metrics/0/env_steps".into(), 999_999.into()));
+    edits.push(("/updates".into(), 1.into()));
+    let edits: Vec<(&str, serde_json::Value)> =
+        edits.iter().map(|(p, v)| (p.as_str(), v.clone())).collect();
+    refuses_edits(&dir, ppo::resume, &edits);
+
+    let dir = scratch("ddpg-inconsistent");
+    ddpg::train(
+        small_ddpg(PolicyConfig::default()),
+        &dir,
+        "test".into(),
+        &quiet(1),
+    )
+    .unwrap();
+    let mut edits: Vec<(String, serde_json::Value)> = optimiser_edits("actor_adam");
+    edits.extend(optimiser_edits("critic_adam"));
+    edits.push(("/metrics/0/env_steps".into(), 999_999_999.into()));
+    let edits: Vec<(&str, serde_json::Value)> =
+        edits.iter().map(|(p, v)| (p.as_str(), v.clone())).collect();
+    refuses_edits(&dir, ddpg::resume, &edits);
+}

@@ -53,10 +53,10 @@ impl DensePolicy {
     /// A freshly initialised dense circuit (see the module docs).
     pub fn new(joints: usize, signs: SignConstraint, seed: u64) -> Result<Self, PolicyError> {
         if joints == 0 || joints > super::HOST_CAPACITY {
-            return Err(PolicyError::Params(format!(
-                "a dense circuit needs 1..={} joints, got {joints}",
-                super::HOST_CAPACITY
-            )));
+            return Err(PolicyError::Core(ncap_core::Error::ModuleCount {
+                requested: joints,
+                capacity: super::HOST_CAPACITY,
+            }));
         }
         let (f, u) = (2 * joints + 2, 2 * joints);
         let mut rng = SplitMix64::new(seed);
@@ -178,14 +178,17 @@ impl Parametric for DensePolicy {
     fn set_params(&mut self, params: &[f32]) -> Result<(), PolicyError> {
         let need = Self::param_count_for(self.joints);
         if params.len() != need {
-            return Err(PolicyError::Params(format!(
-                "a dense circuit at {} joints has {need} parameters, got {}",
-                self.joints,
-                params.len()
-            )));
+            return Err(PolicyError::ParamCount {
+                policy: format!("a dense circuit at {} joints", self.joints),
+                expected: need,
+                found: params.len(),
+            });
         }
         if let Some(i) = params.iter().position(|p| !p.is_finite()) {
-            return Err(PolicyError::Params(format!("parameter {i} is not finite")));
+            return Err(PolicyError::NonFinite {
+                what: "parameter",
+                index: i,
+            });
         }
         self.effective = params
             .iter()

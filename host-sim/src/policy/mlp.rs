@@ -84,20 +84,21 @@ impl Normaliser {
     /// Check lengths and values: finite means, finite positive deviations.
     pub fn validate(&self, inputs: usize) -> Result<(), PolicyError> {
         if self.mean.len() != inputs || self.std.len() != inputs {
-            return Err(PolicyError::Params(format!(
-                "normaliser has {} means and {} deviations for {inputs} inputs",
+            return Err(PolicyError::Normaliser(format!(
+                "{} means and {} deviations for {inputs} inputs",
                 self.mean.len(),
                 self.std.len()
             )));
         }
         if let Some(i) = self.mean.iter().position(|m| !m.is_finite()) {
-            return Err(PolicyError::Params(format!(
-                "normaliser mean {i} is not finite"
-            )));
+            return Err(PolicyError::NonFinite {
+                what: "normaliser mean",
+                index: i,
+            });
         }
         if let Some(i) = self.std.iter().position(|s| !(s.is_finite() && *s > 0.0)) {
-            return Err(PolicyError::Params(format!(
-                "normaliser std {i} must be finite and > 0"
+            return Err(PolicyError::Normaliser(format!(
+                "std {i} must be finite and > 0"
             )));
         }
         Ok(())
@@ -162,9 +163,13 @@ impl MlpPolicy {
             || hidden.len() > MAX_DEPTH
             || !hidden.iter().all(|&w| widths_ok(w))
         {
-            return Err(PolicyError::Params(format!(
-                "layer widths must lie in 1..={MAX_WIDTH}, with at most {MAX_DEPTH} hidden layers: {inputs} → {hidden:?} → {joints}"
-            )));
+            return Err(PolicyError::Shape {
+                inputs,
+                hidden: hidden.to_vec(),
+                outputs: joints,
+                max_width: MAX_WIDTH,
+                max_depth: MAX_DEPTH,
+            });
         }
         let mut sizes = vec![inputs];
         sizes.extend_from_slice(hidden);
@@ -294,15 +299,17 @@ impl Parametric for MlpPolicy {
 
     fn set_params(&mut self, params: &[f32]) -> Result<(), PolicyError> {
         if params.len() != self.params.len() {
-            return Err(PolicyError::Params(format!(
-                "MLP {:?} has {} parameters, got {}",
-                self.sizes,
-                self.params.len(),
-                params.len()
-            )));
+            return Err(PolicyError::ParamCount {
+                policy: format!("MLP {:?}", self.sizes),
+                expected: self.params.len(),
+                found: params.len(),
+            });
         }
         if let Some(i) = params.iter().position(|p| !p.is_finite()) {
-            return Err(PolicyError::Params(format!("parameter {i} is not finite")));
+            return Err(PolicyError::NonFinite {
+                what: "parameter",
+                index: i,
+            });
         }
         self.params.copy_from_slice(params);
         Ok(())

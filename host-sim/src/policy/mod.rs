@@ -36,9 +36,57 @@ pub enum PolicyError {
         /// Given length.
         found: usize,
     },
-    /// A parameter vector of the wrong length or with non-finite values.
-    #[error("bad parameters: {0}")]
-    Params(String),
+    /// A parameter vector of the wrong length.
+    #[error("{policy} has {expected} parameters, got {found}")]
+    ParamCount {
+        /// The policy, e.g. `MLP [23, 64, 64, 5]`.
+        policy: String,
+        /// Its parameter count.
+        expected: usize,
+        /// The count given.
+        found: usize,
+    },
+    /// A non-finite value where a finite one is needed.
+    #[error("{what} {index} is not finite")]
+    NonFinite {
+        /// `parameter`, `normaliser mean`, …
+        what: &'static str,
+        /// Its index.
+        index: usize,
+    },
+    /// A normaliser whose sizes do not fit the observation, or whose
+    /// deviation is not positive.
+    #[error("normaliser: {0}")]
+    Normaliser(String),
+    /// Layer widths or depth outside the stated limits.
+    #[error("layer widths must lie in 1..={max_width}, with at most {max_depth} hidden layers: {inputs} → {hidden:?} → {outputs}")]
+    Shape {
+        /// Observation width.
+        inputs: usize,
+        /// Hidden widths.
+        hidden: Vec<usize>,
+        /// Action width.
+        outputs: usize,
+        /// `limits::MAX_WIDTH`.
+        max_width: usize,
+        /// `limits::MAX_DEPTH`.
+        max_depth: usize,
+    },
+    /// A policy whose shape is fixed by its body asked to drive another.
+    #[error("{policy} trained for {trained} joints cannot drive {asked} ({why})")]
+    Joints {
+        /// `an MLP`, `a dense circuit`.
+        policy: &'static str,
+        /// The joints it has.
+        trained: usize,
+        /// The joints asked for.
+        asked: usize,
+        /// Why not.
+        why: &'static str,
+    },
+    /// A combination this policy does not support.
+    #[error("{0}")]
+    Unsupported(&'static str),
     /// The controller behind the policy failed (e.g. the firmware link).
     #[error("{0}")]
     Device(String),
@@ -161,14 +209,18 @@ impl AnyPolicy {
             }
             AnyPolicy::Mlp(p) if p.joints() == joints => Ok(AnyPolicy::Mlp(p.clone())),
             AnyPolicy::Dense(p) if p.joints() == joints => Ok(AnyPolicy::Dense(p.clone())),
-            AnyPolicy::Dense(p) => Err(PolicyError::Params(format!(
-                "a dense circuit trained for {} joints cannot drive {joints} (its layers are sized for the body)",
-                p.joints()
-            ))),
-            AnyPolicy::Mlp(p) => Err(PolicyError::Params(format!(
-                "an MLP trained for {} joints cannot drive {joints} (its input and output sizes are fixed)",
-                p.joints()
-            ))),
+            AnyPolicy::Dense(p) => Err(PolicyError::Joints {
+                policy: "a dense circuit",
+                trained: p.joints(),
+                asked: joints,
+                why: "its layers are sized for the body",
+            }),
+            AnyPolicy::Mlp(p) => Err(PolicyError::Joints {
+                policy: "an MLP",
+                trained: p.joints(),
+                asked: joints,
+                why: "its input and output sizes are fixed",
+            }),
         }
     }
 }

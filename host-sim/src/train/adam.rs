@@ -39,6 +39,41 @@ impl Adam {
         }
     }
 
+    /// Whether this state can be the optimiser of `dim` parameters with the
+    /// run's settings: moments of that size and finite (the second ones
+    /// non-negative), the run's learning rate and decay, PyTorch's betas
+    /// and eps. For checkpoints: the error says what disagrees.
+    pub fn check(&self, dim: usize, lr: f64, weight_decay: f64) -> Result<(), String> {
+        if self.m.len() != dim || self.v.len() != dim {
+            return Err(format!(
+                "{} first and {} second moments for {dim} parameters",
+                self.m.len(),
+                self.v.len()
+            ));
+        }
+        if !self.m.iter().all(|x| x.is_finite())
+            || !self.v.iter().all(|x| x.is_finite() && *x >= 0.0)
+        {
+            return Err("moments that are not finite (or negative second moments)".into());
+        }
+        let fresh = Adam::new(0, lr, weight_decay);
+        if (self.lr, self.weight_decay, self.beta1, self.beta2, self.eps)
+            != (
+                fresh.lr,
+                fresh.weight_decay,
+                fresh.beta1,
+                fresh.beta2,
+                fresh.eps,
+            )
+        {
+            return Err(format!(
+                "settings lr {} / decay {} / betas ({}, {}) / eps {} differ from the run's lr {lr} / decay {weight_decay}",
+                self.lr, self.weight_decay, self.beta1, self.beta2, self.eps
+            ));
+        }
+        Ok(())
+    }
+
     /// One step that *increases* the objective whose gradient estimate is
     /// `ascent` (ES maximises return): Adam minimises `−objective`, whose
     /// gradient is `−ascent + weight_decay · θ`.

@@ -147,8 +147,8 @@ impl PolicyConfig {
             }
             PolicyConfig::Mlp { hidden, activation } => {
                 let ObservationKind::Full { time } = observation else {
-                    return Err(PolicyError::Params(
-                        "an MLP reads the full observation".into(),
+                    return Err(PolicyError::Unsupported(
+                        "an MLP reads the full observation",
                     ));
                 };
                 let inputs = observation.len(joints);

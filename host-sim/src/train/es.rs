@@ -175,7 +175,7 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError>
     if ckpt.theta.len() != ckpt.config.param_count().map_err(EpisodeError::from)?
         || ckpt.theta.iter().any(|t| !t.is_finite())
     {
-        return Err(io(
+        return Err(run::inconsistent(
             &path,
             "parameters do not fit the configured policy, or are not finite",
         ));
@@ -183,7 +183,7 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError>
     // The rest must agree with itself: one metrics row per generation done,
     // optimiser state of the parameters' size that took one step per
     // generation, and its settings those of the run.
-    let inconsistent = |what: String| Err(io(&path, format!("inconsistent checkpoint: {what}")));
+    let inconsistent = |what: String| Err(run::inconsistent(&path, what));
     let total = ckpt.config.total_generations();
     if ckpt.generation > total {
         return inconsistent(format!(
@@ -205,16 +205,14 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError>
         ));
     }
     let a = &ckpt.adam;
-    if a.m.len() != ckpt.theta.len()
-        || a.v.len() != ckpt.theta.len()
-        || a.t != ckpt.generation as u64
-        || a.lr != ckpt.config.lr
-        || a.weight_decay != ckpt.config.l2
-        || !a.m.iter().chain(&a.v).all(|x| x.is_finite())
-    {
-        return inconsistent(
-            "the optimiser's state does not match the parameters, generation or settings".into(),
-        );
+    if let Err(what) = a.check(ckpt.theta.len(), ckpt.config.lr, ckpt.config.l2) {
+        return inconsistent(format!("the optimiser: {what}"));
+    }
+    if a.t != ckpt.generation as u64 {
+        return inconsistent(format!(
+            "the optimiser took {} steps in {} generations",
+            a.t, ckpt.generation
+        ));
     }
     run(ckpt, dir, opts)
 }
@@ -409,10 +407,10 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
             .collect();
         ckpt.adam.ascend(&mut ckpt.theta, &grad);
         if ckpt.theta.iter().any(|t| !t.is_finite()) {
-            return Err(io(
-                dir,
-                format!("generation {}: parameters became non-finite", g + 1),
-            ));
+            return Err(TrainError::Diverged {
+                at: format!("generation {}", g + 1),
+                what: "the parameters",
+            });
         }
         let at = format!("generation {}", g + 1);
         let eval_return = evaluate_mean(&model, &base, &ckpt.theta, &config, opts, at)?;

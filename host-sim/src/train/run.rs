@@ -99,9 +99,26 @@ pub enum TrainError {
     /// The autodiff library failed (a shape or internal error: a bug).
     #[error("autodiff: {0}")]
     Autodiff(String),
-    /// Training diverged (parameters or losses became non-finite).
+    /// Training diverged: parameters, a loss or an action became non-finite.
+    #[error("{at}: {what} became non-finite")]
+    Diverged {
+        /// Where in the run (`generation 12`, `update 3`, `step 4096`).
+        at: String,
+        /// What diverged.
+        what: &'static str,
+    },
+    /// A checkpoint whose parts disagree with each other or with its run's
+    /// configuration (nothing was changed).
+    #[error("{path}: inconsistent checkpoint: {what}")]
+    Inconsistent {
+        /// The checkpoint.
+        path: String,
+        /// What disagrees.
+        what: String,
+    },
+    /// A worker thread could not start, or panicked.
     #[error("{0}")]
-    Diverged(String),
+    Worker(String),
 }
 
 impl From<candle_core::Error> for TrainError {
@@ -119,6 +136,14 @@ impl From<crate::policy::PolicyError> for TrainError {
 impl From<crate::swimmer::TaskError> for TrainError {
     fn from(e: crate::swimmer::TaskError) -> Self {
         TrainError::Episode(EpisodeError::Task(e))
+    }
+}
+
+/// A [`TrainError::Inconsistent`] for the checkpoint at `path`.
+pub fn inconsistent(path: &Path, what: impl std::fmt::Display) -> TrainError {
+    TrainError::Inconsistent {
+        path: path.display().to_string(),
+        what: what.to_string(),
     }
 }
 

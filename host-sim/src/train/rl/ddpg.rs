@@ -233,24 +233,39 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError>
     let config = &ckpt.config;
     config.validate()?;
     let path = dir.join(run::CHECKPOINT);
-    let bad = |what: &str| {
-        io(
-            &path,
-            format!("checkpoint does not fit its configuration: {what}"),
-        )
-    };
+    let bad = |what: &str| run::inconsistent(&path, what);
     let (nets, a0, c0) = Networks::new(config)?;
     for (v, n, what) in [
         (&ckpt.actor, a0.len(), "actor"),
         (&ckpt.target_actor, a0.len(), "target actor"),
         (&ckpt.critic, c0.len(), "critic"),
         (&ckpt.target_critic, c0.len(), "target critic"),
-        (&ckpt.actor_adam.m, a0.len(), "actor optimiser"),
-        (&ckpt.critic_adam.m, c0.len(), "critic optimiser"),
     ] {
         if v.len() != n || v.iter().any(|x| !x.is_finite()) {
-            return Err(bad(what));
+            return Err(bad(&format!(
+                "{what} parameters that do not fit the configuration"
+            )));
         }
+    }
+    for (adam, dim, lr, what) in [
+        (&ckpt.actor_adam, a0.len(), config.actor_lr, "actor"),
+        (&ckpt.critic_adam, c0.len(), config.critic_lr, "critic"),
+    ] {
+        adam.check(dim, lr, 0.0)
+            .map_err(|e| bad(&format!("the {what}'s optimiser: {e}")))?;
+    }
+    if ckpt
+        .metrics
+        .windows(2)
+        .any(|w| w[0].env_steps > w[1].env_steps)
+        || ckpt
+            .metrics
+            .last()
+            .is_some_and(|m| m.env_steps > ckpt.env_steps)
+    {
+        return Err(bad(
+            "metrics rows out of step order, or past the checkpoint",
+        ));
     }
     ckpt.normaliser.validate(nets.dim).map_err(|e| bad(&e))?;
     if ckpt.env_steps > config.total_steps()
@@ -427,9 +442,10 @@ fn run_ddpg(
                 .collect()
         };
         if action.iter().any(|a| !a.is_finite()) {
-            return Err(TrainError::Diverged(format!(
-                "step {k}: the actor produced a non-finite action"
-            )));
+            return Err(TrainError::Diverged {
+                at: format!("step {k}"),
+                what: "the actor's action",
+            });
         }
         for a in &action {
             log.write_all(&a.to_le_bytes())
@@ -513,10 +529,10 @@ fn update(ckpt: &mut DdpgCheckpoint, nets: &Networks, replay: &Replay) -> Result
     }
     ckpt.updates += 1;
     if !ckpt.actor.iter().chain(&ckpt.critic).all(|v| v.is_finite()) {
-        return Err(TrainError::Diverged(format!(
-            "update {}: parameters became non-finite",
-            ckpt.updates
-        )));
+        return Err(TrainError::Diverged {
+            at: format!("update {}", ckpt.updates),
+            what: "the parameters",
+        });
     }
     Ok(())
 }

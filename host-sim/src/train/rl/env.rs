@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use crate::mujoco::Model;
 use crate::policy::TimeFeature;
 use crate::swimmer::{Start, SwimTask, TaskError};
-use crate::train::run::{derive_seed, TrainError};
+use crate::train::run::{derive_seed, TrainError, CHECKPOINT};
 
 /// Stream index of episode start seeds.
 const EPISODE_STREAM: u64 = 0x4550_4953_4f44_4553;
@@ -118,24 +118,31 @@ impl TrainEnv {
         };
         env.start_episode(cursor.episode)?;
         if cursor.actions.len() % joints != 0 || cursor.actions.len() / joints >= episode_steps {
-            return Err(TrainError::Diverged(format!(
-                "checkpoint: {} stored actions do not fit an episode of {episode_steps} steps at {joints} joints",
-                cursor.actions.len()
-            )));
+            return Err(TrainError::Inconsistent {
+                path: CHECKPOINT.into(),
+                what: format!(
+                    "{} stored actions do not fit an episode of {episode_steps} steps at {joints} joints",
+                    cursor.actions.len()
+                ),
+            });
         }
         for a in cursor.actions.chunks(joints) {
             let t = env.act(a)?;
             if t.reset {
-                return Err(TrainError::Diverged(
-                    "checkpoint: replaying the episode in progress ended it early".into(),
-                ));
+                return Err(TrainError::Inconsistent {
+                    path: CHECKPOINT.into(),
+                    what: "replaying the episode in progress ended it early".into(),
+                });
             }
         }
         if env.cursor.episode_return.to_bits() != cursor.episode_return.to_bits() {
-            return Err(TrainError::Diverged(format!(
-                "checkpoint: replaying the episode in progress gave return {} instead of {}",
-                env.cursor.episode_return, cursor.episode_return
-            )));
+            return Err(TrainError::Inconsistent {
+                path: CHECKPOINT.into(),
+                what: format!(
+                    "replaying the episode in progress gave return {} instead of {}",
+                    env.cursor.episode_return, cursor.episode_return
+                ),
+            });
         }
         Ok(env)
     }

@@ -71,9 +71,8 @@ impl NcapActor {
         let w = c.weights();
         let arch = w.architecture();
         if arch.turn || arch.speed {
-            return Err(PolicyError::Params(
-                "the differentiable NCAP actor covers the swim task's circuit (no turn or speed inputs)"
-                    .into(),
+            return Err(PolicyError::Unsupported(
+                "the differentiable NCAP actor covers the swim task's circuit (no turn or speed inputs)",
             ));
         }
         let n = w.modules();

@@ -274,26 +274,42 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError>
     ckpt.config.validate()?;
     let path = dir.join(run::CHECKPOINT);
     let (nets, a0, c0) = Networks::new(&ckpt.config)?;
-    let bad = |what: &str| {
-        run::io(
-            &path,
-            format!("checkpoint does not fit its configuration: {what}"),
-        )
-    };
+    let bad = |what: &str| run::inconsistent(&path, what);
     if ckpt.actor.len() != a0.len() || ckpt.actor.iter().any(|v| !v.is_finite()) {
-        return Err(bad("actor parameters"));
+        return Err(bad("actor parameters that do not fit the configured actor"));
     }
     if ckpt.critic.len() != c0.len() || ckpt.critic.iter().any(|v| !v.is_finite()) {
-        return Err(bad("critic parameters"));
+        return Err(bad(
+            "critic parameters that do not fit the configured critic",
+        ));
     }
-    if ckpt.actor_adam.m.len() != a0.len() || ckpt.critic_adam.m.len() != c0.len() {
-        return Err(bad("optimiser state"));
+    let config = &ckpt.config;
+    for (adam, dim, lr, what) in [
+        (&ckpt.actor_adam, a0.len(), config.actor_lr, "actor"),
+        (&ckpt.critic_adam, c0.len(), config.critic_lr, "critic"),
+    ] {
+        adam.check(dim, lr, 0.0)
+            .map_err(|e| bad(&format!("the {what}'s optimiser: {e}")))?;
     }
     ckpt.normaliser.validate(nets.dim).map_err(|e| bad(&e))?;
-    if ckpt.env_steps != ckpt.updates * ckpt.config.segment as u64
-        || ckpt.updates > ckpt.config.total_updates()
+    if ckpt.env_steps != ckpt.updates * config.segment as u64
+        || ckpt.updates > config.total_updates()
     {
         return Err(bad("step and update counts"));
+    }
+    // Metrics rows come in step order, none past the checkpoint's steps.
+    if ckpt
+        .metrics
+        .windows(2)
+        .any(|w| w[0].env_steps > w[1].env_steps)
+        || ckpt
+            .metrics
+            .last()
+            .is_some_and(|m| m.env_steps > ckpt.env_steps)
+    {
+        return Err(bad(
+            "metrics rows out of step order, or past the checkpoint",
+        ));
     }
     run_ppo(ckpt, dir, opts)
 }
@@ -372,10 +388,10 @@ fn run_ppo(
         e.actor_loss += stats.actor_loss;
         e.clip_fraction += stats.clip_fraction;
         if !ckpt.actor.iter().all(|v| v.is_finite()) {
-            return Err(TrainError::Diverged(format!(
-                "update {}: the actor's parameters became non-finite",
-                ckpt.updates
-            )));
+            return Err(TrainError::Diverged {
+                at: format!("update {}", ckpt.updates),
+                what: "the actor's parameters",
+            });
         }
         ckpt.cursor = env.cursor().clone();
         let last = ckpt.metrics.last().map_or(f64::NAN, |m| m.eval_return);
@@ -473,10 +489,10 @@ fn collect(
             .map(|((&m, &z), &s)| m as f32 + s * z)
             .collect();
         if action.iter().any(|a| !a.is_finite()) {
-            return Err(TrainError::Diverged(format!(
-                "step {}: the actor produced a non-finite action",
-                ckpt.env_steps
-            )));
+            return Err(TrainError::Diverged {
+                at: format!("step {}", ckpt.env_steps),
+                what: "the actor's action",
+            });
         }
         ckpt.normaliser.record(&obs);
         let t = env.act(&action)?;
@@ -772,9 +788,7 @@ impl CriticJob {
             let handle = std::thread::Builder::new()
                 .name("ppo-critic".into())
                 .spawn(work)
-                .map_err(|e| {
-                    TrainError::Diverged(format!("cannot start the critic thread: {e}"))
-                })?;
+                .map_err(|e| TrainError::Worker(format!("cannot start the critic thread: {e}")))?;
             Ok(CriticJob::Running(handle))
         } else {
             Ok(CriticJob::Done(work()))
@@ -786,7 +800,7 @@ impl CriticJob {
             CriticJob::Done(r) => r,
             CriticJob::Running(h) => h
                 .join()
-                .map_err(|_| TrainError::Diverged("the critic thread panicked".into()))?,
+                .map_err(|_| TrainError::Worker("the critic thread panicked".into()))?,
         }
     }
 }
@@ -794,10 +808,10 @@ impl CriticJob {
 /// Take the critic's result into the run.
 fn finish_critic(ckpt: &mut PpoCheckpoint, r: CriticResult) -> Result<(), TrainError> {
     if !(r.params.iter().all(|v| v.is_finite()) && r.mean_loss.is_finite()) {
-        return Err(TrainError::Diverged(format!(
-            "update {}: the critic's parameters or loss became non-finite",
-            ckpt.updates
-        )));
+        return Err(TrainError::Diverged {
+            at: format!("update {}", ckpt.updates),
+            what: "the critic's parameters or loss",
+        });
     }
     ckpt.critic = r.params;
     ckpt.critic_adam = r.adam;
