@@ -14,7 +14,6 @@ use crate::eval::{self, EvalConfig};
 use crate::policy::{Activation, AnyPolicy, NcapPolicy};
 use crate::recording;
 use crate::render::{self, GifConfig};
-use crate::swimmer::mjcf::{MAX_JOINTS, MIN_JOINTS};
 use crate::swimmer::{Start, EPISODE_STEPS};
 use crate::train::{self, PolicyConfig, RunOptions};
 use crate::weights_file::WeightsFile;
@@ -807,10 +806,9 @@ pub struct RenderArgs {
 
 /// Check a joint count for the generator, naming the argument.
 pub fn check_joints(n: usize, arg: &str) -> Result<usize> {
-    if !(MIN_JOINTS..=MAX_JOINTS).contains(&n) {
-        bail!("{arg} {n}: the swimmer needs {MIN_JOINTS}..={MAX_JOINTS} joints");
-    }
-    Ok(n)
+    crate::joints::Joints::new(n)
+        .map(crate::joints::Joints::get)
+        .map_err(|e| anyhow::anyhow!("{arg} {n}: {e}"))
 }
 
 /// Parse `3..13`, `3..=13` (both inclusive) or `3,5,8`.

@@ -23,6 +23,7 @@ pub mod eval;
 pub mod experiment;
 pub mod files;
 pub mod hil;
+pub mod joints;
 pub mod limits;
 pub mod mujoco;
 pub mod parallel;

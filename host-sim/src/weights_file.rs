@@ -334,11 +334,8 @@ impl WeightsFile {
                 ),
             ));
         }
-        if !(1..=HOST_CAPACITY).contains(&self.joints) {
-            return Err(bad(
-                "joints",
-                format!("{} is outside 1..={HOST_CAPACITY}", self.joints),
-            ));
+        if let Err(e) = crate::joints::Joints::new(self.joints) {
+            return Err(bad("joints", e.to_string()));
         }
         if let Some(i) = self.params.iter().position(|v| !v.is_finite()) {
             return Err(bad(&format!("params[{i}]"), "not a finite number".into()));

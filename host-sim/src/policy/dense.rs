@@ -52,12 +52,7 @@ impl DensePolicy {
 
     /// A freshly initialised dense circuit (see the module docs).
     pub fn new(joints: usize, signs: SignConstraint, seed: u64) -> Result<Self, PolicyError> {
-        if joints == 0 || joints > super::HOST_CAPACITY {
-            return Err(PolicyError::Core(ncap_core::Error::ModuleCount {
-                requested: joints,
-                capacity: super::HOST_CAPACITY,
-            }));
-        }
+        crate::joints::Joints::new(joints).map_err(PolicyError::JointCount)?;
         let (f, u) = (2 * joints + 2, 2 * joints);
         let mut rng = SplitMix64::new(seed);
         let mut raw = Vec::with_capacity(Self::param_count_for(joints));

@@ -84,6 +84,9 @@ pub enum PolicyError {
         /// Why not.
         why: &'static str,
     },
+    /// A joint count outside the project's range.
+    #[error(transparent)]
+    JointCount(#[from] crate::joints::JointsError),
     /// A combination this policy does not support.
     #[error("{0}")]
     Unsupported(&'static str),

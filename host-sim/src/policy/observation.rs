@@ -52,7 +52,9 @@ impl ObservationKind {
     pub fn len(self, joints: usize) -> usize {
         match self {
             ObservationKind::JointAngles => joints,
-            ObservationKind::Full { time } => joints + 3 * (joints + 1) + time.map_or(0, |_| 1),
+            ObservationKind::Full { time } => {
+                crate::joints::full_observation_len(joints) + time.map_or(0, |_| 1)
+            }
         }
     }
 }

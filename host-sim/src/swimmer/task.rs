@@ -287,14 +287,15 @@ impl SwimTask {
         }
     }
 
-    /// Observation length for learned (MLP) policies: N + 3(N + 1).
+    /// Observation length for learned (MLP) policies: N + 3(N + 1)
+    /// ([`crate::joints::full_observation_len`]).
     pub fn full_observation_len(&self) -> usize {
-        self.joints + 3 * (self.joints + 1)
+        crate::joints::full_observation_len(self.joints)
     }
 
     /// The MLP observation: joint angles, then body velocities.
     pub fn full_observation(&self, out: &mut Vec<f64>) {
-        let mut vel = Vec::with_capacity(3 * (self.joints + 1));
+        let mut vel = Vec::with_capacity(crate::joints::body_velocities_len(self.joints));
         self.body_velocities(&mut vel);
         out.clear();
         out.extend_from_slice(self.joint_angles());

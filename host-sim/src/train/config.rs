@@ -15,7 +15,6 @@ use crate::policy::{
     Activation, AnyPolicy, DensePolicy, MlpPolicy, NcapPolicy, ObservationKind, PolicyError,
     HOST_CAPACITY,
 };
-use crate::swimmer::mjcf::{MAX_JOINTS, MIN_JOINTS};
 
 /// A configuration value that cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -53,17 +52,12 @@ pub fn within(field: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), Confi
     }
 }
 
-/// A joint count the swimmer generator and the host controller both support.
+/// A joint count the swimmer generator and the host controller both
+/// support ([`crate::joints::Joints`]).
 pub fn check_joints(joints: usize) -> Result<(), ConfigError> {
-    let max = MAX_JOINTS.min(HOST_CAPACITY);
-    if (MIN_JOINTS..=max).contains(&joints) {
-        Ok(())
-    } else {
-        Err(bad(
-            "joints",
-            format!("= {joints} is outside {MIN_JOINTS}..={max}"),
-        ))
-    }
+    crate::joints::Joints::new(joints)
+        .map(|_| ())
+        .map_err(|e| bad("joints", format!("= {e}")))
 }
 
 /// Which policy to train, with its switches.

@@ -281,7 +281,7 @@ mod tests {
         let mut obs: Vec<f32> = (0..joints)
             .map(|_| (rng.next_unit_f32() * 2.4 - 1.2) * limit)
             .collect();
-        obs.extend((0..3 * (joints + 1)).map(|_| rng.next_unit_f32()));
+        obs.extend((0..crate::joints::body_velocities_len(joints)).map(|_| rng.next_unit_f32()));
         obs.push(TimeFeature::SWIM.value(t) as f32);
         obs
     }
@@ -306,7 +306,7 @@ mod tests {
             }
             p.set_params(&raw).unwrap();
             let actor = NcapActor::new(&p, TimeFeature::SWIM).unwrap();
-            let dim = joints + 3 * (joints + 1) + 1;
+            let dim = crate::joints::full_observation_len(joints) + 1;
             let steps = 1000;
             let obs: Vec<f32> = (0..steps)
                 .flat_map(|t| observation(joints, t, seed))
