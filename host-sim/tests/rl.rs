@@ -562,13 +562,19 @@ fn refuses_edits(
 
 #[test]
 fn ppo_and_ddpg_checkpoints_that_disagree_with_themselves_are_refused() {
-    let optimiser_edits = |adam: &str| -> Vec<(String, serde_json::Value)> {
-        vec![
-            (format!("/{adam}/lr"), 0.5.into()),
-            (format!("/{adam}/beta1"), 0.5.into()),
-            (format!("/{adam}/v"), serde_json::json!([1.0])),
-            (format!("/{adam}/m/0"), serde_json::json!(-1e39)),
-        ]
+    // Each optimiser: another learning rate or beta, moments of the wrong
+    // size, a moment out of f32's range; then the metrics and counts.
+    let edits = |steps_past_the_end: u64, more: &[(&str, serde_json::Value)]| {
+        let mut e: Vec<(String, serde_json::Value)> = Vec::new();
+        for adam in ["actor_adam", "critic_adam"] {
+            e.push((format!("/{adam}/lr"), 0.5.into()));
+            e.push((format!("/{adam}/beta1"), 0.5.into()));
+            e.push((format!("/{adam}/v"), serde_json::json!([1.0])));
+            e.push((format!("/{adam}/m/0"), serde_json::json!(-1e39)));
+        }
+        e.push(("/metrics/0/env_steps".into(), steps_past_the_end.into()));
+        e.extend(more.iter().map(|(p, v)| (p.to_string(), v.clone())));
+        e
     };
     let dir = scratch("ppo-inconsistent");
     ppo::train(
@@ -578,13 +584,10 @@ fn ppo_and_ddpg_checkpoints_that_disagree_with_themselves_are_refused() {
         &quiet(1),
     )
     .unwrap();
-    let mut edits: Vec<(String, serde_json::Value)> = optimiser_edits("actor_adam");
-    edits.extend(optimiser_edits("critic_adam"));
-    edits.push(("/metrics/0/env_steps".into(), 999_999.into()));
-    edits.push(("/updates".into(), 1.into()));
-    let edits: Vec<(&str, serde_json::Value)> =
-        edits.iter().map(|(p, v)| (p.as_str(), v.clone())).collect();
-    refuses_edits(&dir, ppo::resume, &edits);
+    let e = edits(999_999, &[("/updates", 1.into())]);
+    let e: Vec<(&str, serde_json::Value)> =
+        e.iter().map(|(p, v)| (p.as_str(), v.clone())).collect();
+    refuses_edits(&dir, ppo::resume, &e);
 
     let dir = scratch("ddpg-inconsistent");
     ddpg::train(
@@ -594,10 +597,8 @@ fn ppo_and_ddpg_checkpoints_that_disagree_with_themselves_are_refused() {
         &quiet(1),
     )
     .unwrap();
-    let mut edits: Vec<(String, serde_json::Value)> = optimiser_edits("actor_adam");
-    edits.extend(optimiser_edits("critic_adam"));
-    edits.push(("/metrics/0/env_steps".into(), 999_999_999.into()));
-    let edits: Vec<(&str, serde_json::Value)> =
-        edits.iter().map(|(p, v)| (p.as_str(), v.clone())).collect();
-    refuses_edits(&dir, ddpg::resume, &edits);
+    let e = edits(999_999_999, &[]);
+    let e: Vec<(&str, serde_json::Value)> =
+        e.iter().map(|(p, v)| (p.as_str(), v.clone())).collect();
+    refuses_edits(&dir, ddpg::resume, &e);
 }

@@ -160,15 +160,8 @@ impl<const CAP: usize> Controller<CAP> {
         &self.activity
     }
 
-    /// One control step: `joint_angles` (radians, joint 0 nearest the head,
-    /// exactly `N` values) to `actions` (exactly `N` values in `[-1, 1]`),
-    /// then advance the oscillator.
-    ///
-    /// Joint angles may be anything, including NaN and infinities (see
-    /// [`crate::observation::normalise`]); the actions are always finite.
-    /// The only errors are slice lengths that differ from `N`, and then
-    /// nothing changes (the oscillator does not advance).
-    pub fn step(&mut self, joint_angles: &[f32], actions: &mut [f32]) -> Result<(), Error> {
+    /// The module count, if both slices have that length.
+    fn check_lengths(&self, joint_angles: &[f32], actions: &[f32]) -> Result<usize, Error> {
         let n = self.modules();
         if joint_angles.len() != n {
             return Err(Error::ObservationLength {
@@ -182,6 +175,19 @@ impl<const CAP: usize> Controller<CAP> {
                 found: actions.len(),
             });
         }
+        Ok(n)
+    }
+
+    /// One control step: `joint_angles` (radians, joint 0 nearest the head,
+    /// exactly `N` values) to `actions` (exactly `N` values in `[-1, 1]`),
+    /// then advance the oscillator.
+    ///
+    /// Joint angles may be anything, including NaN and infinities (see
+    /// [`crate::observation::normalise`]); the actions are always finite.
+    /// The only errors are slice lengths that differ from `N`, and then
+    /// nothing changes (the oscillator does not advance).
+    pub fn step(&mut self, joint_angles: &[f32], actions: &mut [f32]) -> Result<(), Error> {
+        let n = self.check_lengths(joint_angles, actions)?;
         let w = &self.weights;
         let arch = w.architecture();
         let (od, ov) = self.oscillator.output();
@@ -284,19 +290,7 @@ impl<const CAP: usize> Controller<CAP> {
         if arch.speed {
             return self.step(joint_angles, actions);
         }
-        let n = self.modules();
-        if joint_angles.len() != n {
-            return Err(Error::ObservationLength {
-                expected: n,
-                found: joint_angles.len(),
-            });
-        }
-        if actions.len() != n {
-            return Err(Error::ActionLength {
-                expected: n,
-                found: actions.len(),
-            });
-        }
+        self.check_lengths(joint_angles, actions)?;
         let w = &self.weights;
         let (od, ov) = self.oscillator.output();
         let limit = self.joint_limit;

@@ -247,26 +247,16 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError>
             )));
         }
     }
-    for (adam, dim, lr, what) in [
-        (&ckpt.actor_adam, a0.len(), config.actor_lr, "actor"),
-        (&ckpt.critic_adam, c0.len(), config.critic_lr, "critic"),
-    ] {
-        adam.check(dim, lr, 0.0)
-            .map_err(|e| bad(&format!("the {what}'s optimiser: {e}")))?;
-    }
-    if ckpt
-        .metrics
-        .windows(2)
-        .any(|w| w[0].env_steps > w[1].env_steps)
-        || ckpt
-            .metrics
-            .last()
-            .is_some_and(|m| m.env_steps > ckpt.env_steps)
-    {
-        return Err(bad(
-            "metrics rows out of step order, or past the checkpoint",
-        ));
-    }
+    let steps: Vec<u64> = ckpt.metrics.iter().map(|m| m.env_steps).collect();
+    super::check_checkpoint(
+        [
+            (&ckpt.actor_adam, a0.len(), config.actor_lr, "actor"),
+            (&ckpt.critic_adam, c0.len(), config.critic_lr, "critic"),
+        ],
+        &steps,
+        ckpt.env_steps,
+    )
+    .map_err(|e| bad(&e))?;
     ckpt.normaliser.validate(nets.dim).map_err(|e| bad(&e))?;
     if ckpt.env_steps > config.total_steps()
         || ckpt.episode_starts.first() != Some(&0)

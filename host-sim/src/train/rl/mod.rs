@@ -87,3 +87,25 @@ pub fn evaluate_policy(
             .fold(f64::NEG_INFINITY, f64::max),
     })
 }
+
+/// What PPO's and DDPG's checkpoints must agree on beyond their own
+/// counts: both optimisers fit their networks (`dims`) and carry the run's
+/// learning rates (`lrs`), and the metrics rows (their `env_steps`) come in
+/// step order, none past the checkpoint's `env_steps`. The error says what
+/// disagrees.
+pub(crate) fn check_checkpoint(
+    optimisers: [(&crate::train::adam::Adam, usize, f64, &str); 2],
+    metrics_steps: &[u64],
+    env_steps: u64,
+) -> Result<(), String> {
+    for (adam, dim, lr, what) in optimisers {
+        adam.check(dim, lr, 0.0)
+            .map_err(|e| format!("the {what}'s optimiser: {e}"))?;
+    }
+    if metrics_steps.windows(2).any(|w| w[0] > w[1])
+        || metrics_steps.last().is_some_and(|&s| s > env_steps)
+    {
+        return Err("metrics rows out of step order, or past the checkpoint".into());
+    }
+    Ok(())
+}
