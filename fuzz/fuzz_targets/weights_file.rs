@@ -10,12 +10,9 @@ fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
     };
-    let Ok(file) = WeightsFile::parse(text, "fuzz.json") else {
+    let Ok((file, _policy)) = WeightsFile::parse_loaded(text, "fuzz.json") else {
         return;
     };
-    if file.validate("fuzz.json").is_err() {
-        return;
-    }
     let _ = file.policy();
     let _ = host_sim::bake::bake(&file, "fuzz.json", "ncap bake fuzz.json", 16);
 });

@@ -42,7 +42,7 @@ fn main() {
         };
         let t = Instant::now();
         let s = train::train(
-            config,
+            config.validated().unwrap(),
             &dir,
             "bench".into(),
             &RunOptions {

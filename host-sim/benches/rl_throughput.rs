@@ -50,7 +50,13 @@ fn ppo_rate(policy: PolicyConfig, threads: usize) -> f64 {
         ..PpoConfig::default()
     };
     let t = Instant::now();
-    let s = ppo::train(config, &dir, "bench".into(), &opts(threads)).expect("ppo");
+    let s = ppo::train(
+        config.validated().expect("valid"),
+        &dir,
+        "bench".into(),
+        &opts(threads),
+    )
+    .expect("ppo");
     let rate = s.env_steps as f64 / t.elapsed().as_secs_f64();
     let _ = std::fs::remove_dir_all(&dir);
     rate
@@ -81,7 +87,13 @@ fn ddpg_config(policy: PolicyConfig) -> DdpgConfig {
 
 fn ddpg_rate(policy: PolicyConfig) -> f64 {
     let dir = scratch("ddpg");
-    ddpg::train(ddpg_config(policy), &dir, "bench".into(), &opts(1)).expect("ddpg");
+    ddpg::train(
+        ddpg_config(policy).validated().unwrap(),
+        &dir,
+        "bench".into(),
+        &opts(1),
+    )
+    .expect("ddpg");
     let rows = wall_times(&dir);
     let _ = std::fs::remove_dir_all(&dir);
     let at = |steps: f64| {

@@ -840,8 +840,7 @@ pub fn parse_joint_list(s: &str) -> Result<Vec<usize>> {
 pub fn load_policy(weights: Option<&Path>, joints: Option<usize>) -> Result<(AnyPolicy, usize)> {
     match weights {
         Some(path) => {
-            let file = WeightsFile::read(path)?;
-            let policy = file.policy()?;
+            let (file, policy) = WeightsFile::load(path)?;
             let joints = match joints {
                 Some(n) => check_joints(n, "--joints")?,
                 None => file.joints,
@@ -956,7 +955,7 @@ fn dispatch(cli: Cli, ranks: crate::ranks::Ranks) -> Result<()> {
             &a.run,
             ranks,
             PolicyConfig::mlp(&[64, 64], Activation::Tanh),
-            train::EsConfig::validate,
+            train::EsConfig::validated,
             train::train,
             train::resume,
         ),
@@ -969,7 +968,7 @@ fn dispatch(cli: Cli, ranks: crate::ranks::Ranks) -> Result<()> {
             &a.run,
             ranks,
             PolicyConfig::mlp(&[64, 64], Activation::Tanh),
-            train::rl::PpoConfig::validate,
+            train::rl::PpoConfig::validated,
             train::rl::ppo::train,
             train::rl::ppo::resume,
         ),
@@ -982,7 +981,7 @@ fn dispatch(cli: Cli, ranks: crate::ranks::Ranks) -> Result<()> {
             &a.run,
             ranks,
             PolicyConfig::mlp(&[256, 256], Activation::Relu),
-            train::rl::DdpgConfig::validate,
+            train::rl::DdpgConfig::validated,
             train::rl::ddpg::train,
             train::rl::ddpg::resume,
         ),
@@ -1035,8 +1034,13 @@ fn train_cmd<C>(
     run: &RunFlags,
     ranks: crate::ranks::Ranks,
     default_mlp: PolicyConfig,
-    validate: fn(&C) -> Result<(), train::ConfigError>,
-    fresh: fn(C, &Path, String, &RunOptions) -> Result<train::TrainSummary, train::TrainError>,
+    validated: fn(C) -> Result<train::config::Valid<C>, train::ConfigError>,
+    fresh: fn(
+        train::config::Valid<C>,
+        &Path,
+        String,
+        &RunOptions,
+    ) -> Result<train::TrainSummary, train::TrainError>,
     resume: fn(&Path, &RunOptions) -> Result<train::TrainSummary, train::TrainError>,
 ) -> Result<()>
 where
@@ -1052,8 +1056,7 @@ where
             resume(dir, &opts)?
         }
         None => {
-            let config: C = build_config(run, flags, policy, default_mlp)?;
-            validate(&config)?;
+            let config = validated(build_config(run, flags, policy, default_mlp)?)?;
             let out = run.out.clone().context("--out DIR is required")?;
             fresh(config, &out, command_line(), &opts)?
         }

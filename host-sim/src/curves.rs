@@ -79,8 +79,8 @@ pub fn read_metrics(path: &Path) -> Result<Vec<(f64, f64)>, CurveError> {
 /// Read the run in `dir` (`metrics.csv` and `weights.json`).
 pub fn load(dir: &Path) -> Result<RunCurve, CurveError> {
     let points = read_metrics(&dir.join("metrics.csv"))?;
-    let file = WeightsFile::read(&dir.join("weights.json"))?;
-    let label = format!("{} · {}", algorithm(&file), file.policy()?.label());
+    let (file, policy) = WeightsFile::load(&dir.join("weights.json"))?;
+    let label = format!("{} · {}", algorithm(&file), policy.label());
     Ok(RunCurve { label, points })
 }
 

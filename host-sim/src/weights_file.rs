@@ -260,6 +260,15 @@ impl WeightsFile {
 
     /// Parse and validate JSON text; `path` only labels errors.
     pub fn parse(text: &str, path: &str) -> Result<WeightsFile, WeightsFileError> {
+        Self::parse_loaded(text, path).map(|(file, _)| file)
+    }
+
+    /// Parse, validate and build the policy JSON text describes, once:
+    /// the file and its policy. `path` only labels errors.
+    pub fn parse_loaded(
+        text: &str,
+        path: &str,
+    ) -> Result<(WeightsFile, AnyPolicy), WeightsFileError> {
         // serde_path_to_error names the field (e.g. `params[2]`) in the message.
         let de = &mut serde_json::Deserializer::from_str(text);
         let file: WeightsFile = serde_path_to_error::deserialize(de).map_err(|e| {
@@ -274,12 +283,18 @@ impl WeightsFile {
                 },
             }
         })?;
-        file.validate(path)?;
-        Ok(file)
+        let policy = file.checked_policy(path)?;
+        Ok((file, policy))
     }
 
     /// Read and validate a file.
     pub fn read(path: &Path) -> Result<WeightsFile, WeightsFileError> {
+        Self::load(path).map(|(file, _)| file)
+    }
+
+    /// Read a file and build its policy, each check done once: what a
+    /// command that runs the weights wants.
+    pub fn load(path: &Path) -> Result<(WeightsFile, AnyPolicy), WeightsFileError> {
         let p = path.display().to_string();
         let text =
             crate::files::read_text(path, crate::files::WEIGHTS_LIMIT).map_err(|source| {
@@ -288,7 +303,7 @@ impl WeightsFile {
                     source,
                 }
             })?;
-        Self::parse(&text, &p)
+        Self::parse_loaded(&text, &p)
     }
 
     /// Write atomically: to a temporary file beside `path`, then rename, so a
@@ -318,6 +333,12 @@ impl WeightsFile {
 
     /// Check every field; the error names the first bad one.
     pub fn validate(&self, path: &str) -> Result<(), WeightsFileError> {
+        self.checked_policy(path).map(|_| ())
+    }
+
+    /// Check every field, then build the policy (which checks counts and
+    /// signs): the error names the first bad field.
+    fn checked_policy(&self, path: &str) -> Result<AnyPolicy, WeightsFileError> {
         let bad = |field: &str, msg: String| Self::invalid(path, field, msg);
         if self.format != FORMAT {
             return Err(bad(
@@ -357,7 +378,7 @@ impl WeightsFile {
             ));
         }
         // Building the policy checks counts and signs.
-        self.build_policy(path).map(|_| ())
+        self.build_policy(path)
     }
 
     /// The policy these weights describe, at the file's joint count.

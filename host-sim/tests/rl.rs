@@ -178,7 +178,7 @@ fn ppo_is_bit_identical_for_any_thread_count() {
         for threads in [1, 2, 3] {
             let dir = scratch(&format!("ppo-threads{threads}"));
             let s = ppo::train(
-                small_ppo(policy.clone()),
+                small_ppo(policy.clone()).validated().unwrap(),
                 &dir,
                 "test".into(),
                 &quiet(threads),
@@ -206,7 +206,7 @@ fn ddpg_is_bit_identical_for_any_thread_count() {
         for threads in [1, 2] {
             let dir = scratch(&format!("ddpg-threads{threads}"));
             let s = ddpg::train(
-                small_ddpg(policy.clone()),
+                small_ddpg(policy.clone()).validated().unwrap(),
                 &dir,
                 "test".into(),
                 &quiet(threads),
@@ -229,7 +229,7 @@ fn ppo_learns_writes_every_output_and_evaluates_as_trained() {
         let dir = scratch(&format!("ppo-outputs-{name}"));
         let config = small_ppo(policy);
         let s = ppo::train(
-            config.clone(),
+            config.clone().validated().unwrap(),
             &dir,
             "ncap train ppo (test)".into(),
             &quiet(2),
@@ -280,7 +280,9 @@ fn ppo_learns_writes_every_output_and_evaluates_as_trained() {
 fn ddpg_writes_every_output_and_evaluates_as_trained() {
     let dir = scratch("ddpg-outputs");
     let s = ddpg::train(
-        small_ddpg(mlp(&[16, 16], Activation::Relu)),
+        small_ddpg(mlp(&[16, 16], Activation::Relu))
+            .validated()
+            .unwrap(),
         &dir,
         "t".into(),
         &quiet(2),
@@ -433,7 +435,7 @@ fn ddpg_resume_after_kill_9_gives_exactly_the_uninterrupted_run() {
 fn ddpg_resume_refuses_a_foreign_action_log() {
     let dir = scratch("ddpg-foreign");
     ddpg::train(
-        small_ddpg(PolicyConfig::default()),
+        small_ddpg(PolicyConfig::default()).validated().unwrap(),
         &dir,
         "t".into(),
         &quiet(1),
@@ -445,7 +447,7 @@ fn ddpg_resume_refuses_a_foreign_action_log() {
     // A PPO checkpoint is not a DDPG one, and the message says so.
     let p = scratch("ppo-for-ddpg");
     ppo::train(
-        small_ppo(PolicyConfig::default()),
+        small_ppo(PolicyConfig::default()).validated().unwrap(),
         &p,
         "t".into(),
         &quiet(1),
@@ -578,7 +580,7 @@ fn ppo_and_ddpg_checkpoints_that_disagree_with_themselves_are_refused() {
     };
     let dir = scratch("ppo-inconsistent");
     ppo::train(
-        small_ppo(PolicyConfig::default()),
+        small_ppo(PolicyConfig::default()).validated().unwrap(),
         &dir,
         "test".into(),
         &quiet(1),
@@ -591,7 +593,7 @@ fn ppo_and_ddpg_checkpoints_that_disagree_with_themselves_are_refused() {
 
     let dir = scratch("ddpg-inconsistent");
     ddpg::train(
-        small_ddpg(PolicyConfig::default()),
+        small_ddpg(PolicyConfig::default()).validated().unwrap(),
         &dir,
         "test".into(),
         &quiet(1),

@@ -63,7 +63,13 @@ fn result_is_bit_identical_for_any_thread_count() {
     let mut thetas = Vec::new();
     for threads in [1, 2, 3] {
         let dir = scratch(&format!("threads{threads}"));
-        let s = train::train(small(), &dir, "test".into(), &quiet(threads)).unwrap();
+        let s = train::train(
+            small().validated().unwrap(),
+            &dir,
+            "test".into(),
+            &quiet(threads),
+        )
+        .unwrap();
         assert_eq!(s.generations, 6);
         thetas.push((
             bits(&s.theta),
@@ -92,7 +98,13 @@ fn result_is_bit_identical_for_any_thread_count() {
 #[test]
 fn training_moves_the_weights_and_writes_every_output() {
     let dir = scratch("outputs");
-    let s = train::train(small(), &dir, "ncap train es (test)".into(), &quiet(2)).unwrap();
+    let s = train::train(
+        small().validated().unwrap(),
+        &dir,
+        "ncap train es (test)".into(),
+        &quiet(2),
+    )
+    .unwrap();
     assert_ne!(s.theta, vec![1.0, 1.0, 1.0, -1.0], "ES changed nothing");
     for f in [
         "weights.json",
@@ -113,7 +125,12 @@ fn training_moves_the_weights_and_writes_every_output() {
     assert!(csv.starts_with("generation,env_steps,wall_seconds,eval_return,population_mean,population_min,population_max"));
     // A second fresh run into the same directory is refused.
     assert!(matches!(
-        train::train(small(), &dir, "again".into(), &quiet(1)),
+        train::train(
+            small().validated().unwrap(),
+            &dir,
+            "again".into(),
+            &quiet(1)
+        ),
         Err(train::TrainError::Exists(_))
     ));
     std::fs::remove_dir_all(&dir).unwrap();
@@ -130,7 +147,7 @@ fn mlp_trains_too() {
         generations: Some(2),
         ..small()
     };
-    let s = train::train(config, &dir, "test".into(), &quiet(2)).unwrap();
+    let s = train::train(config.validated().unwrap(), &dir, "test".into(), &quiet(2)).unwrap();
     assert_eq!(s.theta.len(), 23 * 8 + 8 + 8 * 8 + 8 + 8 * 5 + 5);
     assert!(weights(&dir).policy().is_ok());
     std::fs::remove_dir_all(&dir).unwrap();
@@ -168,7 +185,13 @@ fn run_and_kill(args: &[&str], dir: &Path, generation: usize, extra_delay: Durat
 #[test]
 fn resume_after_kill_9_gives_exactly_the_uninterrupted_weights() {
     let reference = scratch("reference");
-    train::train(small(), &reference, "test".into(), &quiet(2)).unwrap();
+    train::train(
+        small().validated().unwrap(),
+        &reference,
+        "test".into(),
+        &quiet(2),
+    )
+    .unwrap();
     let want = weights(&reference);
 
     let dir = scratch("killed");
@@ -291,7 +314,7 @@ fn finished_run(name: &str, generations: usize) -> PathBuf {
         generations: Some(generations),
         ..small()
     };
-    train::train(config, &dir, "t".into(), &quiet(1)).unwrap();
+    train::train(config.validated().unwrap(), &dir, "t".into(), &quiet(1)).unwrap();
     dir
 }
 
@@ -317,7 +340,7 @@ fn a_fresh_run_refuses_a_directory_holding_anything() {
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("notes.txt"), b"my notes").unwrap();
     let before = snapshot(&dir);
-    let e = train::train(small(), &dir, "t".into(), &quiet(1)).unwrap_err();
+    let e = train::train(small().validated().unwrap(), &dir, "t".into(), &quiet(1)).unwrap_err();
     assert!(matches!(e, train::TrainError::NotEmpty { .. }), "{e}");
     assert!(e.to_string().contains("notes.txt"), "{e}");
     assert_eq!(snapshot(&dir), before, "nothing written, nothing removed");
@@ -335,7 +358,7 @@ fn a_run_directory_held_by_another_process_is_refused_naming_it() {
     let t = Instant::now();
     for e in [
         train::resume(&dir, &quiet(1)).unwrap_err(),
-        train::train(small(), &dir, "t".into(), &quiet(1)).unwrap_err(),
+        train::train(small().validated().unwrap(), &dir, "t".into(), &quiet(1)).unwrap_err(),
     ] {
         assert!(matches!(e, train::TrainError::Locked { .. }), "{e}");
         assert!(e.to_string().contains("process 1 on host"), "{e}");

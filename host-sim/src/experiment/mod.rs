@@ -37,6 +37,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
+use crate::train::config::Valid;
 use crate::train::rl::{DdpgConfig, PpoConfig};
 use crate::train::EsConfig;
 
@@ -140,11 +141,11 @@ fn default_final_episodes() -> usize {
 #[derive(Debug, Clone, PartialEq)]
 pub enum RunConfig {
     /// ES.
-    Es(EsConfig),
+    Es(Valid<EsConfig>),
     /// PPO.
-    Ppo(PpoConfig),
+    Ppo(Valid<PpoConfig>),
     /// DDPG.
-    Ddpg(DdpgConfig),
+    Ddpg(Valid<DdpgConfig>),
 }
 
 /// Why an experiment cannot be used.
@@ -330,18 +331,15 @@ impl Experiment {
             Ok(match cell.algorithm {
                 Algorithm::Es => {
                     let c: EsConfig = serde_path_to_error::deserialize(v).map_err(de)?;
-                    c.validate().map_err(|e| e.to_string())?;
-                    RunConfig::Es(c)
+                    RunConfig::Es(c.validated().map_err(|e| e.to_string())?)
                 }
                 Algorithm::Ppo => {
                     let c: PpoConfig = serde_path_to_error::deserialize(v).map_err(de)?;
-                    c.validate().map_err(|e| e.to_string())?;
-                    RunConfig::Ppo(c)
+                    RunConfig::Ppo(c.validated().map_err(|e| e.to_string())?)
                 }
                 Algorithm::Ddpg => {
                     let c: DdpgConfig = serde_path_to_error::deserialize(v).map_err(de)?;
-                    c.validate().map_err(|e| e.to_string())?;
-                    RunConfig::Ddpg(c)
+                    RunConfig::Ddpg(c.validated().map_err(|e| e.to_string())?)
                 }
             })
         };

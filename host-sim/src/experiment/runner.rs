@@ -237,10 +237,7 @@ fn run_item(
         (RunConfig::Ddpg(c), false) => train::rl::ddpg::train(c.clone(), &item.dir, command, &opts),
     }
     .map_err(train_err)?;
-    let file = WeightsFile::read(&item.dir.join(train::run::WEIGHTS))
-        .map_err(|e| train_err(TrainError::Weights(e)))?;
-    let policy = file
-        .policy()
+    let (_, policy) = WeightsFile::load(&item.dir.join(train::run::WEIGHTS))
         .map_err(|e| train_err(TrainError::Weights(e)))?;
     let eval_err = |source| ExperimentError::Eval {
         cell: item.cell.clone(),

@@ -52,6 +52,37 @@ pub fn within(field: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), Confi
     }
 }
 
+/// A configuration that has passed its checks. Trainers take only this, so
+/// nothing trains on a configuration nobody checked, and nothing checks one
+/// twice: parse, validate once (`EsConfig::validated` and its kin), then
+/// pass the proof along.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Valid<C>(C);
+
+impl<C> Valid<C> {
+    /// `c` if `check` accepts it (each config's `validated` calls this with
+    /// its own `validate`).
+    pub(crate) fn checked(
+        c: C,
+        check: impl FnOnce(&C) -> Result<(), ConfigError>,
+    ) -> Result<Self, ConfigError> {
+        check(&c)?;
+        Ok(Valid(c))
+    }
+
+    /// The configuration.
+    pub fn into_inner(self) -> C {
+        self.0
+    }
+}
+
+impl<C> std::ops::Deref for Valid<C> {
+    type Target = C;
+    fn deref(&self) -> &C {
+        &self.0
+    }
+}
+
 /// A joint count the swimmer generator and the host controller both
 /// support ([`crate::joints::Joints`]).
 pub fn check_joints(joints: usize) -> Result<(), ConfigError> {

@@ -26,6 +26,7 @@ use crate::policy::AnyPolicy;
 use crate::ranks::RankFailure;
 use crate::swimmer::{Start, SwimTask, TaskError};
 use crate::train::adam::Adam;
+use crate::train::config::Valid;
 use crate::train::es_config::EsConfig;
 use crate::train::run::{
     self, derive_seed, git_revision, io, Progress, RunOptions, TrainError, TrainSummary,
@@ -124,12 +125,12 @@ pub fn centred_ranks(fitness: &[f64]) -> Vec<f64> {
 
 /// Start a fresh run in `dir` (which must not already hold one).
 pub fn train(
-    config: EsConfig,
+    config: Valid<EsConfig>,
     dir: &Path,
     command: String,
     opts: &RunOptions,
 ) -> Result<TrainSummary, TrainError> {
-    config.validate()?;
+    let config = config.into_inner();
     // Rank 0 alone owns the run directory; the others hold everything in
     // memory (on a cluster they may not even see the directory).
     let _lock = if opts.ranks.is_root() {

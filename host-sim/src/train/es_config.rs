@@ -57,6 +57,11 @@ impl Default for EsConfig {
 }
 
 impl EsConfig {
+    /// This configuration, checked ([`EsConfig::validate`]): what trainers take.
+    pub fn validated(self) -> Result<crate::train::config::Valid<Self>, ConfigError> {
+        crate::train::config::Valid::checked(self, Self::validate)
+    }
+
     /// Check every field before a long run starts.
     pub fn validate(&self) -> Result<(), ConfigError> {
         check_joints(self.joints)?;

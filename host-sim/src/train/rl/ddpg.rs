@@ -178,12 +178,12 @@ impl Networks {
 
 /// Start a fresh run in `dir` (which must not already hold one).
 pub fn train(
-    config: DdpgConfig,
+    config: crate::train::config::Valid<DdpgConfig>,
     dir: &Path,
     command: String,
     opts: &RunOptions,
 ) -> Result<TrainSummary, TrainError> {
-    config.validate()?;
+    let config = config.into_inner();
     single_threaded();
     let _lock = run::create_fresh(dir)?;
     let (nets, actor, critic) = Networks::new(&config)?;

@@ -229,12 +229,12 @@ struct UpdateStats {
 
 /// Start a fresh run in `dir` (which must not already hold one).
 pub fn train(
-    config: PpoConfig,
+    config: crate::train::config::Valid<PpoConfig>,
     dir: &Path,
     command: String,
     opts: &RunOptions,
 ) -> Result<TrainSummary, TrainError> {
-    config.validate()?;
+    let config = config.into_inner();
     single_threaded();
     let _lock = run::create_fresh(dir)?;
     let (nets, actor, critic) = Networks::new(&config)?;

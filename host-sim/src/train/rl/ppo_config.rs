@@ -128,6 +128,11 @@ pub fn check_common(
 }
 
 impl PpoConfig {
+    /// This configuration, checked ([`PpoConfig::validate`]): what trainers take.
+    pub fn validated(self) -> Result<crate::train::config::Valid<Self>, ConfigError> {
+        crate::train::config::Valid::checked(self, Self::validate)
+    }
+
     /// Check every field before a long run starts.
     pub fn validate(&self) -> Result<(), ConfigError> {
         check_common(
