@@ -122,6 +122,15 @@ fn main() -> ! {
             // s = 0 silences every B-neuron: the body stops.
             ok &= a[..5].iter().all(|x| *x == 0.0);
             ok &= steer.set_speed(f32::NAN).is_err();
+            // The steering law: a target 5 cm to the right, 1 m ahead gives
+            // half a right turn at full speed; a failed sensor (NaN) stops.
+            let law = ncap_core::Steering::FIXED;
+            let c = steer.steer(&law, [-0.05, -1.0]);
+            ok &= c.is_ok_and(|c| (c.turn_right, c.turn_left, c.speed) == (0.5, 0.0, 1.0));
+            ok &= steer.step(&q, &mut a[..5]).is_ok();
+            out.write(actions_line("steer r=.5", &a[..5]).as_bytes());
+            let c = steer.steer(&law, [f32::NAN, f32::NAN]);
+            ok &= c.is_ok_and(|c| c.speed == 0.0 && c.turn_right == 0.0 && c.turn_left == 0.0);
         }
         Err(_) => ok = false,
     }

@@ -5,6 +5,7 @@ use crate::activity::{Activity, ModuleActivity};
 use crate::error::{CommandInput, Error};
 use crate::observation::{joint_limit, proprioception};
 use crate::oscillator::Oscillator;
+use crate::steering::Steering;
 use crate::synapse::activation as f;
 use crate::weights::{Sharing, SignConstraint, Weights};
 
@@ -138,6 +139,28 @@ impl<const CAP: usize> Controller<CAP> {
         }
         self.commands.speed = check_command(CommandInput::Speed, speed)?;
         Ok(())
+    }
+
+    /// Set the turn and speed commands from the steering law `law` and the
+    /// target's position in the head frame (`to_target`, metres; see
+    /// [`Steering::commands`]): any input gives commands in `[0, 1]`. Needs
+    /// both inputs switched on (otherwise nothing changes). Returns the
+    /// commands set.
+    pub fn steer(&mut self, law: &Steering, to_target: [f32; 2]) -> Result<Commands, Error> {
+        let arch = self.weights.architecture();
+        if !arch.turn {
+            return Err(Error::InputDisabled {
+                input: CommandInput::TurnRight,
+            });
+        }
+        if !arch.speed {
+            return Err(Error::InputDisabled {
+                input: CommandInput::Speed,
+            });
+        }
+        let commands = law.commands(to_target);
+        self.commands = commands;
+        Ok(commands)
     }
 
     /// Back to the start of an episode: oscillator at step 0, activities cleared.

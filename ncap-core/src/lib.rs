@@ -49,6 +49,8 @@
 //! * [`activity`] — every unit's activity after a step.
 //! * [`embedding`] — Appendix B: the same circuit as a sparse MLP.
 //! * [`rng`] — the seeded generator behind random initialisation.
+//! * [`steering`] — a steering law from the target's position to the turn
+//!   and speed commands (target reaching).
 //! * [`names`] — the one spelling of every switch (`shared`, `square`, …),
 //!   for files and command lines.
 //!
@@ -68,6 +70,7 @@ pub mod names;
 pub mod observation;
 pub mod oscillator;
 pub mod rng;
+pub mod steering;
 pub mod synapse;
 pub mod weights;
 
@@ -77,5 +80,6 @@ pub use embedding::{MlpEmbedding, SwimMlp5};
 pub use error::{CommandInput, Error};
 pub use names::{Named, UnknownName};
 pub use oscillator::{Oscillator, Waveform};
+pub use steering::Steering;
 pub use synapse::Sign;
 pub use weights::{Architecture, Init, ParamInfo, Sharing, Side, SignConstraint, Synapse, Weights};

@@ -1,8 +1,8 @@
 //! Properties of ncap-core over the whole input space (proptest).
 
 use ncap_core::{
-    Architecture, Controller, Init, Oscillator, Sharing, Sign, SignConstraint, Synapse, Waveform,
-    Weights,
+    Architecture, Controller, Init, Oscillator, Sharing, Sign, SignConstraint, Steering, Synapse,
+    Waveform, Weights,
 };
 use proptest::prelude::*;
 
@@ -233,6 +233,35 @@ proptest! {
             full.step(&angles[..modules + 1], &mut a[..modules])
         );
         prop_assert_eq!(lean, before);
+    }
+
+    /// Steering from any target position (NaN and ±∞ included) with any
+    /// finite law gives commands in [0, 1] and a controller that still
+    /// acts finitely in [−1, 1]; without both inputs it is refused and
+    /// nothing changes.
+    #[test]
+    fn steering_from_any_target_keeps_the_controller_bounded(
+        law in proptest::array::uniform3(finite_f32()),
+        targets in proptest::collection::vec((any_f32(), any_f32()), 1..40),
+        modules in 1usize..=CAP,
+    ) {
+        let law = Steering::new(law).unwrap();
+        let arch = Architecture { turn: true, speed: true, ..Architecture::SWIM };
+        let mut c = Controller::new(Weights::<CAP>::constant(arch, modules).unwrap(), Oscillator::SWIM);
+        let mut a = [0.0f32; CAP];
+        for (x, y) in targets {
+            let cmd = c.steer(&law, [x, y]).unwrap();
+            for v in [cmd.turn_right, cmd.turn_left, cmd.speed] {
+                prop_assert!((0.0..=1.0).contains(&v), "{x} {y}: {v}");
+            }
+            prop_assert_eq!(c.commands(), cmd);
+            c.step(&[0.1; CAP][..modules], &mut a[..modules]).unwrap();
+            prop_assert!(a[..modules].iter().all(|v| v.is_finite() && v.abs() <= 1.0));
+        }
+        let mut swim = Controller::<CAP>::swim(modules).unwrap();
+        let before = swim;
+        prop_assert!(swim.steer(&law, [0.0, 1.0]).is_err());
+        prop_assert_eq!(swim, before);
     }
 
     /// The oscillator drives one side at a time: both outputs in [0, 1] and
