@@ -1,6 +1,8 @@
-//! The Control Suite swimmer: its MJCF for any N, and the swim task.
+//! The Control Suite swimmer: its MJCF for any N, the swim task, and the
+//! target-reaching task's parts (`navigate`).
 
 pub mod mjcf;
+pub mod navigate;
 pub mod task;
 
 pub use task::{
