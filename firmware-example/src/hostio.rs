@@ -131,9 +131,15 @@ pub fn exit(success: bool) -> ! {
     }
 }
 
-/// Serve requests from the host until `Q` or end of input. Returns whether
-/// the session ended cleanly.
-pub fn serve(c: &mut Controller, input: &mut HostIn, out: &mut HostOut) -> bool {
+/// Serve requests from the host until `Q` or end of input, with the
+/// steering law `law` for `G` steps if the firmware has one. Returns
+/// whether the session ended cleanly.
+pub fn serve(
+    c: &mut Controller,
+    law: Option<&ncap_core::Steering>,
+    input: &mut HostIn,
+    out: &mut HostOut,
+) -> bool {
     let mut line = [0u8; LINE];
     loop {
         let mut reply = Text::<REPLY>::new();
@@ -143,7 +149,7 @@ pub fn serve(c: &mut Controller, input: &mut HostIn, out: &mut HostOut) -> bool 
                 reply.str("ERR line-too-long");
             }
             Line::Ok(len) => {
-                if handle(c, line.get(..len).unwrap_or(&[]), &mut reply).is_none() {
+                if handle(c, law, line.get(..len).unwrap_or(&[]), &mut reply).is_none() {
                     return true;
                 }
             }

@@ -6,6 +6,7 @@
 //! |---------|--------|-------|
 //! | `S q0 q1 …` | one controller step on N joint angles | `A a0 a1 …` |
 //! | `L q0 q1 …` | the same step without the activity record (`step_lean`) | `A a0 a1 …` |
+//! | `G x y q0 q1 …` | navigate: the steering law sets turn and speed from `to_target` (x, y), then one step | `A a0 a1 …` or `ERR no-steering` |
 //! | `N n` | change the module count (and reset) | `OK` or `ERR module-count` |
 //! | `R` | reset (oscillator to step 0) | `OK` |
 //! | `T r l` | turn inputs | `OK` or `ERR turn` |
@@ -18,6 +19,8 @@
 //! This module is plain `no_std` code with no hardware or semihosting
 //! dependency (the serving loop is `hostio::serve`), so the host can build
 //! it: `fuzz/fuzz_targets/protocol.rs` fuzzes [`handle`].
+
+use ncap_core::Steering;
 
 use crate::text::{parse_hex32, parse_u32, Text};
 use crate::Controller;
@@ -42,17 +45,43 @@ fn float(field: &[u8]) -> Option<f32> {
     parse_hex32(field).map(f32::from_bits)
 }
 
-/// Handle one request; `None` means quit.
-pub fn handle(c: &mut Controller, line: &[u8], reply: &mut Text<REPLY>) -> Option<()> {
-    const MAX: usize = 2 + crate::weights::CAPACITY;
+/// Handle one request; `None` means quit. `law` is the baked steering law
+/// the `G` (navigate) step uses, if the firmware has one.
+pub fn handle(
+    c: &mut Controller,
+    law: Option<&Steering>,
+    line: &[u8],
+    reply: &mut Text<REPLY>,
+) -> Option<()> {
+    // A `G` line: the command, x, y and up to CAPACITY angles; one more
+    // field tells an over-long line from a full one.
+    const MAX: usize = 4 + crate::weights::CAPACITY;
     let (f, n) = fields::<MAX>(line);
     let args = f.get(1..n.min(MAX)).unwrap_or(&[]);
     match f.first().copied().unwrap_or(&[]) {
-        cmd @ (b"S" | b"L") => {
+        cmd @ (b"S" | b"L" | b"G") => {
             let modules = c.modules();
             let mut q = [0.0f32; crate::weights::CAPACITY];
             let mut a = [0.0f32; crate::weights::CAPACITY];
-            if args.len() != modules || n > MAX {
+            let (target, args) = if cmd == b"G" {
+                let Some(law) = law else {
+                    reply.str("ERR no-steering");
+                    return Some(());
+                };
+                match (
+                    args.first().and_then(|f| float(f)),
+                    args.get(1).and_then(|f| float(f)),
+                ) {
+                    (Some(x), Some(y)) => (Some((law, [x, y])), args.get(2..).unwrap_or(&[])),
+                    _ => {
+                        reply.str("ERR bad-float");
+                        return Some(());
+                    }
+                }
+            } else {
+                (None, args)
+            };
+            if args.len() != modules || n >= MAX {
                 reply.str("ERR observation-length");
                 return Some(());
             }
@@ -69,6 +98,14 @@ pub fn handle(c: &mut Controller, line: &[u8], reply: &mut Text<REPLY>) -> Optio
                 reply.str("ERR observation-length");
                 return Some(());
             };
+            // Steering touches the commands only once the whole line has
+            // parsed, so a bad line changes nothing.
+            if let Some((law, to_target)) = target {
+                if c.steer(law, to_target).is_err() {
+                    reply.str("ERR no-steering");
+                    return Some(());
+                }
+            }
             let stepped = if cmd == b"L" {
                 c.step_lean(q, a)
             } else {

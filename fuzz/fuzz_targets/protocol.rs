@@ -20,10 +20,13 @@ type Controller = ncap_core::Controller<{ weights::CAPACITY }>;
 
 fuzz_target!(|data: &[u8]| {
     let mut c: Controller = ncap_core::Controller::new(weights::WEIGHTS, weights::OSCILLATOR);
+    // The swim weights have no turn or speed input: `G` lines parse, then
+    // are refused by the controller, and must change nothing.
+    let law = Some(&ncap_core::Steering::FIXED);
     for line in data.split(|&b| b == b'\n') {
         let before = c;
         let mut reply = text::Text::<{ protocol::REPLY }>::new();
-        if protocol::handle(&mut c, line, &mut reply).is_none() {
+        if protocol::handle(&mut c, law, line, &mut reply).is_none() {
             return; // Q
         }
         let r = reply.as_bytes();

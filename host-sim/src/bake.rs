@@ -144,7 +144,17 @@ pub fn bake(
     if let Some(rev) = &p.git_revision {
         let _ = writeln!(s, "//! Git revision: {}", header_text(rev));
     }
-    s.push_str("\nuse ncap_core::{Architecture, Oscillator, Sharing, SignConstraint, Waveform, Weights};\n\n");
+    let law = policy.steering();
+    if law.is_some() {
+        let _ = writeln!(
+            s,
+            "//! Task: {}, with the steering law trained beside the circuit (`STEERING`).",
+            file.task
+        );
+        s.push_str("\nuse ncap_core::{Architecture, Oscillator, Sharing, SignConstraint, Steering, Waveform, Weights};\n\n");
+    } else {
+        s.push_str("\nuse ncap_core::{Architecture, Oscillator, Sharing, SignConstraint, Waveform, Weights};\n\n");
+    }
     let _ = writeln!(
         s,
         "/// Module capacity of [`WEIGHTS`] (`ncap bake --capacity`)."
@@ -212,5 +222,22 @@ pub fn bake(
         // committed baked file look stale.
         "pub const WEIGHTS: Weights<CAPACITY> =\n    match Weights::from_effective(ARCHITECTURE, JOINTS, &EFFECTIVE) {\n        Ok(w) => w,\n        Err(_) => panic!(\"baked weights are invalid\"),\n    };\n",
     );
+    if let Some(law) = law {
+        let _ = writeln!(
+            s,
+            "\n/// The steering law from `to_target` to the turn and speed commands,\n/// `[turn_gain, speed_bias, speed_gain]`, checked finite at compile time."
+        );
+        s.push_str("pub const STEERING: Steering = match Steering::new([\n");
+        for (v, name) in law.params().iter().zip(crate::weights_file::STEERING_NAMES) {
+            let _ = writeln!(
+                s,
+                "    f32::from_bits(0x{:08x}), // {name} = {v:?}",
+                v.to_bits()
+            );
+        }
+        s.push_str(
+            "]) {\n    Ok(s) => s,\n    Err(_) => panic!(\"baked steering law is invalid\"),\n};\n",
+        );
+    }
     Ok(s)
 }

@@ -14,7 +14,7 @@ use crate::eval::{self, EvalConfig};
 use crate::policy::{Activation, AnyPolicy, NcapPolicy};
 use crate::recording;
 use crate::render::{self, GifConfig};
-use crate::swimmer::{Start, EPISODE_STEPS};
+use crate::swimmer::{Start, Task, EPISODE_STEPS};
 use crate::train::{self, PolicyConfig, RunOptions};
 use crate::weights_file::WeightsFile;
 
@@ -331,6 +331,11 @@ pub struct EsFlags {
     #[arg(long, value_name = "N")]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub joints: Option<usize>,
+    /// The task: `swim` (default) or `navigate` (NCAP then trains its
+    /// steering law with the circuit).
+    #[arg(long, value_name = "swim|navigate")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub task: Option<Task>,
     /// Candidates per generation (even).
     #[arg(long, value_name = "P")]
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -649,6 +654,10 @@ pub struct HilArgs {
     /// Joints of the swimmer (default: the weights file's).
     #[arg(long, value_name = "N")]
     pub joints: Option<usize>,
+    /// The task (default: the weights file's); `navigate` sends `to_target`
+    /// to the firmware every step.
+    #[arg(long, value_name = "swim|navigate")]
+    pub task: Option<Task>,
     /// Reset seed.
     #[arg(long, value_name = "S", default_value_t = 0)]
     pub seed: u64,
@@ -687,12 +696,18 @@ pub struct MjcfArgs {
     pub out: Option<PathBuf>,
 }
 
-/// Which controller to run.
+/// Which controller to run, on which task.
 #[derive(Debug, Args)]
 pub struct PolicyArgs {
-    /// Weights file (weights.json); without it, NCAP at its initial weights.
+    /// Weights file (weights.json); without it, NCAP at its initial weights
+    /// (to navigate: with its turn and speed inputs and the fixed steering law).
     #[arg(long, value_name = "FILE")]
     pub weights: Option<PathBuf>,
+    /// The task: `swim` (the paper's) or `navigate` (the Control Suite's
+    /// target reaching; `swimmer6`, `swimmer15` accepted). Default: the
+    /// weights file's, or swim.
+    #[arg(long, value_name = "swim|navigate")]
+    pub task: Option<Task>,
 }
 
 /// Arguments of `ncap eval`.
@@ -836,20 +851,37 @@ pub fn parse_joint_list(s: &str) -> Result<Vec<usize>> {
     Ok(list)
 }
 
-/// Load the policy: from a weights file, or NCAP's initial weights at `joints`.
-pub fn load_policy(weights: Option<&Path>, joints: Option<usize>) -> Result<(AnyPolicy, usize)> {
+/// Load the policy and its task: from a weights file (whose task `task`
+/// must match if given), or NCAP's initial controller for `task` at `joints`.
+pub fn load_policy(
+    weights: Option<&Path>,
+    joints: Option<usize>,
+    task: Option<Task>,
+) -> Result<(AnyPolicy, usize, Task)> {
     match weights {
         Some(path) => {
             let (file, policy) = WeightsFile::load(path)?;
+            if let Some(t) = task.filter(|t| *t != file.task) {
+                bail!(
+                    "--task {t}: {} was made for the {} task",
+                    path.display(),
+                    file.task
+                );
+            }
             let joints = match joints {
                 Some(n) => check_joints(n, "--joints")?,
                 None => file.joints,
             };
-            Ok((policy, joints))
+            Ok((policy, joints, file.task))
         }
         None => {
             let n = check_joints(joints.unwrap_or(5), "--joints")?;
-            Ok((AnyPolicy::Ncap(NcapPolicy::swim(n)?), n))
+            let task = task.unwrap_or_default();
+            let policy = match task {
+                Task::Swim => NcapPolicy::swim(n)?,
+                Task::Navigate => NcapPolicy::navigate(n)?,
+            };
+            Ok((AnyPolicy::Ncap(policy), n, task))
         }
     }
 }
@@ -936,8 +968,10 @@ fn dispatch(cli: Cli, ranks: crate::ranks::Ranks) -> Result<()> {
         Command::Transfer(a) => transfer_cmd(a),
         Command::Trace(a) => {
             let e = &a.episode;
-            let (policy, joints) = load_policy(e.policy.weights.as_deref(), e.joints)?;
-            let rec = recording::record(&policy, joints, start(e.seed, e.zero_state), a.steps)?;
+            let (policy, joints, task) =
+                load_policy(e.policy.weights.as_deref(), e.joints, e.policy.task)?;
+            let rec =
+                recording::record(&policy, joints, task, start(e.seed, e.zero_state), a.steps)?;
             crate::atomic::write(&a.out, crate::trace::csv(&rec).as_bytes())
                 .with_context(|| format!("--out {}", a.out.display()))?;
             println!(
@@ -1083,13 +1117,14 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
     if a.episodes == 0 {
         bail!("--episodes 0: need at least one episode");
     }
-    let (policy, joints) = load_policy(a.policy.weights.as_deref(), a.joints)?;
+    let (policy, joints, task) = load_policy(a.policy.weights.as_deref(), a.joints, a.policy.task)?;
     let config = EvalConfig {
         episodes: a.episodes,
         seed: a.seed,
         zero_state: a.zero_state,
         steps: a.steps,
         threads: threads(a.threads)?,
+        task,
     };
     let report = eval::evaluate(&policy, joints, &config)?;
     if a.json {
@@ -1105,7 +1140,7 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
         println!("episode {k:>3} ({label}): return {r:.3}");
     }
     println!(
-        "N = {joints}: mean return {:.3} ± {:.3} (std) over {} episodes",
+        "N = {joints}, {task}: mean return {:.3} ± {:.3} (std) over {} episodes",
         report.mean_return, report.std_return, a.episodes
     );
     Ok(())
@@ -1116,13 +1151,14 @@ fn transfer_cmd(a: TransferArgs) -> Result<()> {
         bail!("--episodes 0: need at least one episode");
     }
     let list = parse_joint_list(&a.joints)?;
-    let (policy, trained) = load_policy(a.policy.weights.as_deref(), None)?;
+    let (policy, trained, task) = load_policy(a.policy.weights.as_deref(), None, a.policy.task)?;
     let config = EvalConfig {
         episodes: a.episodes,
         seed: a.seed,
         zero_state: a.zero_state,
         steps: EPISODE_STEPS,
         threads: threads(a.threads)?,
+        task,
     };
     let rows = eval::transfer(&policy, list, &config)?;
     let title = match &a.policy.weights {
@@ -1166,8 +1202,8 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
     if a.size < 64 {
         bail!("--size {}: frames need at least 64 pixels", a.size);
     }
-    let (policy, joints) = load_policy(e.policy.weights.as_deref(), e.joints)?;
-    let rec = recording::record(&policy, joints, start(e.seed, e.zero_state), a.steps)?;
+    let (policy, joints, task) = load_policy(e.policy.weights.as_deref(), e.joints, e.policy.task)?;
+    let rec = recording::record(&policy, joints, task, start(e.seed, e.zero_state), a.steps)?;
     let config = GifConfig {
         size: a.size,
         ..GifConfig::default()
@@ -1194,7 +1230,7 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
 
 fn hil_cmd(a: HilArgs) -> Result<()> {
     let board = crate::board::Board::named(&a.board)?;
-    let (policy, joints) = load_policy(Some(&a.weights), a.joints)?;
+    let (policy, joints, task) = load_policy(Some(&a.weights), a.joints, a.task)?;
     let elf = a
         .firmware
         .unwrap_or_else(|| board.release_dir().join("server"));
@@ -1203,6 +1239,7 @@ fn hil_cmd(a: HilArgs) -> Result<()> {
         &elf,
         &policy,
         joints,
+        task,
         start(a.seed, a.zero_state),
         a.steps,
     )?;

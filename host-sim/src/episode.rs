@@ -3,7 +3,7 @@
 //! everywhere.
 
 use crate::policy::{ObservationKind, Policy, PolicyError};
-use crate::swimmer::{Start, SwimTask, TaskError};
+use crate::swimmer::{Start, SwimTask, Task, TaskError};
 
 /// Why an episode could not be completed.
 #[derive(Debug, thiserror::Error)]
@@ -17,6 +17,14 @@ pub enum EpisodeError {
     /// A requested size is past its stated limit ([`crate::limits`]).
     #[error("{0}")]
     Limit(String),
+    /// A policy made for one task asked to run another.
+    #[error("the policy was made for the {policy} task, the swimmer is set the {task} task (choose it with --task)")]
+    WrongTask {
+        /// The policy's task.
+        policy: Task,
+        /// The swimmer's.
+        task: Task,
+    },
     /// Policy and task disagree on the number of joints.
     #[error("policy drives {policy} joints, the swimmer has {task}")]
     Joints {
@@ -71,7 +79,13 @@ pub fn run_episode<P: Policy + ?Sized>(
     task.reset(start)?;
     policy.reset();
     let kind = policy.observation_kind();
-    let mut observation = Vec::with_capacity(kind.len(task.joints()));
+    if kind == ObservationKind::JointsToTarget && task.task() != Task::Navigate {
+        return Err(EpisodeError::WrongTask {
+            policy: Task::Navigate,
+            task: task.task(),
+        });
+    }
+    let mut observation = Vec::with_capacity(kind.len(task.joints(), task.task()));
     let mut actions = vec![0.0; task.joints()];
     let mut episode_return = 0.0;
     for step in 0..steps {
@@ -79,6 +93,11 @@ pub fn run_episode<P: Policy + ?Sized>(
             ObservationKind::JointAngles => {
                 observation.clear();
                 observation.extend_from_slice(task.joint_angles());
+            }
+            ObservationKind::JointsToTarget => {
+                observation.clear();
+                observation.extend_from_slice(task.joint_angles());
+                observation.extend_from_slice(&task.to_target());
             }
             ObservationKind::Full { time } => {
                 task.full_observation(&mut observation);

@@ -11,7 +11,7 @@ use crate::episode::{episode_return, EpisodeError};
 use crate::mujoco::Model;
 use crate::parallel::map_indexed;
 use crate::policy::AnyPolicy;
-use crate::swimmer::{Start, SwimTask, EPISODE_STEPS};
+use crate::swimmer::{Start, SwimTask, Task, EPISODE_STEPS};
 
 /// How to run an evaluation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -26,6 +26,8 @@ pub struct EvalConfig {
     pub steps: usize,
     /// Worker threads.
     pub threads: usize,
+    /// The task the episodes are set.
+    pub task: Task,
 }
 
 impl Default for EvalConfig {
@@ -36,6 +38,7 @@ impl Default for EvalConfig {
             zero_state: false,
             steps: EPISODE_STEPS,
             threads: crate::parallel::available_threads(),
+            task: Task::Swim,
         }
     }
 }
@@ -45,6 +48,8 @@ impl Default for EvalConfig {
 pub struct EvalReport {
     /// Joints of the body.
     pub joints: usize,
+    /// The task.
+    pub task: Task,
     /// Each episode's return, in episode order.
     pub returns: Vec<f64>,
     /// Mean return.
@@ -114,7 +119,10 @@ pub fn evaluate_on(
         config.episodes,
         config.threads,
         || -> Result<_, EpisodeError> {
-            Ok((SwimTask::with_model(model, joints)?, policy.clone()))
+            Ok((
+                SwimTask::with_model(model, joints)?.with_task(config.task),
+                policy.clone(),
+            ))
         },
         |(task, policy), k| {
             let start = if config.zero_state {
@@ -128,6 +136,7 @@ pub fn evaluate_on(
     let (mean_return, std_return) = mean_std(&returns);
     Ok(EvalReport {
         joints,
+        task: config.task,
         returns,
         mean_return,
         std_return,

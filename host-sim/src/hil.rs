@@ -374,9 +374,23 @@ impl Firmware {
         self.step_with('L', joint_angles)
     }
 
+    /// One navigate step (`G`): the firmware's baked steering law sets the
+    /// turn and speed commands from `to_target`, then the controller steps.
+    pub fn navigate_step(
+        &mut self,
+        to_target: [f32; 2],
+        joint_angles: &[f32],
+    ) -> Result<Vec<f32>, HilError> {
+        let prefix = format!("G {} {}", hex(to_target[0]), hex(to_target[1]));
+        self.step_line(prefix, joint_angles)
+    }
+
     fn step_with(&mut self, command: char, joint_angles: &[f32]) -> Result<Vec<f32>, HilError> {
-        let mut line = String::with_capacity(2 + 9 * joint_angles.len());
-        line.push(command);
+        self.step_line(command.to_string(), joint_angles)
+    }
+
+    fn step_line(&mut self, mut line: String, joint_angles: &[f32]) -> Result<Vec<f32>, HilError> {
+        line.reserve(9 * joint_angles.len());
         for q in joint_angles {
             line.push(' ');
             line.push_str(&hex(*q));
@@ -433,6 +447,9 @@ impl Drop for Firmware {
 #[derive(Debug)]
 pub struct FirmwarePolicy {
     firmware: Firmware,
+    /// Navigate: send `to_target` with every step (`G`), for the
+    /// firmware's steering law.
+    steers: bool,
 }
 
 impl FirmwarePolicy {
@@ -441,7 +458,17 @@ impl FirmwarePolicy {
         if firmware.modules() != joints {
             firmware.set_modules(joints)?;
         }
-        Ok(FirmwarePolicy { firmware })
+        Ok(FirmwarePolicy {
+            firmware,
+            steers: false,
+        })
+    }
+
+    /// Steer to the navigate task's target with the firmware's baked
+    /// steering law: every step sends `to_target` with the joint angles.
+    pub fn steering(mut self) -> Self {
+        self.steers = true;
+        self
     }
 
     /// Stop the firmware.
@@ -456,7 +483,11 @@ impl Policy for FirmwarePolicy {
     }
 
     fn observation_kind(&self) -> ObservationKind {
-        ObservationKind::JointAngles
+        if self.steers {
+            ObservationKind::JointsToTarget
+        } else {
+            ObservationKind::JointAngles
+        }
     }
 
     fn reset(&mut self) {
@@ -467,7 +498,18 @@ impl Policy for FirmwarePolicy {
     fn act(&mut self, observation: &[f64], actions: &mut [f64]) -> Result<(), PolicyError> {
         // The same f64 → f32 conversion as NcapPolicy, so both see equal inputs.
         let q: Vec<f32> = observation.iter().map(|&x| x as f32).collect();
-        let a = self.firmware.step(&q)?;
+        let n = self.firmware.modules();
+        let a = match (self.steers, q.get(n..)) {
+            (true, Some(&[x, y])) => self.firmware.navigate_step([x, y], &q[..n])?,
+            (true, _) => {
+                return Err(PolicyError::Length {
+                    what: "observations",
+                    expected: n + 2,
+                    found: q.len(),
+                })
+            }
+            (false, _) => self.firmware.step(&q)?,
+        };
         if a.len() != actions.len() {
             return Err(PolicyError::Length {
                 what: "actions",
@@ -524,15 +566,20 @@ pub fn compare(
     elf: &Path,
     policy: &crate::policy::AnyPolicy,
     joints: usize,
+    task: crate::swimmer::Task,
     start: crate::swimmer::Start,
     steps: usize,
 ) -> Result<HilReport, HilRunError> {
-    let host = crate::recording::record(policy, joints, start, steps)?;
+    let host = crate::recording::record(policy, joints, task, start, steps)?;
     let firmware = Firmware::start_on(board, elf, Timeouts::default())?;
     let capacity = firmware.capacity();
     let mut fw = FirmwarePolicy::new(firmware, joints)?;
-    let mut task =
-        crate::swimmer::SwimTask::new(joints).map_err(crate::episode::EpisodeError::from)?;
+    if task == crate::swimmer::Task::Navigate {
+        fw = fw.steering();
+    }
+    let mut task = crate::swimmer::SwimTask::new(joints)
+        .map_err(crate::episode::EpisodeError::from)?
+        .with_task(task);
     let t = std::time::Instant::now();
     let mut fw_actions: Vec<Vec<f64>> = Vec::with_capacity(steps);
     let episode = crate::episode::run_episode(&mut task, &mut fw, start, steps, |v, _| {

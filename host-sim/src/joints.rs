@@ -58,6 +58,16 @@ pub fn full_observation_len(joints: usize) -> usize {
     joints + body_velocities_len(joints)
 }
 
+/// Length of the full observation of `task`: [`full_observation_len`],
+/// plus the two components of `to_target` in the navigate task.
+pub fn task_observation_len(joints: usize, task: crate::swimmer::Task) -> usize {
+    full_observation_len(joints)
+        + match task {
+            crate::swimmer::Task::Swim => 0,
+            crate::swimmer::Task::Navigate => 2,
+        }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -5,7 +5,7 @@ use ncap_core::ModuleActivity;
 
 use crate::episode::{run_episode, EpisodeError, StepView};
 use crate::policy::AnyPolicy;
-use crate::swimmer::{Start, SwimTask};
+use crate::swimmer::{Start, SwimTask, Task};
 
 /// One control step.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,6 +29,10 @@ pub struct StepRecord {
     /// Each body's capsule axis in world coordinates after the step:
     /// `[x0, y0, x1, y1]` from tail end to head end, head body first.
     pub segments: Vec<[f64; 4]>,
+    /// Navigate only: `to_target` after the step (head frame, m).
+    pub to_target: Option<[f64; 2]>,
+    /// NCAP only: the turn and speed commands the step ran with.
+    pub commands: Option<ncap_core::Commands>,
 }
 
 /// A recorded episode.
@@ -36,6 +40,10 @@ pub struct StepRecord {
 pub struct Recording {
     /// Joints of the body.
     pub joints: usize,
+    /// The task.
+    pub task: Task,
+    /// Navigate only: the target's world (x, y) (fixed for the episode).
+    pub target: Option<[f64; 2]>,
     /// The steps.
     pub steps: Vec<StepRecord>,
     /// The episode's return.
@@ -72,20 +80,24 @@ fn base_record(v: &StepView<'_>) -> StepRecord {
         oscillator: None,
         units: Vec::new(),
         segments: segments(v.task),
+        to_target: (v.task.task() == Task::Navigate).then(|| v.task.to_target()),
+        commands: None,
     }
 }
 
-/// Run and record one episode of `steps` control steps.
+/// Run and record one episode of `task` of `steps` control steps.
 pub fn record(
     policy: &AnyPolicy,
     joints: usize,
+    task: Task,
     start: Start,
     steps: usize,
 ) -> Result<Recording, EpisodeError> {
     crate::limits::check(steps, crate::limits::MAX_RECORD_STEPS)
         .map_err(|m| EpisodeError::Limit(format!("recorded steps {m}")))?;
     let mut policy = policy.adapt(joints)?;
-    let mut task = SwimTask::new(joints)?;
+    let kind = task;
+    let mut task = SwimTask::new(joints)?.with_task(kind);
     let mut out = Vec::with_capacity(steps);
     let episode = match &mut policy {
         AnyPolicy::Ncap(p) => run_episode(&mut task, p, start, steps, |v, p| {
@@ -93,6 +105,7 @@ pub fn record(
             let act = p.controller().activity();
             r.oscillator = Some(act.oscillator());
             r.units = act.modules_iter().copied().collect();
+            r.commands = Some(p.controller().commands());
             out.push(r);
         })?,
         AnyPolicy::Dense(p) => {
@@ -102,8 +115,14 @@ pub fn record(
             run_episode(&mut task, p, start, steps, |v, _| out.push(base_record(v)))?
         }
     };
+    let target = (kind == Task::Navigate).then(|| {
+        let t = task.target();
+        [t[0], t[1]]
+    });
     Ok(Recording {
         joints,
+        task: kind,
+        target,
         steps: out,
         episode_return: episode.episode_return,
     })

@@ -18,22 +18,31 @@
 //! plus, when trained by PPO or DDPG, the `time_feature` it reads and the
 //! frozen observation `normaliser` (`mean`, `std`), so every consumer runs it
 //! exactly as it was trained.
+//!
+//! `task` says what the weights were made for (`swim`, or `navigate`: the
+//! Control Suite's target reaching). A navigating NCAP has `"steering":
+//! true` and its turn and speed inputs on; the steering law's three
+//! parameters (`steer.turn_gain`, `steer.speed_bias`, `steer.speed_gain`)
+//! follow the circuit's in `params` (raw and effective alike). A navigating
+//! MLP reads `to_target` after the joint angles, so its `inputs` are two more.
 
 use std::path::Path;
 
-use ncap_core::{Architecture, Oscillator, Sharing, SignConstraint, Waveform, Weights};
+use ncap_core::{Architecture, Oscillator, Sharing, SignConstraint, Steering, Waveform, Weights};
 use serde::{Deserialize, Serialize};
 
 use crate::policy::{
     Activation, AnyPolicy, DensePolicy, MlpPolicy, NcapPolicy, Normaliser, ObservationKind,
     Parametric, Policy, TimeFeature, HOST_CAPACITY,
 };
+use crate::swimmer::Task;
 
 /// The `format` field's value.
 pub const FORMAT: &str = "ncap-weights";
 /// The current `version`. Version 2 added the MLP's `time_feature` and
-/// `normaliser` (RL-trained MLPs); version 1 files read unchanged.
-pub const VERSION: u32 = 2;
+/// `normaliser` (RL-trained MLPs); version 3 the `task` and NCAP's
+/// `steering`. Older files read unchanged (as the swim task's).
+pub const VERSION: u32 = 3;
 
 /// A weights file that cannot be used; the message names the field.
 #[derive(Debug, thiserror::Error)]
@@ -104,6 +113,10 @@ pub enum PolicySpec {
         speed: bool,
         /// Oscillator settings.
         oscillator: OscillatorSpec,
+        /// A steering law from `to_target` drives the turn and speed inputs
+        /// (navigate); its parameters end `params`.
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        steering: bool,
     },
     /// An MLP baseline.
     Mlp {
@@ -157,6 +170,9 @@ pub struct WeightsFile {
     pub version: u32,
     /// Joints of the body the weights were made for.
     pub joints: usize,
+    /// The task the weights were made for (absent in files before version 3: swim).
+    #[serde(default)]
+    pub task: Task,
     /// The architecture.
     pub policy: PolicySpec,
     /// Raw parameters.
@@ -170,6 +186,9 @@ pub struct WeightsFile {
     #[serde(default)]
     pub provenance: Provenance,
 }
+
+/// The names of the steering law's parameters, in `params` order.
+pub const STEERING_NAMES: [&str; 3] = ["steer.turn_gain", "steer.speed_bias", "steer.speed_gain"];
 
 /// A name for each NCAP flat parameter, e.g. `prop`, `ipsi[v]@3`.
 pub fn ncap_param_names(w: &Weights<HOST_CAPACITY>) -> Vec<String> {
@@ -192,15 +211,16 @@ pub fn ncap_param_names(w: &Weights<HOST_CAPACITY>) -> Vec<String> {
 }
 
 impl WeightsFile {
-    /// Describe a policy.
-    pub fn from_policy(policy: &AnyPolicy, provenance: Provenance) -> WeightsFile {
+    /// Describe a policy made for `task`.
+    pub fn from_policy(policy: &AnyPolicy, task: Task, provenance: Provenance) -> WeightsFile {
         match policy {
-            AnyPolicy::Ncap(p) => Self::from_ncap(p, provenance),
-            AnyPolicy::Mlp(p) => Self::from_mlp(p, provenance),
+            AnyPolicy::Ncap(p) => Self::from_ncap(p, task, provenance),
+            AnyPolicy::Mlp(p) => Self::from_mlp(p, task, provenance),
             AnyPolicy::Dense(p) => WeightsFile {
                 format: FORMAT.into(),
                 version: VERSION,
                 joints: p.joints(),
+                task,
                 policy: PolicySpec::Dense { signs: p.signs() },
                 param_names: Vec::new(),
                 params: p.params(),
@@ -210,7 +230,7 @@ impl WeightsFile {
         }
     }
 
-    fn from_ncap(policy: &NcapPolicy, provenance: Provenance) -> WeightsFile {
+    fn from_ncap(policy: &NcapPolicy, task: Task, provenance: Provenance) -> WeightsFile {
         let c = policy.controller();
         let w = c.weights();
         let a = w.architecture();
@@ -219,31 +239,40 @@ impl WeightsFile {
         // Lengths equal param_count, so these cannot fail.
         let _ = w.read_params(&mut params);
         let _ = w.read_effective(&mut effective);
+        let mut param_names = ncap_param_names(w);
+        if let Some(law) = policy.steering() {
+            params.extend_from_slice(&law.params());
+            effective.extend_from_slice(&law.params());
+            param_names.extend(STEERING_NAMES.iter().map(|n| n.to_string()));
+        }
         WeightsFile {
             format: FORMAT.into(),
             version: VERSION,
             joints: w.modules(),
+            task,
             policy: PolicySpec::Ncap {
                 sharing: a.sharing,
                 signs: a.signs,
                 turn: a.turn,
                 speed: a.speed,
                 oscillator: OscillatorSpec::from(c.oscillator()),
+                steering: policy.steering().is_some(),
             },
-            param_names: ncap_param_names(w),
+            param_names,
             params,
             effective,
             provenance,
         }
     }
 
-    fn from_mlp(policy: &MlpPolicy, provenance: Provenance) -> WeightsFile {
+    fn from_mlp(policy: &MlpPolicy, task: Task, provenance: Provenance) -> WeightsFile {
         let sizes = policy.sizes();
         let params = policy.params();
         WeightsFile {
             format: FORMAT.into(),
             version: VERSION,
             joints: policy.joints(),
+            task,
             policy: PolicySpec::Mlp {
                 inputs: sizes[0],
                 hidden: sizes[1..sizes.len() - 1].to_vec(),
@@ -395,7 +424,30 @@ impl WeightsFile {
                 turn,
                 speed,
                 oscillator,
+                steering,
             } => {
+                match (self.task, *steering) {
+                    (Task::Swim, true) => {
+                        return Err(bad(
+                            "policy.steering",
+                            "a steering law needs the navigate task (`task`)".into(),
+                        ))
+                    }
+                    (Task::Navigate, false) => {
+                        return Err(bad(
+                            "policy.steering",
+                            "an NCAP for the navigate task needs its steering law".into(),
+                        ))
+                    }
+                    _ => {}
+                }
+                if *steering && !(*turn && *speed) {
+                    return Err(bad(
+                        "policy.steering",
+                        "a steering law needs the turn and speed inputs (`turn`, `speed`) on"
+                            .into(),
+                    ));
+                }
                 let arch = Architecture {
                     sharing: *sharing,
                     signs: *signs,
@@ -407,18 +459,36 @@ impl WeightsFile {
                 let mut w = Weights::<HOST_CAPACITY>::constant(arch, self.joints)
                     .map_err(|e| bad("joints", e.to_string()))?;
                 let need = w.param_count();
-                if self.params.len() != need {
+                let law_params = if *steering { Steering::PARAMS } else { 0 };
+                if self.params.len() != need + law_params {
                     return Err(bad(
                         "params",
                         format!(
-                            "{} values, but this architecture at {} joints has {need}",
+                            "{} values, but this architecture at {} joints has {}",
                             self.params.len(),
-                            self.joints
+                            self.joints,
+                            need + law_params
                         ),
                     ));
                 }
-                w.write_params(&self.params)
+                let (circuit, law) = self.params.split_at(need);
+                w.write_params(circuit)
                     .map_err(|e| bad("params", e.to_string()))?;
+                let law = match law {
+                    &[a, b, c] => Some(
+                        Steering::new([a, b, c])
+                            .map_err(|e| bad("params", format!("steering law: {e}")))?,
+                    ),
+                    _ => None,
+                };
+                if let Some(i) = (need..self.params.len())
+                    .find(|&i| self.params[i].to_bits() != self.effective[i].to_bits())
+                {
+                    return Err(bad(
+                        &format!("effective[{i}]"),
+                        "a steering parameter's effective value equals its raw one".into(),
+                    ));
+                }
                 let mut eff = vec![0.0; need];
                 let _ = w.read_effective(&mut eff);
                 for (i, (want, got)) in eff.iter().zip(&self.effective).enumerate() {
@@ -442,7 +512,13 @@ impl WeightsFile {
                         ));
                     }
                 }
-                Ok(AnyPolicy::Ncap(NcapPolicy::new(w, osc)))
+                let p = NcapPolicy::new(w, osc);
+                Ok(AnyPolicy::Ncap(match law {
+                    Some(law) => p
+                        .with_steering(law)
+                        .map_err(|e| bad("policy.steering", e.to_string()))?,
+                    None => p,
+                }))
             }
             PolicySpec::Mlp {
                 inputs,
@@ -454,7 +530,7 @@ impl WeightsFile {
                 let observed = ObservationKind::Full {
                     time: *time_feature,
                 }
-                .len(self.joints);
+                .len(self.joints, self.task);
                 if *inputs != observed {
                     return Err(bad(
                         "policy.inputs",
@@ -504,6 +580,9 @@ impl WeightsFile {
                     ));
                 }
                 Ok(AnyPolicy::Mlp(p))
+            }
+            PolicySpec::Dense { .. } if self.task != Task::Swim => {
+                Err(bad("task", "the dense circuit swims forward only".into()))
             }
             PolicySpec::Dense { signs } => {
                 let mut p = DensePolicy::new(self.joints, *signs, 0)

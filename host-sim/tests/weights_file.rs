@@ -1,12 +1,22 @@
 //! The weights file: round trips, and rejection of bad files naming the field.
 
 use host_sim::policy::{AnyPolicy, NcapPolicy, Parametric};
+use host_sim::swimmer::Task;
 use host_sim::weights_file::{Provenance, WeightsFile, WeightsFileError};
 
 fn sample() -> WeightsFile {
     let mut p = NcapPolicy::swim(5).unwrap();
     p.set_params(&[0.8, 1.3, -0.2, -0.7]).unwrap();
-    WeightsFile::from_policy(&AnyPolicy::Ncap(p), Provenance::default())
+    WeightsFile::from_policy(&AnyPolicy::Ncap(p), Task::Swim, Provenance::default())
+}
+
+/// A navigating NCAP: the circuit with turn and speed inputs, then its
+/// steering law's three parameters.
+fn navigator() -> WeightsFile {
+    let mut p = NcapPolicy::navigate(5).unwrap();
+    p.set_params(&[0.8, 1.3, 0.9, -0.7, 1.1, -0.4, 8.0, 0.05, 12.0])
+        .unwrap();
+    WeightsFile::from_policy(&AnyPolicy::Ncap(p), Task::Navigate, Provenance::default())
 }
 
 fn message(text: &str) -> String {
@@ -49,12 +59,12 @@ fn every_policy_kind_round_trips() {
         .unwrap();
     let dense = DensePolicy::new(5, ncap_core::SignConstraint::Constrained, 2).unwrap();
     for policy in [AnyPolicy::Mlp(mlp), AnyPolicy::Dense(dense)] {
-        let f = WeightsFile::from_policy(&policy, Provenance::default());
+        let f = WeightsFile::from_policy(&policy, Task::Swim, Provenance::default());
         let text = serde_json::to_string(&f).unwrap();
         let back = WeightsFile::parse(&text, "mem").unwrap();
         assert_eq!(back, f);
         let (mut a, mut b) = (policy.clone(), back.policy().unwrap());
-        let obs: Vec<f64> = (0..a.as_policy().observation_kind().len(5))
+        let obs: Vec<f64> = (0..a.as_policy().observation_kind().len(5, Task::Swim))
             .map(|i| (i as f64 * 0.37).sin())
             .collect();
         let (mut x, mut y) = ([0.0; 5], [0.0; 5]);
@@ -113,4 +123,94 @@ fn missing_file_is_an_io_error() {
     let e = WeightsFile::read(std::path::Path::new("/nonexistent/weights.json")).unwrap_err();
     assert!(matches!(e, WeightsFileError::Io { .. }));
     assert!(e.to_string().contains("/nonexistent/weights.json"));
+}
+
+#[test]
+fn a_navigator_round_trips_with_its_task_and_steering_law() {
+    let f = navigator();
+    assert_eq!(f.task, Task::Navigate);
+    assert_eq!(f.params.len(), 9);
+    assert_eq!(
+        &f.param_names[4..],
+        [
+            "turn",
+            "speed",
+            "steer.turn_gain",
+            "steer.speed_bias",
+            "steer.speed_gain"
+        ]
+    );
+    let text = serde_json::to_string(&f).unwrap();
+    assert!(text.contains(r#""task":"navigate""#), "{text}");
+    assert!(text.contains(r#""steering":true"#), "{text}");
+    let back = WeightsFile::parse(&text, "mem").unwrap();
+    assert_eq!(back, f);
+    match back.policy().unwrap() {
+        AnyPolicy::Ncap(p) => {
+            assert_eq!(p.steering().unwrap().params(), [8.0, 0.05, 12.0]);
+            assert_eq!(p.params(), f.params);
+        }
+        _ => panic!("NCAP expected"),
+    }
+    // A swim file says nothing of steering, and files from before the
+    // task field read as the swim task.
+    let swim = serde_json::to_string(&sample()).unwrap();
+    assert!(!swim.contains("steering"), "{swim}");
+    let mut old: serde_json::Value = serde_json::from_str(&swim).unwrap();
+    old.as_object_mut().unwrap().remove("task");
+    old["version"] = serde_json::json!(2);
+    assert_eq!(
+        WeightsFile::parse(&old.to_string(), "old").unwrap().task,
+        Task::Swim
+    );
+}
+
+#[test]
+fn navigators_that_do_not_fit_their_task_are_rejected_naming_the_field() {
+    let v: serde_json::Value = serde_json::to_value(navigator()).unwrap();
+    let bad = |edit: &dyn Fn(&mut serde_json::Value)| {
+        let mut w = v.clone();
+        edit(&mut w);
+        message(&w.to_string())
+    };
+    // The steering law on the swim task, and a navigator without one.
+    let m = bad(&|w| w["task"] = serde_json::json!("swim"));
+    assert!(
+        m.contains("policy.steering") && m.contains("navigate"),
+        "{m}"
+    );
+    let m = bad(&|w| w["policy"]["steering"] = serde_json::json!(false));
+    assert!(m.contains("policy.steering"), "{m}");
+    // The law needs both command inputs.
+    let m = bad(&|w| w["policy"]["speed"] = serde_json::json!(false));
+    assert!(m.contains("policy.steering") && m.contains("speed"), "{m}");
+    // One law parameter missing; one that is not a number f32 can hold.
+    let m = bad(&|w| {
+        w["params"].as_array_mut().unwrap().pop();
+        w["effective"].as_array_mut().unwrap().pop();
+    });
+    assert!(m.contains("params") && m.contains("has 9"), "{m}");
+    let m = bad(&|w| w["params"][7] = serde_json::json!(1e300));
+    assert!(m.contains("params[7]"), "{m}");
+    // The law's effective values are its raw ones.
+    let m = bad(&|w| w["effective"][8] = serde_json::json!(3.0));
+    assert!(m.contains("effective[8]"), "{m}");
+    // An unknown task.
+    let m = bad(&|w| w["task"] = serde_json::json!("fly"));
+    assert!(m.contains("task"), "{m}");
+}
+
+#[test]
+fn a_navigating_mlp_reads_to_target_and_its_inputs_say_so() {
+    use host_sim::policy::{Activation, MlpPolicy};
+    // joints 5, to_target 2, body velocities 18.
+    let mlp = MlpPolicy::new(25, &[4], 5, Activation::Tanh, 1).unwrap();
+    let f = WeightsFile::from_policy(&AnyPolicy::Mlp(mlp), Task::Navigate, Provenance::default());
+    let text = serde_json::to_string(&f).unwrap();
+    assert_eq!(WeightsFile::parse(&text, "mem").unwrap(), f);
+    // The same network claimed for the swim task has two inputs too many.
+    let mut w: serde_json::Value = serde_json::from_str(&text).unwrap();
+    w["task"] = serde_json::json!("swim");
+    let m = message(&w.to_string());
+    assert!(m.contains("policy.inputs") && m.contains("23"), "{m}");
 }

@@ -46,9 +46,14 @@ impl Steering {
     };
 
     /// A law from `[turn_gain, speed_bias, speed_gain]`; every value finite.
-    pub fn new(params: [f32; 3]) -> Result<Self, Error> {
-        if let Some(index) = params.iter().position(|p| !p.is_finite()) {
-            return Err(Error::NonFiniteWeight { index });
+    /// `const`, so baked firmware checks its law at compile time.
+    pub const fn new(params: [f32; 3]) -> Result<Self, Error> {
+        let mut index = 0;
+        while index < params.len() {
+            if !params[index].is_finite() {
+                return Err(Error::NonFiniteWeight { index });
+            }
+            index += 1;
         }
         let [turn_gain, speed_bias, speed_gain] = params;
         Ok(Steering {
@@ -59,7 +64,7 @@ impl Steering {
     }
 
     /// `[turn_gain, speed_bias, speed_gain]`.
-    pub fn params(&self) -> [f32; 3] {
+    pub const fn params(&self) -> [f32; 3] {
         [self.turn_gain, self.speed_bias, self.speed_gain]
     }
 

@@ -103,7 +103,8 @@ fn first_50_steps_of_the_n5_zero_state_trace_are_pinned() {
     let fixture =
         std::fs::read_to_string(repo("tests/tests/data/zero-state-n5-trace.csv")).unwrap();
     let policy = AnyPolicy::Ncap(NcapPolicy::swim(5).unwrap());
-    let rec = recording::record(&policy, 5, Start::Zero, 50).unwrap();
+    let rec =
+        recording::record(&policy, 5, host_sim::swimmer::Task::Swim, Start::Zero, 50).unwrap();
     let fresh = trace::csv(&rec);
     let (mut want, mut got) = (fixture.lines(), fresh.lines());
     assert_eq!(want.next(), got.next(), "header");

@@ -86,8 +86,14 @@ fn recorded_with(weights: &str, joints: usize, seeds: &[u64], steps: usize) -> V
     seeds
         .iter()
         .map(|&seed| {
-            let rec =
-                host_sim::recording::record(&policy, joints, Start::Seed(seed), steps).unwrap();
+            let rec = host_sim::recording::record(
+                &policy,
+                joints,
+                host_sim::swimmer::Task::Swim,
+                Start::Seed(seed),
+                steps,
+            )
+            .unwrap();
             rec.steps
                 .iter()
                 .map(|s| s.joint_angles.iter().map(|&q| q as f32).collect())

@@ -6,7 +6,7 @@ use host_sim::mujoco::{self, MjError, Model, Warning};
 use host_sim::policy::{
     Activation, AnyPolicy, MlpPolicy, NcapPolicy, ObservationKind, Parametric, Policy, PolicyError,
 };
-use host_sim::swimmer::{mjcf, Start, SwimTask, TaskError, EPISODE_STEPS};
+use host_sim::swimmer::{mjcf, Start, SwimTask, Task, TaskError, EPISODE_STEPS};
 use ncap_core::rng::SplitMix64;
 
 /// Uniformly random actions in [−1, 1]: the "random actions" baseline.
@@ -173,11 +173,17 @@ fn model_matches_the_control_suite_body() {
     assert_eq!(model.timestep(), 0.002);
     assert_eq!(model.density(), 3000.0);
     assert_eq!((model.nq(), model.nv(), model.nu()), (8, 8, 5));
-    // 6 bodies + world; velocimeter + gyro per body.
-    assert_eq!(model.nbody(), 7);
+    // 6 bodies + the navigate task's target (a mocap body) + world;
+    // velocimeter + gyro per body.
+    assert_eq!(model.nbody(), 8);
+    assert_eq!(model.nmocap(), 1);
     assert_eq!(model.nsensordata(), 6 * 6);
     let task = SwimTask::with_model(&model, 5).unwrap();
     assert_eq!(task.full_observation_len(), 23);
+    assert_eq!(task.target_size(), 0.1);
+    let task = task.with_task(Task::Navigate);
+    // joints, to_target, body velocities.
+    assert_eq!(task.full_observation_len(), 25);
 }
 
 #[test]

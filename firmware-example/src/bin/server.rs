@@ -17,6 +17,6 @@ fn main() -> ! {
     };
     let mut ncap = baked_controller();
     out.write(b"READY\n");
-    let clean = hostio::serve(&mut ncap, &mut input, &mut out);
+    let clean = hostio::serve(&mut ncap, None, &mut input, &mut out);
     exit(clean)
 }

@@ -19,6 +19,6 @@ fn main() -> ! {
     };
     let mut ncap = ppo_controller();
     out.write(b"READY\n");
-    let clean = hostio::serve(&mut ncap, &mut input, &mut out);
+    let clean = hostio::serve(&mut ncap, None, &mut input, &mut out);
     exit(clean)
 }

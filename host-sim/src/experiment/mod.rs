@@ -116,6 +116,10 @@ pub struct Experiment {
     /// Joints trained on.
     #[serde(default = "default_joints")]
     pub joints: usize,
+    /// The task every cell trains for and is evaluated on (`swim`, or
+    /// `navigate`: the Control Suite's target reaching, ES cells only).
+    #[serde(default)]
+    pub task: crate::swimmer::Task,
     /// Zero-shot transfer of every trained NCAP to these joint counts
     /// (inclusive range), evaluated when a run finishes.
     #[serde(default)]
@@ -324,6 +328,16 @@ impl Experiment {
             &mut v,
             &serde_json::json!({"seed": seed, "joints": self.joints}),
         );
+        match (cell.algorithm, self.task) {
+            (_, crate::swimmer::Task::Swim) => {}
+            (Algorithm::Es, task) => lay_over(&mut v, &serde_json::json!({ "task": task })),
+            (_, task) => {
+                return Err(format!(
+                "cell {:?}: the {task} task trains with ES here (PPO and DDPG train the swim task)",
+                cell.name
+            ))
+            }
+        }
         let typed = |v: Value| -> Result<RunConfig, String> {
             let de = |e: serde_path_to_error::Error<serde_json::Error>| {
                 format!("field `{}`: {}", e.path(), e.inner())

@@ -250,6 +250,7 @@ fn run_item(
         zero_state: false,
         steps: EPISODE_STEPS,
         threads,
+        task: exp.task,
     };
     let report = eval::evaluate(&policy, exp.joints, &config).map_err(eval_err)?;
     let transfer = match (exp.transfer, &policy) {

@@ -164,6 +164,8 @@ pub enum ObjKind {
     Sensor,
     /// A site.
     Site,
+    /// A geom.
+    Geom,
 }
 
 impl ObjKind {
@@ -174,6 +176,7 @@ impl ObjKind {
             ObjKind::Actuator => ffi::mjtObj__mjOBJ_ACTUATOR,
             ObjKind::Sensor => ffi::mjtObj__mjOBJ_SENSOR,
             ObjKind::Site => ffi::mjtObj__mjOBJ_SITE,
+            ObjKind::Geom => ffi::mjtObj__mjOBJ_GEOM,
         }) as c_int
     }
     fn name(self) -> &'static str {
@@ -183,6 +186,7 @@ impl ObjKind {
             ObjKind::Actuator => "actuator",
             ObjKind::Sensor => "sensor",
             ObjKind::Site => "site",
+            ObjKind::Geom => "geom",
         }
     }
 }
@@ -373,6 +377,31 @@ impl Model {
         (s < self.raw().nsensor as usize).then(|| unsafe { *self.raw().sensor_adr.add(s) } as usize)
     }
 
+    /// Number of geoms.
+    pub fn ngeom(&self) -> usize {
+        self.raw().ngeom as usize
+    }
+
+    /// Geom `g`'s first size parameter (a sphere's radius).
+    pub fn geom_radius(&self, g: usize) -> Option<f64> {
+        // SAFETY: g < ngeom; geom_size has 3*ngeom entries.
+        (g < self.ngeom()).then(|| unsafe { *self.raw().geom_size.add(3 * g) })
+    }
+
+    /// The mocap index of body `b`, if it is a mocap body.
+    pub fn body_mocap(&self, b: usize) -> Option<usize> {
+        if b >= self.nbody() {
+            return None;
+        }
+        // SAFETY: b < nbody; body_mocapid has nbody entries (-1: not mocap).
+        usize::try_from(unsafe { *self.raw().body_mocapid.add(b) }).ok()
+    }
+
+    /// Number of mocap bodies.
+    pub fn nmocap(&self) -> usize {
+        self.raw().nmocap as usize
+    }
+
     /// The id of a named object.
     pub fn id(&self, kind: ObjKind, name: &str) -> Result<usize, MjError> {
         let unknown = || MjError::UnknownName {
@@ -548,6 +577,29 @@ impl Data {
         let p = unsafe { std::slice::from_raw_parts(self.raw().xpos.add(3 * b), 3) };
         Some([p[0], p[1], p[2]])
     }
+    /// World position of geom `g` (as of the last position stage).
+    pub fn geom_xpos(&self, g: usize) -> Option<[f64; 3]> {
+        if g >= self.model.ngeom() {
+            return None;
+        }
+        // SAFETY: geom_xpos has 3*ngeom entries and g < ngeom.
+        let p = unsafe { std::slice::from_raw_parts(self.raw().geom_xpos.add(3 * g), 3) };
+        Some([p[0], p[1], p[2]])
+    }
+
+    /// Place mocap body `m` at `pos` (takes effect at the next position
+    /// stage). Returns `false` if there is no such mocap body.
+    pub fn set_mocap_pos(&mut self, m: usize, pos: [f64; 3]) -> bool {
+        if m >= self.model.nmocap() {
+            return false;
+        }
+        // SAFETY: mocap_pos has 3*nmocap entries and m < nmocap; &mut self
+        // gives exclusive access.
+        let p = unsafe { std::slice::from_raw_parts_mut(self.raw().mocap_pos.add(3 * m), 3) };
+        p.copy_from_slice(&pos);
+        true
+    }
+
     /// World orientation of body `b` as a row-major 3×3 matrix.
     pub fn body_xmat(&self, b: usize) -> Option<[f64; 9]> {
         if b >= self.model.nbody() {

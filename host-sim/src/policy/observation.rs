@@ -39,8 +39,12 @@ impl TimeFeature {
 pub enum ObservationKind {
     /// The N joint angles only (NCAP: it has its own oscillator counter).
     JointAngles,
-    /// Joint angles, then each body's local (vx, vy, ωz): N + 3(N + 1)
-    /// values, then the time feature if there is one (RL policies).
+    /// The N joint angles, then `to_target` (x, y in the head frame): NCAP
+    /// steering to a target (the navigate task only).
+    JointsToTarget,
+    /// Joint angles, (navigate) `to_target`, then each body's local
+    /// (vx, vy, ωz): N [+ 2] + 3(N + 1) values, then the time feature if
+    /// there is one (RL policies).
     Full {
         /// Tonic's time feature, appended last.
         time: Option<TimeFeature>,
@@ -48,12 +52,13 @@ pub enum ObservationKind {
 }
 
 impl ObservationKind {
-    /// Number of values at `joints` joints.
-    pub fn len(self, joints: usize) -> usize {
+    /// Number of values at `joints` joints in `task`.
+    pub fn len(self, joints: usize, task: crate::swimmer::Task) -> usize {
         match self {
             ObservationKind::JointAngles => joints,
+            ObservationKind::JointsToTarget => joints + 2,
             ObservationKind::Full { time } => {
-                crate::joints::full_observation_len(joints) + time.map_or(0, |_| 1)
+                crate::joints::task_observation_len(joints, task) + time.map_or(0, |_| 1)
             }
         }
     }
@@ -91,13 +96,18 @@ mod tests {
 
     #[test]
     fn lengths() {
-        assert_eq!(ObservationKind::JointAngles.len(5), 5);
-        assert_eq!(ObservationKind::Full { time: None }.len(5), 23);
+        use crate::swimmer::Task::{Navigate, Swim};
+        assert_eq!(ObservationKind::JointAngles.len(5, Swim), 5);
+        assert_eq!(ObservationKind::JointsToTarget.len(5, Navigate), 7);
+        assert_eq!(ObservationKind::Full { time: None }.len(5, Swim), 23);
+        // joints, to_target, body velocities: 14 + 2 + 45 at swimmer15.
+        assert_eq!(ObservationKind::Full { time: None }.len(5, Navigate), 25);
+        assert_eq!(ObservationKind::Full { time: None }.len(14, Navigate), 61);
         assert_eq!(
             ObservationKind::Full {
                 time: Some(TimeFeature::SWIM)
             }
-            .len(5),
+            .len(5, Swim),
             24
         );
     }

@@ -4,7 +4,8 @@
 //! Names follow dm_control so models can be compared: bodies `head`,
 //! `segment_0…`; joints `rootx rooty rootz joint_0…`; motors `motor_0…`;
 //! sites `head`, `site_0…`; sensors `head_vel`, `head_gyro`,
-//! `velocimeter_k`, `gyro_k`.
+//! `velocimeter_k`, `gyro_k`; geoms `nose` and `target` (the navigate
+//! task's, radius 0.1 at height 0.05) with the light `target_light`.
 
 use std::fmt::Write as _;
 
@@ -55,6 +56,7 @@ pub fn swimmer_xml(joints: usize) -> Option<String> {
   <worldbody>
     <body name="head" pos="0 0 .05" childclass="swimmer">
       <geom name="head" type="ellipsoid" size=".02 .04 .017" pos="0 -.022 0" mass="0"/>
+      <light name="light_1" diffuse=".8 .8 .8" pos="0 0 1.5"/>
       <geom name="nose" type="sphere" pos="0 -.06 0" size=".004" mass="0"/>
       <joint name="rootx" class="free" type="slide" axis="1 0 0" pos="0 -.05 0"/>
       <joint name="rooty" class="free" type="slide" axis="0 1 0" pos="0 -.05 0"/>
@@ -81,7 +83,22 @@ pub fn swimmer_xml(joints: usize) -> Option<String> {
     for k in (0..joints).rev() {
         let _ = writeln!(x, "{}</body>", "  ".repeat(3 + k));
     }
-    x.push_str("    </body>\n  </worldbody>\n  <actuator>\n");
+    // The target of the navigate task: dm_control's is a world geom that
+    // the task moves in the model; here it is a mocap body, so each
+    // simulation (one per rollout thread) places its own target in its
+    // mjData while the compiled model stays shared and read-only. It has no
+    // degrees of freedom and contacts are off, so the swimmer's dynamics do
+    // not see it (the swim task's committed trajectories are unchanged).
+    x.push_str(
+        r#"    </body>
+    <body name="target" mocap="true" pos="1 1 .05">
+      <geom name="target" type="sphere" size=".1" rgba=".6 .3 .3 1"/>
+      <light name="target_light" diffuse="1 1 1" pos="0 0 1.45"/>
+    </body>
+  </worldbody>
+  <actuator>
+"#,
+    );
     for k in 0..joints {
         let _ = writeln!(x, r#"    <motor name="motor_{k}" joint="joint_{k}"/>"#);
     }
@@ -106,7 +123,8 @@ mod tests {
     #[test]
     fn counts_and_limits() {
         let x = swimmer_xml(5).unwrap();
-        assert_eq!(x.matches("<body ").count(), 6);
+        assert_eq!(x.matches("<body name=\"segment_").count(), 5);
+        assert_eq!(x.matches("mocap=\"true\"").count(), 1);
         assert_eq!(x.matches("<motor name").count(), 5);
         assert_eq!(x.matches("<velocimeter").count(), 6);
         assert_eq!(x.matches("<gyro").count(), 6);

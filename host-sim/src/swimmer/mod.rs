@@ -1,10 +1,10 @@
-//! The Control Suite swimmer: its MJCF for any N, the swim task, and the
-//! target-reaching task's parts (`navigate`).
+//! The Control Suite swimmer: its MJCF for any N and its two tasks, swim
+//! and navigate (target reaching, whose parts are in [`navigate`]).
 
 pub mod mjcf;
 pub mod navigate;
 pub mod task;
 
 pub use task::{
-    Start, SwimTask, TaskError, DESIRED_SPEED, EPISODE_STEPS, PHYSICS_STEPS_PER_CONTROL,
+    Start, SwimTask, Task, TaskError, DESIRED_SPEED, EPISODE_STEPS, PHYSICS_STEPS_PER_CONTROL,
 };

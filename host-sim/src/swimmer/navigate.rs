@@ -1,11 +1,12 @@
 //! The Control Suite's own swimmer task, target reaching (`swimmer6`,
 //! `swimmer15`; SWIMMER.md §8), as the pure functions it is made of: where
 //! the target goes at a reset, what the swimmer sees of it, and the reward.
-//! (The body and its stepping are the swim task's; wiring these into an
-//! episode is the next step of the navigation work.)
+//! [`crate::swimmer::SwimTask`] wires them into the episode.
 
 /// The target geom's radius in the Control Suite's MJCF.
 pub const TARGET_SIZE: f64 = 0.1;
+/// The target's height (its geom's z in the Control Suite's MJCF), m.
+pub const TARGET_HEIGHT: f64 = 0.05;
 /// The chance of a "close" target at a reset.
 pub const CLOSE_PROBABILITY: f64 = 0.2;
 /// Half-size of the box a close target is drawn in, metres.

@@ -1,11 +1,12 @@
-//! The swim task (SWIMMER.md §3): seeded reset, 15 physics steps per control
-//! step, the linear forward-speed reward, observations, and instability
-//! detection.
+//! The swimmer's tasks: swimming forward (SWIMMER.md §3, the paper's) and
+//! the Control Suite's target reaching (`navigate`, §8): seeded reset, 15
+//! physics steps per control step, the rewards, observations, and
+//! instability detection.
 
 use std::sync::Arc;
 
 use crate::mujoco::{Data, MjError, Model, ObjKind, Warning};
-use crate::swimmer::mjcf;
+use crate::swimmer::{mjcf, navigate};
 
 /// Physics steps per control step: 0.03 s at the 0.002 s timestep.
 pub const PHYSICS_STEPS_PER_CONTROL: usize = 15;
@@ -64,6 +65,51 @@ pub enum TaskError {
     },
 }
 
+/// Which task the swimmer is set: the paper's or the Control Suite's own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Task {
+    /// Swim forward: reward `clamp(v / 0.1, 0, 1)` of the head's forward
+    /// speed (the paper's task, SWIMMER.md §3).
+    #[default]
+    Swim,
+    /// Reach a target drawn at every reset (dm_control `swimmer6`,
+    /// `swimmer15`; SWIMMER.md §8); the observations gain `to_target`.
+    Navigate,
+}
+
+impl Task {
+    /// Both tasks, in the order the CLI lists them.
+    pub const ALL: [Task; 2] = [Task::Swim, Task::Navigate];
+
+    /// The name used on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Task::Swim => "swim",
+            Task::Navigate => "navigate",
+        }
+    }
+}
+
+impl std::fmt::Display for Task {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Task {
+    type Err = String;
+    /// `swim` or `navigate`; the Control Suite's names `swimmer6` and
+    /// `swimmer15` are accepted for `navigate` (the joint count is its own flag).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "swim" => Ok(Task::Swim),
+            "navigate" | "swimmer6" | "swimmer15" => Ok(Task::Navigate),
+            _ => Err(format!("unknown task {s:?} (expected swim or navigate)")),
+        }
+    }
+}
+
 /// How an episode starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Start {
@@ -86,6 +132,14 @@ pub struct SwimTask {
     /// sensordata addresses of (velocimeter, gyro), head first.
     body_sensors: Vec<(usize, usize)>,
     step: usize,
+    task: Task,
+    /// The navigate task's parts: geoms `nose`, `target`, body `head`, the
+    /// target's mocap index and radius.
+    nose: usize,
+    target_geom: usize,
+    head: usize,
+    target_mocap: usize,
+    target_size: f64,
 }
 
 impl std::fmt::Debug for SwimTask {
@@ -93,6 +147,7 @@ impl std::fmt::Debug for SwimTask {
         f.debug_struct("SwimTask")
             .field("joints", &self.joints)
             .field("step", &self.step)
+            .field("task", &self.task)
             .finish()
     }
 }
@@ -149,6 +204,16 @@ impl SwimTask {
                 sensor(&format!("gyro_{k}"))?,
             ));
         }
+        let nose = id(ObjKind::Geom, "nose")?;
+        let target_geom = id(ObjKind::Geom, "target")?;
+        let head = id(ObjKind::Body, "head")?;
+        let target_body = id(ObjKind::Body, "target")?;
+        let target_mocap = model
+            .body_mocap(target_body)
+            .ok_or_else(|| bad("body `target` is not a mocap body".into()))?;
+        let target_size = model
+            .geom_radius(target_geom)
+            .ok_or_else(|| bad("geom `target`".into()))?;
         let data = Data::new(model)?;
         let mut task = SwimTask {
             joints,
@@ -158,9 +223,27 @@ impl SwimTask {
             joint_ranges,
             body_sensors,
             step: 0,
+            task: Task::Swim,
+            nose,
+            target_geom,
+            head,
+            target_mocap,
+            target_size,
         };
         task.reset(Start::Zero)?;
         Ok(task)
+    }
+
+    /// This task over the same body set to `task` (takes effect at the
+    /// next reset).
+    pub fn with_task(mut self, task: Task) -> SwimTask {
+        self.task = task;
+        self
+    }
+
+    /// The task the swimmer is set.
+    pub fn task(&self) -> Task {
+        self.task
     }
 
     /// Number of joints (actuators).
@@ -190,22 +273,34 @@ impl SwimTask {
 
     /// Start an episode. `Start::Seed` draws every limited hinge uniformly in
     /// its range and the heading uniformly in [−π, π) from a ChaCha8 stream
-    /// seeded by the seed (same seed, same episode, on every machine).
+    /// seeded by the seed (same seed, same episode, on every machine); the
+    /// navigate task then draws its target from the same stream, in the
+    /// Control Suite's order ([`navigate::target_position`]). `Start::Zero`
+    /// leaves the target where the MJCF puts it, at (1, 1).
     pub fn reset(&mut self, start: Start) -> Result<(), TaskError> {
         self.data.reset()?;
         if let Start::Seed(seed) = start {
             let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
-            let mut uniform = |lo: f64, hi: f64| lo + (hi - lo) * crate::random::unit_f64(&mut rng);
-            let heading = uniform(-std::f64::consts::PI, std::f64::consts::PI);
+            let mut unit = || crate::random::unit_f64(&mut rng);
+            let pi = std::f64::consts::PI;
+            let heading = -pi + 2.0 * pi * unit();
             let angles: Vec<f64> = self
                 .joint_ranges
                 .iter()
-                .map(|&(lo, hi)| uniform(lo, hi))
+                .map(|&(lo, hi)| lo + (hi - lo) * unit())
                 .collect();
+            let target = (self.task == Task::Navigate).then(|| {
+                let close = unit();
+                let (ux, uy) = (unit(), unit());
+                navigate::target_position(close, ux, uy)
+            });
             let (root, j0) = (self.root_hinge, self.joint0);
             let qpos = self.data.qpos_mut();
             qpos[root] = heading;
             qpos[j0..j0 + angles.len()].copy_from_slice(&angles);
+            if let Some((x, y)) = target {
+                self.place_target(x, y);
+            }
         }
         // Positions, velocities and sensors at the initial state; also the
         // stage that the first control step's mj_step2 continues from.
@@ -257,15 +352,64 @@ impl SwimTask {
         Ok(self.reward())
     }
 
+    fn place_target(&mut self, x: f64, y: f64) {
+        // The mocap index was checked when the task was built.
+        let placed = self
+            .data
+            .set_mocap_pos(self.target_mocap, [x, y, navigate::TARGET_HEIGHT]);
+        debug_assert!(placed);
+    }
+
+    /// Move the target to `(x, y)` (world frame, at the target's height)
+    /// and recompute positions and sensors: for cross-checks that need an
+    /// exact target. Non-finite coordinates are refused.
+    pub fn set_target(&mut self, x: f64, y: f64) -> Result<(), TaskError> {
+        if !(x.is_finite() && y.is_finite()) {
+            return Err(TaskError::NotASwimmer {
+                joints: self.joints,
+                why: format!("target ({x}, {y}) is not finite"),
+            });
+        }
+        self.place_target(x, y);
+        self.data.forward()?;
+        Ok(())
+    }
+
+    /// The target's world position (x, y, z), as of the last step.
+    pub fn target(&self) -> [f64; 3] {
+        self.data.geom_xpos(self.target_geom).unwrap_or([0.0; 3])
+    }
+
+    /// The nose's world position (x, y, z), as of the last step.
+    pub fn nose(&self) -> [f64; 3] {
+        self.data.geom_xpos(self.nose).unwrap_or([0.0; 3])
+    }
+
+    /// The target geom's radius, m (0.1).
+    pub fn target_size(&self) -> f64 {
+        self.target_size
+    }
+
+    /// `to_target`: the nose-to-target vector in the head frame, x and y.
+    pub fn to_target(&self) -> [f64; 2] {
+        let xmat = self.data.body_xmat(self.head).unwrap_or([0.0; 9]);
+        navigate::to_target(self.target(), self.nose(), &xmat)
+    }
+
     /// The head's forward speed `−head_vel.y` (local frame; forward is −y).
     pub fn forward_speed(&self) -> f64 {
         let (vel, _) = self.body_sensors[0];
         -self.data.sensordata()[vel + 1]
     }
 
-    /// `clamp(v / 0.1, 0, 1)`: the Control Suite's linear tolerance ramp.
+    /// The reward at the current state: swim, `clamp(v / 0.1, 0, 1)` (the
+    /// Control Suite's linear tolerance ramp); navigate, the long-tail
+    /// tolerance of the nose-to-target distance ([`navigate::reward`]).
     pub fn reward(&self) -> f64 {
-        (self.forward_speed() / DESIRED_SPEED).clamp(0.0, 1.0)
+        match self.task {
+            Task::Swim => (self.forward_speed() / DESIRED_SPEED).clamp(0.0, 1.0),
+            Task::Navigate => navigate::reward(self.to_target(), self.target_size),
+        }
     }
 
     /// The joint angles in radians, joint 0 nearest the head.
@@ -287,18 +431,23 @@ impl SwimTask {
         }
     }
 
-    /// Observation length for learned (MLP) policies: N + 3(N + 1)
+    /// Observation length for learned (MLP) policies: N + 3(N + 1), plus 2
+    /// for `to_target` in the navigate task
     /// ([`crate::joints::full_observation_len`]).
     pub fn full_observation_len(&self) -> usize {
-        crate::joints::full_observation_len(self.joints)
+        crate::joints::task_observation_len(self.joints, self.task)
     }
 
-    /// The MLP observation: joint angles, then body velocities.
+    /// The MLP observation in the Control Suite's order: joint angles, then
+    /// (navigate) `to_target`, then body velocities.
     pub fn full_observation(&self, out: &mut Vec<f64>) {
         let mut vel = Vec::with_capacity(crate::joints::body_velocities_len(self.joints));
         self.body_velocities(&mut vel);
         out.clear();
         out.extend_from_slice(self.joint_angles());
+        if self.task == Task::Navigate {
+            out.extend_from_slice(&self.to_target());
+        }
         out.extend_from_slice(&vel);
     }
 

@@ -11,6 +11,8 @@ use ncap_core::{Architecture, Init, Oscillator, Sharing, SignConstraint, Weights
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
+use crate::swimmer::Task;
+
 use crate::policy::{
     Activation, AnyPolicy, DensePolicy, MlpPolicy, NcapPolicy, ObservationKind, PolicyError,
     HOST_CAPACITY,
@@ -146,12 +148,15 @@ impl PolicyConfig {
         Ok(())
     }
 
-    /// The initial policy for a `joints`-joint swimmer. NCAP reads joint
-    /// angles (its oscillator counts steps itself); an MLP reads
-    /// `observation` and is initialised like PyTorch's `nn.Linear` from `seed`.
+    /// The initial policy for a `joints`-joint swimmer set `task`. NCAP
+    /// reads joint angles (its oscillator counts steps itself) and, to
+    /// navigate, `to_target` through the fixed steering law with its turn and
+    /// speed inputs on; an MLP reads `observation` and is initialised like
+    /// PyTorch's `nn.Linear` from `seed`.
     pub fn initial_policy(
         &self,
         joints: usize,
+        task: Task,
         observation: ObservationKind,
         seed: u64,
     ) -> Result<AnyPolicy, PolicyError> {
@@ -161,14 +166,20 @@ impl PolicyConfig {
                 signs,
                 init,
             } => {
+                let steers = task == Task::Navigate;
                 let arch = Architecture {
                     sharing: *sharing,
                     signs: *signs,
-                    turn: false,
-                    speed: false,
+                    turn: steers,
+                    speed: steers,
                 };
                 let w = Weights::<HOST_CAPACITY>::new(arch, joints, *init, seed)?;
-                Ok(AnyPolicy::Ncap(NcapPolicy::new(w, Oscillator::SWIM)))
+                let p = NcapPolicy::new(w, Oscillator::SWIM);
+                Ok(AnyPolicy::Ncap(if steers {
+                    p.with_steering(ncap_core::Steering::FIXED)?
+                } else {
+                    p
+                }))
             }
             PolicyConfig::Mlp { hidden, activation } => {
                 let ObservationKind::Full { time } = observation else {
@@ -176,11 +187,14 @@ impl PolicyConfig {
                         "an MLP reads the full observation",
                     ));
                 };
-                let inputs = observation.len(joints);
+                let inputs = observation.len(joints, task);
                 let p = MlpPolicy::new(inputs, hidden, joints, *activation, seed)?
                     .with_time_feature(time);
                 Ok(AnyPolicy::Mlp(p))
             }
+            PolicyConfig::Dense { .. } if task != Task::Swim => Err(PolicyError::Unsupported(
+                "the dense circuit has no turn or speed inputs: it swims forward only",
+            )),
             PolicyConfig::Dense { signs } => {
                 Ok(AnyPolicy::Dense(DensePolicy::new(joints, *signs, seed)?))
             }

@@ -266,7 +266,7 @@ fn write_outputs(
         &ckpt.git_revision,
         &ckpt.config,
     );
-    run::write_weights(dir, &policy, provenance)?;
+    run::write_weights(dir, &policy, ckpt.config.task, provenance)?;
     run::write_metrics(dir, &METRICS_HEADER, &metrics_rows(&ckpt.metrics))?;
     if final_run || ckpt.generation % 10 == 0 {
         let curve: Vec<(f64, f64)> = ckpt
@@ -312,7 +312,10 @@ fn evaluate_mean(
             config.eval_episodes,
             opts.threads,
             || -> Result<_, EpisodeError> {
-                Ok((SwimTask::with_model(model, config.joints)?, policy.clone()))
+                Ok((
+                    SwimTask::with_model(model, config.joints)?.with_task(config.task),
+                    policy.clone(),
+                ))
             },
             |(task, policy), k| {
                 episode_return(
@@ -369,7 +372,7 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
                 opts.threads,
                 || -> Result<_, EpisodeError> {
                     Ok((
-                        SwimTask::with_model(&model, config.joints)?,
+                        SwimTask::with_model(&model, config.joints)?.with_task(config.task),
                         base.clone(),
                         vec![0.0f32; dim],
                     ))

@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::policy::{AnyPolicy, ObservationKind};
-use crate::swimmer::EPISODE_STEPS;
+use crate::swimmer::{Task, EPISODE_STEPS};
 use crate::train::config::{bad, check_joints, positive, ConfigError, PolicyConfig};
 
 /// OpenAI-ES settings (SWIMMER.md §5). Defaults are the paper's.
@@ -14,6 +14,9 @@ use crate::train::config::{bad, check_joints, positive, ConfigError, PolicyConfi
 pub struct EsConfig {
     /// Joints of the swimmer trained on.
     pub joints: usize,
+    /// The task trained for (`swim`, the paper's; `navigate`, the Control
+    /// Suite's target reaching).
+    pub task: Task,
     /// Candidates per generation (antithetic pairs, so even).
     pub population: usize,
     /// Noise standard deviation σ.
@@ -42,6 +45,7 @@ impl Default for EsConfig {
     fn default() -> Self {
         EsConfig {
             joints: 5,
+            task: Task::Swim,
             population: 256,
             sigma: 0.02,
             lr: 0.01,
@@ -137,8 +141,12 @@ impl EsConfig {
     /// The initial policy, from the seed. ES MLPs read joint angles and
     /// body velocities, without time feature or normaliser.
     pub fn initial_policy(&self) -> Result<AnyPolicy, crate::policy::PolicyError> {
-        self.policy
-            .initial_policy(self.joints, ObservationKind::Full { time: None }, self.seed)
+        self.policy.initial_policy(
+            self.joints,
+            self.task,
+            ObservationKind::Full { time: None },
+            self.seed,
+        )
     }
 
     /// Number of trainable parameters.

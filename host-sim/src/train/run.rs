@@ -357,13 +357,14 @@ pub fn provenance(
     }
 }
 
-/// Write `weights.json`.
+/// Write `weights.json` for a policy trained on `task`.
 pub fn write_weights(
     dir: &Path,
     policy: &AnyPolicy,
+    task: crate::swimmer::Task,
     provenance: Provenance,
 ) -> Result<(), TrainError> {
-    WeightsFile::from_policy(policy, provenance).write(&dir.join(WEIGHTS))?;
+    WeightsFile::from_policy(policy, task, provenance).write(&dir.join(WEIGHTS))?;
     Ok(())
 }
 

@@ -74,7 +74,8 @@ impl ActorNet {
         seed: u64,
     ) -> Result<(ActorNet, Vec<f32>), TrainError> {
         let observation = ObservationKind::Full { time: Some(time) };
-        match config.initial_policy(joints, observation, seed)? {
+        // PPO and DDPG train the swim task.
+        match config.initial_policy(joints, crate::swimmer::Task::Swim, observation, seed)? {
             AnyPolicy::Ncap(p) => {
                 let params = crate::policy::Parametric::params(&p);
                 Ok((ActorNet::Ncap(NcapActor::new(&p, time)?), params))

@@ -161,7 +161,8 @@ impl Networks {
         };
         let (actor, actor_params) =
             ActorNet::new(&config.policy, config.joints, time, config.seed)?;
-        let dim = ObservationKind::Full { time: Some(time) }.len(config.joints);
+        let dim = ObservationKind::Full { time: Some(time) }
+            .len(config.joints, crate::swimmer::Task::Swim);
         let mut sizes = vec![dim + config.joints];
         sizes.extend_from_slice(&config.critic_hidden);
         sizes.push(1);
@@ -765,7 +766,7 @@ fn write_outputs(
         &ckpt.git_revision,
         &ckpt.config,
     );
-    run::write_weights(dir, &policy, provenance)?;
+    run::write_weights(dir, &policy, crate::swimmer::Task::Swim, provenance)?;
     let rows: Vec<Vec<String>> = ckpt
         .metrics
         .iter()

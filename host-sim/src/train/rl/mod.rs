@@ -75,6 +75,7 @@ pub fn evaluate_policy(
             zero_state: false,
             steps,
             threads,
+            task: crate::swimmer::Task::Swim,
         },
     )?;
     Ok(EvalStats {

@@ -190,7 +190,8 @@ impl Networks {
             joints: config.joints,
         };
         let actor_params = actor.initial_params(net_params, config.mlp_scale_init);
-        let dim = crate::policy::ObservationKind::Full { time: Some(time) }.len(config.joints);
+        let dim = crate::policy::ObservationKind::Full { time: Some(time) }
+            .len(config.joints, crate::swimmer::Task::Swim);
         let mut sizes = vec![dim];
         sizes.extend_from_slice(&config.critic_hidden);
         sizes.push(1);
@@ -884,7 +885,7 @@ fn write_outputs(
         &ckpt.git_revision,
         &ckpt.config,
     );
-    run::write_weights(dir, &policy, provenance)?;
+    run::write_weights(dir, &policy, crate::swimmer::Task::Swim, provenance)?;
     run::write_metrics(dir, &METRICS_HEADER, &metrics_rows(&ckpt.metrics))?;
     if plot {
         let test: Vec<(f64, f64)> = ckpt
