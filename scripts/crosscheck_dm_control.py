@@ -5,7 +5,7 @@
     cargo build --release -p host-sim
     /tmp/dmc/bin/python scripts/crosscheck_dm_control.py [--joints 5] [--ncap target/release/ncap]
 
-Three checks, each printed with its verdict:
+Four checks, each printed with its verdict:
 
 1. Model: every physical quantity of our generated MJCF (`ncap mjcf`) against
    dm_control's `swimmer.get_model_and_assets(N)`, both compiled by the same
@@ -20,6 +20,13 @@ Three checks, each printed with its verdict:
    the zero state, its return against `ncap eval --zero-state` (our Rust
    controller, our model, Debian's MuJoCo 2.2.2). The two engines differ in
    version, so agreement is to a tolerance, not to the bit.
+4. The navigate task (`swimmer6`, `swimmer15`): our episode of NCAP with
+   its fixed steering law from the zero state with the target where both
+   MJCFs put it, (1, 1) (`ncap trace --task navigate --zero-state`), its
+   controls replayed open loop in dm_control's physics; dm_control's own
+   `Swimmer` task then computes the observations (`joints`, `to_target`)
+   and the reward after every step, compared with ours step by step.
+   Run with `--joints 5` and `--joints 14`.
 """
 
 import argparse
@@ -162,6 +169,49 @@ def main():
     print(f"   dm_control + MuJoCo {mujoco.__version__} + NumPy NCAP: {ret:.3f}")
     print(f"   ours (Rust NCAP, our MJCF, MuJoCo 2.2.2):    {ours_ret:.3f}")
     print(f"   relative difference: {abs(ret - ours_ret) / max(abs(ret), 1e-9):.2e}")
+
+    print(f"\n4. navigate task: our controls replayed in dm_control, {args.steps} control steps")
+    import csv
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        path = f"{tmp}/nav.csv"
+        subprocess.check_output([args.ncap, "trace", "--task", "navigate", "--joints", str(n),
+                                 "--zero-state", "--steps", str(args.steps), "--out", path])
+        rows = list(csv.DictReader(open(path)))
+    p = swimmer.Physics.from_xml_string(xml_dmc, assets)
+    zero_state(p)
+    task = swimmer.Swimmer(random=0)
+    tx, ty = float(rows[0]["target_x"]), float(rows[0]["target_y"])
+    p.named.model.geom_pos["target", "x"], p.named.model.geom_pos["target", "y"] = tx, ty
+    p.forward()
+    worst = {"joints": 0.0, "to_target": 0.0, "reward": 0.0}
+    ours_total = theirs_total = 0.0
+    for k, r in enumerate(rows):
+        p.set_control(np.array([float(r[f"a_{i}"]) for i in range(n)]))
+        p.step(15)
+        obs = task.get_observation(p)
+        reward = task.get_reward(p)
+        if k + 1 < len(rows):  # the angles the next step acted on
+            ours_q = np.array([float(rows[k + 1][f"q_{i}"]) for i in range(n)])
+            worst["joints"] = max(worst["joints"], float(np.max(np.abs(obs["joints"] - ours_q))))
+        ours_t = np.array([float(r["to_target_x"]), float(r["to_target_y"])])
+        worst["to_target"] = max(worst["to_target"], float(np.max(np.abs(obs["to_target"] - ours_t))))
+        worst["reward"] = max(worst["reward"], abs(reward - float(r["reward"])))
+        ours_total += float(r["reward"])
+        theirs_total += reward
+    print(f"   target at ({tx}, {ty}); max |ours - dm_control| over the episode:")
+    for k in ("joints", "to_target", "reward"):
+        print(f"   {k:<10} {worst[k]:.3g}")
+    rel = abs(ours_total - theirs_total) / max(abs(theirs_total), 1e-9)
+    print(f"   return: ours {ours_total:.6f}, dm_control {theirs_total:.6f} (relative {rel:.2e})")
+    # Open loop, the two engine versions' rounding differences grow over
+    # the episode (joints drift as much as to_target does); a wrong frame,
+    # sign or reward shape would differ at once and by orders more.
+    first = rows[0]
+    print(f"   step 0: to_target ours ({first['to_target_x']}, {first['to_target_y']}), "
+          f"reward ours {first['reward']}")
+    close = rel < 1e-5 and worst["to_target"] < 1e-2
+    print(f"   verdict: {'CLOSE (engine versions differ; see check 3)' if close else 'DIFFERENT'}")
     return 0
 
 

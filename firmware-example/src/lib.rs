@@ -2,7 +2,9 @@
 //! M55, one source tree; build.rs picks the board's memory): host I/O over
 //! semihosting, a line protocol for stepping the controller from the host,
 //! and the weights baked by `ncap bake`: the ES-trained controller
-//! (`weights`, the default) and a PPO-trained one (`weights_ppo`).
+//! (`weights`, the default), a PPO-trained one (`weights_ppo`) and an
+//! ES-trained navigator with its steering law (`weights_nav`, the Control
+//! Suite's target-reaching task).
 //!
 //! Everything here is panic-free by construction (no indexing that can fail,
 //! no `core::fmt`), so the release build links with `panic-never`: any
@@ -32,6 +34,8 @@ pub mod text;
 #[allow(missing_docs)]
 pub mod weights;
 #[allow(missing_docs)]
+pub mod weights_nav;
+#[allow(missing_docs)]
 pub mod weights_ppo;
 
 /// The board this firmware was built for (a name of `scripts/boards.tsv`).
@@ -43,6 +47,12 @@ pub type Controller = ncap_core::Controller<{ weights::CAPACITY }>;
 /// The controller with the baked weights and oscillator.
 pub fn baked_controller() -> Controller {
     ncap_core::Controller::new(weights::WEIGHTS, weights::OSCILLATOR)
+}
+
+/// The navigating controller (`weights_nav`: turn and speed inputs on), at
+/// the same capacity; it steps with [`weights_nav::STEERING`] (`G` requests).
+pub fn nav_controller() -> Controller {
+    ncap_core::Controller::new(weights_nav::WEIGHTS, weights_nav::OSCILLATOR)
 }
 
 /// The controller PPO trained (`weights_ppo`), at the same capacity.

@@ -391,3 +391,58 @@ fn baked_firmware_weights_are_not_stale() {
         "firmware-example/src/weights.rs is stale: run `{command}` from the repository root"
     );
 }
+
+/// The navigating controller (ES-trained with its steering law on the
+/// Control Suite's target-reaching task) baked into `server_nav`: with the
+/// target's position sent every step (`G`), the firmware steers and swims
+/// to the host's return to the bit, at the trained length and transferred.
+#[test]
+fn the_firmware_navigates_in_the_loop_with_exactly_the_host_return() {
+    let elf = firmware().with_file_name("server_nav");
+    let (_, policy) = WeightsFile::load(&repo().join(NAV_WEIGHTS)).unwrap();
+    let board = Board::named("m4f").unwrap();
+    for (joints, start) in [(5, Start::Seed(0)), (5, Start::Seed(3)), (8, Start::Zero)] {
+        let r = host_sim::hil::compare(
+            &board,
+            &elf,
+            &policy,
+            joints,
+            host_sim::swimmer::Task::Navigate,
+            start,
+            1000,
+        )
+        .unwrap();
+        assert!(
+            r.returns_equal && r.actions_identical && r.clean_exit,
+            "N = {joints}, {start:?}: {r:?}"
+        );
+    }
+    // The swim firmware has no steering law: a navigate step is refused.
+    let mut fw = Firmware::start(firmware()).unwrap();
+    let reply = fw
+        .request(&format!("G 0 0 {}", ["0"; 5].join(" ")))
+        .unwrap();
+    assert_eq!(reply, "ERR no-steering");
+    assert!(fw.quit().unwrap());
+}
+
+const NAV_WEIGHTS: &str = "docs/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json";
+
+#[test]
+fn baked_navigation_weights_and_steering_law_are_not_stale() {
+    let rs = repo().join("firmware-example/src/weights_nav.rs");
+    let committed = std::fs::read_to_string(&rs).unwrap();
+    let command = format!("ncap bake {NAV_WEIGHTS} --out firmware-example/src/weights_nav.rs");
+    let file = WeightsFile::read(&repo().join(NAV_WEIGHTS)).unwrap();
+    assert_eq!(file.task, host_sim::swimmer::Task::Navigate);
+    let regenerated = host_sim::bake::bake(&file, NAV_WEIGHTS, &command, 16).unwrap();
+    assert!(
+        regenerated == committed,
+        "firmware-example/src/weights_nav.rs is stale: run `{command}` from the repository root"
+    );
+    // The baked law is the file's, to the bit.
+    assert!(committed.contains("pub const STEERING: Steering"));
+    for v in &file.params[6..] {
+        assert!(committed.contains(&format!("0x{:08x}", v.to_bits())), "{v}");
+    }
+}
