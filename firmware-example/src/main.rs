@@ -122,10 +122,11 @@ fn main() -> ! {
             // s = 0 silences every B-neuron: the body stops.
             ok &= a[..5].iter().all(|x| *x == 0.0);
             ok &= steer.set_speed(f32::NAN).is_err();
-            // The steering law: a target 5 cm to the right, 1 m ahead gives
-            // half a right turn at full speed; a failed sensor (NaN) stops.
+            // The steering law: a target 1 m to the right, 3 m ahead (a
+            // quarter of a quarter turn) gives half a right turn at full
+            // speed; a failed sensor (NaN) stops.
             let law = ncap_core::Steering::FIXED;
-            let c = steer.steer(&law, [-0.05, -1.0]);
+            let c = steer.steer(&law, [-1.0, -3.0]);
             ok &= c.is_ok_and(|c| (c.turn_right, c.turn_left, c.speed) == (0.5, 0.0, 1.0));
             ok &= steer.step(&q, &mut a[..5]).is_ok();
             out.write(actions_line("steer r=.5", &a[..5]).as_bytes());

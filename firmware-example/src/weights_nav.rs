@@ -26,12 +26,12 @@ pub const OSCILLATOR: Oscillator = match Oscillator::new(Waveform::Square, 60, 3
 };
 /// Effective weights in ncap-core's flat parameter order.
 pub const EFFECTIVE: [f32; 6] = [
-    f32::from_bits(0x3f68684d), // prop = 0.9078415
-    f32::from_bits(0x3f7d46a7), // osc = 0.9893593
-    f32::from_bits(0x3f8385f1), // ipsi = 1.0275251
-    f32::from_bits(0xbf66819b), // contra = -0.9004151
-    f32::from_bits(0x3f619913), // turn = 0.881242
-    f32::from_bits(0xbf6d23d1), // speed = -0.92632776
+    f32::from_bits(0x3f80f76b), // prop = 1.0075506
+    f32::from_bits(0x3f5d1c90), // osc = 0.8637171
+    f32::from_bits(0x3f7e0589), // ipsi = 0.99227196
+    f32::from_bits(0xbf6288e5), // contra = -0.88490134
+    f32::from_bits(0x3f64c5f5), // turn = 0.8936456
+    f32::from_bits(0xbf5f0ff1), // speed = -0.871337
 ];
 
 // Compile-time sign checks: excitatory >= 0, inhibitory <= 0.
@@ -52,9 +52,9 @@ pub const WEIGHTS: Weights<CAPACITY> =
 /// The steering law from `to_target` to the turn and speed commands,
 /// `[turn_gain, speed_bias, speed_gain]`, checked finite at compile time.
 pub const STEERING: Steering = match Steering::new([
-    f32::from_bits(0x411da55d), // steer.turn_gain = 9.852872
-    f32::from_bits(0xbbf5c0c8), // steer.speed_bias = -0.007499788
-    f32::from_bits(0x411d9d88), // steer.speed_gain = 9.85096
+    f32::from_bits(0x3fef2946), // steer.turn_gain = 1.8684471
+    f32::from_bits(0xbdc2070f), // steer.speed_bias = -0.094740026
+    f32::from_bits(0x411da04c), // steer.speed_gain = 9.851635
 ]) {
     Ok(s) => s,
     Err(_) => panic!("baked steering law is invalid"),

@@ -1209,14 +1209,15 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
         ..GifConfig::default()
     };
     render::gif(&rec, &config, &a.out)?;
-    let activity = a.activity.clone().unwrap_or_else(|| {
-        let stem = a
-            .out
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        a.out.with_file_name(format!("{stem}-activity.png"))
-    });
+    let stem = a
+        .out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let activity = a
+        .activity
+        .clone()
+        .unwrap_or_else(|| a.out.with_file_name(format!("{stem}-activity.png")));
     render::activity_png(&rec, &activity)?;
     println!(
         "{} steps, return {:.3}: {} and {}",
@@ -1225,6 +1226,14 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
         a.out.display(),
         activity.display()
     );
+    if rec.target.is_some() && rec.steps.iter().any(|s| s.commands.is_some()) {
+        let steering = a.out.with_file_name(format!("{stem}-steering.png"));
+        render::steering_png(&rec, &steering)?;
+        println!(
+            "steering (bearing, distance, commands): {}",
+            steering.display()
+        );
+    }
     Ok(())
 }
 

@@ -5,19 +5,30 @@
 //!
 //! The Control Suite's `to_target` is the nose-to-target vector in the head
 //! frame. The swimmer swims towards its head's −y, and its right is −x, so
-//! the law reads `right = −x` and `ahead = −y`:
+//! the law reads `right = −x` and `ahead = −y`, and:
 //!
-//! * turn `r = f(g_turn · right)`, `l = f(−g_turn · right)`: turning in
-//!   proportion to how far the target lies to the side, saturating;
-//! * speed `s = f(b_speed + g_speed · |ahead|)`: full speed while the target
-//!   is far along the body axis, slower as the head comes level with it,
+//! * turns in proportion to the target's **bearing** `β`, clamped:
+//!   `r = f(g_turn · β)`, `l = f(−g_turn · β)`;
+//! * sets the speed from how far the target lies along the body axis:
+//!   `s = f(b_speed + g_speed · |ahead|)`: full speed while it is far ahead
+//!   (or behind), slower as the head comes level with it,
 //!
 //! with `f = clamp(·, 0, 1)` the circuit's own activation
 //! ([`crate::synapse::activation`]). Three parameters, trainable like the
-//! circuit's weights. **Any input gives commands in `[0, 1]`**: a target at
-//! the nose gives no turn and `s = f(b_speed)`; ±∞ saturates; NaN (a failed
-//! sensor) gives `0` for each product it enters, so no turn and speed
-//! `f(NaN) = 0`, the body stops.
+//! circuit's weights.
+//!
+//! The bearing is measured without trigonometry, in quarter turns along
+//! the diamond `|right| + |ahead| = 1` (the "diamond angle", monotone in the
+//! true angle): 0 straight ahead, ±1 abeam (+ right), ±2 straight behind.
+//! Behind the head the turn therefore stays strong instead of fading (a law
+//! proportional to `right` alone loses a target the body has swum past: it
+//! lies at `right ≈ 0` again, and the head's undulation flips the turn's
+//! sign every half stroke). Straight behind turns right.
+//!
+//! **Any input gives commands in `[0, 1]`**: a target at the nose gives no
+//! turn and `s = f(b_speed)`; coordinates beyond ±[`Steering::FAR`] count as
+//! that far, so ±∞ saturates; a NaN coordinate (a failed sensor) gives no
+//! turn and speed 0, the body stops.
 
 use crate::controller::Commands;
 use crate::error::Error;
@@ -36,11 +47,16 @@ impl Steering {
     /// Number of parameters.
     pub const PARAMS: usize = 3;
 
-    /// The fixed law: full turn once the target is 0.1 m to the side and
-    /// full speed once it is 0.1 m ahead or behind, the ranges at which the
-    /// reference code's fixed controller switches (0.1 m and 0.12 m).
+    /// Coordinates are clamped to ±`FAR` metres before use, so every
+    /// product stays finite (a target 1000 km away steers like one at 1000 km).
+    pub const FAR: f32 = 1e6;
+
+    /// The fixed law: a full turn once the target is half a quarter turn
+    /// (45°) off the body axis, and full speed once it is 0.1 m ahead or
+    /// behind (the range at which the reference code's fixed controller
+    /// switches speed, 0.1–0.12 m).
     pub const FIXED: Steering = Steering {
-        turn_gain: 10.0,
+        turn_gain: 2.0,
         speed_bias: 0.0,
         speed_gain: 10.0,
     };
@@ -68,14 +84,44 @@ impl Steering {
         [self.turn_gain, self.speed_bias, self.speed_gain]
     }
 
+    /// The target's bearing from `to_target` (nose to target in the head
+    /// frame), in quarter turns on the diamond: in `[−2, 2]`, 0 ahead,
+    /// positive to the right; NaN if a coordinate is NaN.
+    pub fn bearing(to_target: [f32; 2]) -> f32 {
+        let right = (-to_target[0]).clamp(-Self::FAR, Self::FAR);
+        let ahead = (-to_target[1]).clamp(-Self::FAR, Self::FAR);
+        if right.is_nan() || ahead.is_nan() {
+            return f32::NAN;
+        }
+        let l1 = right.abs() + ahead.abs();
+        // At the nose (l1 = 0) there is no bearing to turn to.
+        let front = if l1 > 0.0 { right / l1 } else { 0.0 };
+        if ahead < 0.0 {
+            if front >= 0.0 {
+                2.0 - front
+            } else {
+                -2.0 - front
+            }
+        } else {
+            front
+        }
+    }
+
     /// The commands for the target at `to_target` (nose to target in the
     /// head frame, metres): each in `[0, 1]` for any input.
     pub fn commands(&self, to_target: [f32; 2]) -> Commands {
-        let right = -to_target[0];
-        let ahead = -to_target[1];
+        if to_target[0].is_nan() || to_target[1].is_nan() {
+            return Commands {
+                turn_right: 0.0,
+                turn_left: 0.0,
+                speed: 0.0,
+            };
+        }
+        let turn = self.turn_gain * Self::bearing(to_target);
+        let ahead = (-to_target[1]).clamp(-Self::FAR, Self::FAR);
         Commands {
-            turn_right: f(self.turn_gain * right),
-            turn_left: f(-(self.turn_gain * right)),
+            turn_right: f(turn),
+            turn_left: f(-turn),
             speed: f(self.speed_bias + self.speed_gain * ahead.abs()),
         }
     }
@@ -92,17 +138,45 @@ mod tests {
     use super::*;
 
     #[test]
+    fn bearing_by_hand() {
+        // Ahead, abeam right and left, behind; the diagonals at ±0.5, ±1.5.
+        assert_eq!(Steering::bearing([0.0, -1.0]), 0.0);
+        assert_eq!(Steering::bearing([-1.0, 0.0]), 1.0);
+        assert_eq!(Steering::bearing([1.0, 0.0]), -1.0);
+        assert_eq!(Steering::bearing([0.0, 1.0]), 2.0);
+        assert_eq!(Steering::bearing([-1.0, -1.0]), 0.5);
+        assert_eq!(Steering::bearing([1.0, -1.0]), -0.5);
+        assert_eq!(Steering::bearing([-1.0, 1.0]), 1.5);
+        assert_eq!(Steering::bearing([1.0, 1.0]), -1.5);
+        // Monotone in the true angle, all the way round.
+        let mut last = -2.0f32;
+        for k in 1..360 {
+            let a = (k as f32 - 180.0).to_radians();
+            // right = sin a, ahead = cos a.
+            let b = Steering::bearing([-a.sin(), -a.cos()]);
+            assert!(b >= last, "{k}: {b} < {last}");
+            last = b;
+        }
+        assert!(Steering::bearing([f32::NAN, 1.0]).is_nan());
+        assert!(Steering::bearing([0.0, f32::NAN]).is_nan());
+        assert_eq!(Steering::bearing([0.0, 0.0]), 0.0);
+    }
+
+    #[test]
     fn by_hand() {
         let s = Steering::FIXED;
-        // 5 cm to the right (x = −0.05), 1 m ahead (y = −1): half a right
-        // turn, full speed.
-        let c = s.commands([-0.05, -1.0]);
+        // 1 m to the right, 3 m ahead: a quarter of a quarter turn
+        // (right / (right + ahead) = 0.25), half a right turn, full speed.
+        let c = s.commands([-1.0, -3.0]);
         assert_eq!((c.turn_right, c.turn_left, c.speed), (0.5, 0.0, 1.0));
-        // 0.2 m to the left: a full left turn; 3 cm behind: speed 0.3
-        // (10 · 0.03 within an ulp).
+        // Abeam to the left: a full left turn; 3 cm behind: speed 0.3.
         let c = s.commands([0.2, 0.03]);
         assert_eq!((c.turn_right, c.turn_left), (0.0, 1.0));
         assert!((c.speed - 0.3).abs() < 1e-6, "{}", c.speed);
+        // Behind and barely to the right: still a full right turn (a law
+        // proportional to the lateral offset would barely turn).
+        let c = s.commands([-0.01, 1.0]);
+        assert_eq!((c.turn_right, c.turn_left, c.speed), (1.0, 0.0, 1.0));
         // The target at the nose: no turn, speed f(bias) = 0.
         let c = s.commands([0.0, 0.0]);
         assert_eq!((c.turn_right, c.turn_left, c.speed), (0.0, 0.0, 0.0));
@@ -144,15 +218,15 @@ mod tests {
             }
         }
         // NaN: no turn, and the body stops.
-        let c = Steering::FIXED.commands([f32::NAN, f32::NAN]);
-        assert_eq!((c.turn_right, c.turn_left, c.speed), (0.0, 0.0, 0.0));
-        // ±∞ saturates; a zero gain times ∞ is NaN, which gives 0.
-        let c = Steering::FIXED.commands([f32::NEG_INFINITY, f32::INFINITY]);
+        for t in [[f32::NAN, f32::NAN], [f32::NAN, -1.0], [-1.0, f32::NAN]] {
+            let c = Steering::FIXED.commands(t);
+            assert_eq!((c.turn_right, c.turn_left, c.speed), (0.0, 0.0, 0.0));
+        }
+        // ±∞ counts as far: ahead and to the right, a full right turn.
+        let c = Steering::FIXED.commands([f32::NEG_INFINITY, f32::NEG_INFINITY]);
         assert_eq!((c.turn_right, c.turn_left, c.speed), (1.0, 0.0, 1.0));
-        let c = Steering::new([0.0; 3])
-            .unwrap()
-            .commands([f32::INFINITY, 1.0]);
-        assert_eq!((c.turn_right, c.turn_left), (0.0, 0.0));
+        let c = Steering::FIXED.commands([0.0, f32::NEG_INFINITY]);
+        assert_eq!((c.turn_right, c.turn_left, c.speed), (0.0, 0.0, 1.0));
     }
 
     #[test]
@@ -165,7 +239,7 @@ mod tests {
             Steering::new([1.0, 0.0, f32::INFINITY]),
             Err(Error::NonFiniteWeight { index: 2 })
         );
-        assert_eq!(Steering::new([10.0, 0.0, 10.0]), Ok(Steering::FIXED));
-        assert_eq!(Steering::FIXED.params(), [10.0, 0.0, 10.0]);
+        assert_eq!(Steering::new([2.0, 0.0, 10.0]), Ok(Steering::FIXED));
+        assert_eq!(Steering::FIXED.params(), [2.0, 0.0, 10.0]);
     }
 }

@@ -120,7 +120,7 @@ fn seeded_resets_draw_the_target_after_the_body_in_its_boxes() {
 /// state, target at (1, 1), 1000 steps; its controls replayed in
 /// dm_control gave these returns from dm_control's own `Swimmer` task.
 const CROSSCHECK: [(usize, f64, f64); 2] =
-    [(5, 28.196095, 28.196075), (14, 253.891162, 253.890938)];
+    [(5, 414.606844, 414.606891), (14, 278.562934, 278.562744)];
 
 #[test]
 fn the_zero_state_episode_reproduces_the_crosschecked_returns() {
@@ -165,10 +165,10 @@ fn with_law(law: [f32; 3]) -> AnyPolicy {
 
 #[test]
 fn the_steering_law_turns_the_body_towards_the_target() {
-    let fixed = mean_return(&with_law([10.0, 0.0, 10.0]), 5);
+    let fixed = mean_return(&with_law(ncap_core::Steering::FIXED.params()), 5);
     // The same law with its turn reversed swims away from the target, and
     // without turning it finds the target only by chance.
-    let reversed = mean_return(&with_law([-10.0, 0.0, 10.0]), 5);
+    let reversed = mean_return(&with_law([-2.0, 0.0, 10.0]), 5);
     let no_turn = mean_return(&with_law([0.0, 0.0, 10.0]), 5);
     assert!(fixed > 3.0 * reversed, "{fixed} vs reversed {reversed}");
     assert!(fixed > 2.0 * no_turn, "{fixed} vs no turn {no_turn}");
