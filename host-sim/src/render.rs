@@ -186,6 +186,9 @@ pub fn gif(rec: &Recording, config: &GifConfig, path: &Path) -> Result<(), PlotE
     })
 }
 
+/// One command signal, read from the commands a step ran with.
+type Command = fn(&ncap_core::Commands) -> f32;
+
 /// The value plotted on row `i` (0: oscillator) at one step.
 type RowValue = Box<dyn Fn(&crate::recording::StepRecord, usize) -> f64>;
 
@@ -363,7 +366,7 @@ pub fn steering_png(rec: &Recording, path: &Path) -> Result<(), PlotError> {
             .label_style((FAMILY, 13))
             .draw()
             .map_err(|e| err(path, e))?;
-        let series: [(&str, RGBColor, fn(&ncap_core::Commands) -> f32); 3] = [
+        let series: [(&str, RGBColor, Command); 3] = [
             ("turn right r", RGBColor(220, 60, 60), |c| c.turn_right),
             ("turn left l", RGBColor(40, 150, 60), |c| c.turn_left),
             ("speed s", RGBColor(90, 90, 90), |c| c.speed),
