@@ -403,7 +403,7 @@ fn the_firmware_navigates_in_the_loop_with_exactly_the_host_return() {
     let board = Board::named("m4f").unwrap();
     for (joints, start) in [(5, Start::Seed(0)), (5, Start::Seed(3)), (8, Start::Zero)] {
         let r = host_sim::hil::compare(
-            &board,
+            board,
             &elf,
             &policy,
             joints,
