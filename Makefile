@@ -48,7 +48,8 @@ firmware:
 	done
 
 # Firmware in the loop: MuJoCo here, every action from the firmware in QEMU,
-# for the ES-trained controller on every board, and the PPO-trained one.
+# for the ES-trained controller on every board, the PPO-trained one, and
+# the navigator steering to its target (the `G` step, baked steering law).
 hil: firmware
 	$(CARGO) build --release -p host-sim --bin ncap
 	for b in $$(scripts/firmware.sh --boards); do \
@@ -56,6 +57,7 @@ hil: firmware
 		target/release/ncap hil --seed 0 --board $$b || exit 1; \
 	done
 	target/release/ncap hil --seed 0 --firmware firmware-example/target/thumbv7em-none-eabihf/release/server_ppo --weights docs/runs/ppo-ncap-n5/weights.json
+	target/release/ncap hil --task navigate --seed 0 --firmware firmware-example/target/thumbv7em-none-eabihf/release/server_nav --weights docs/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json
 
 ## make mpi: host-sim with the `mpi` feature (Open MPI): lints, and ES on
 ## 1, 2 and 3 ranks giving one process's weights to the bit, resume across

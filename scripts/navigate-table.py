@@ -3,7 +3,11 @@
 committed runs and one evaluation, with nothing typed by hand:
 
     cargo build --release -p host-sim
-    python3 scripts/navigate-table.py [--ncap target/release/ncap] [--budget quick]
+    python3 scripts/navigate-table.py [--ncap target/release/ncap] [--budget quick] [--write]
+
+With `--write` the table replaces the one between the `navigate-table`
+markers of README.md and docs/navigate.md (`tests/tests/navigate.rs`
+checks that what they show is what the committed runs give).
 
 For N = 5 (`swimmer6`) and N = 14 (`swimmer15`) it prints one Markdown row
 per controller: NCAP with the fixed steering law at its initial weights
@@ -54,8 +58,11 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--ncap", default="target/release/ncap")
     ap.add_argument("--budget", default="quick")
+    ap.add_argument("--write", action="store_true", help="update README.md and docs/navigate.md")
     args = ap.parse_args()
     os.chdir(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+    rows = []
+    print = rows.append  # noqa: A001  (collect the rows, then print or write them)
     print("| N | controller | params | trained | seeds | return (mean ± std) |")
     print("|---|---|---|---|---|---|")
     for joints, name, ppo in EXPERIMENTS:
@@ -69,6 +76,16 @@ def main():
             span = f"{seeds[0]}–{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1)) else ", ".join(map(str, seeds))
             print(f"| {joints} | {label}, ES | {params} | 9.6e5 steps | {span} | {m:.1f} ± {s:.1f} |")
         print(f"| {joints} | PPO, MLP (published: CleanRL, other code) | — | 1e6 steps | 10 seeds | {ppo} |")
+    table = "\n".join(rows)
+    if not args.write:
+        sys.stdout.write(table + "\n")
+        return 0
+    for doc in ["README.md", "docs/navigate.md"]:
+        text = open(doc).read()
+        head, rest = text.split("<!-- navigate-table -->\n", 1)
+        _, tail = rest.split("<!-- /navigate-table -->", 1)
+        open(doc, "w").write(f"{head}<!-- navigate-table -->\n{table}\n<!-- /navigate-table -->{tail}")
+        sys.stdout.write(f"updated {doc}\n")
     return 0
 
 

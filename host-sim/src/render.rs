@@ -163,11 +163,10 @@ pub fn gif(rec: &Recording, config: &GifConfig, path: &Path) -> Result<(), PlotE
             }
             let caption = match s.to_target {
                 Some(v) => format!(
-                    "t = {:5.2} s   distance {:.2} m   reward {:.2}   N = {}",
+                    "t = {:5.2} s   distance {:.2} m   reward {:.2}",
                     s.time,
                     v[0].hypot(v[1]),
-                    s.reward,
-                    rec.joints
+                    s.reward
                 ),
                 None => format!(
                     "t = {:5.2} s   v = {:+.3} m/s   N = {}",
