@@ -41,17 +41,21 @@ def fixed_law(ncap, joints):
     return mean_std(json.loads(out)["returns"])
 
 
+def grouped(n):
+    """An integer with thin groups of three digits: 960 000."""
+    return f"{n:,}".replace(",", " ")
+
+
 def cells(name, budget):
     exp = json.load(open(f"experiments/{name}.json"))
-    steps = exp["budgets"][budget]["note"]
     for cell in exp["cells"]:
         finals = []
-        params = None
+        params = steps = None
         for path in sorted(glob.glob(f"docs/experiments/{name}/{budget}/{cell['name']}/seed-*/final.json")):
             f = json.load(open(path))
             finals.append((f["seed"], f["mean_return"]))
-            params = f["params"]
-        yield cell["label"], params, sorted(finals), steps
+            params, steps = f["params"], f["env_steps"]
+        yield f"{cell['label']}, {cell['algorithm'].upper()}", params, sorted(finals), steps
 
 
 def main():
@@ -68,13 +72,13 @@ def main():
     for joints, name, ppo in EXPERIMENTS:
         m, s = fixed_law(args.ncap, joints)
         print(f"| {joints} | NCAP + fixed steering law, initial weights | 9 | no | episodes 0–9 | {m:.1f} ± {s:.1f} |")
-        for label, params, finals, _ in cells(name, args.budget):
+        for label, params, finals, steps in cells(name, args.budget):
             if not finals:
                 continue
             m, s = mean_std([r for _, r in finals])
             seeds = [k for k, _ in finals]
             span = f"{seeds[0]}–{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1)) else ", ".join(map(str, seeds))
-            print(f"| {joints} | {label}, ES | {params} | 9.6e5 steps | {span} | {m:.1f} ± {s:.1f} |")
+            print(f"| {joints} | {label} | {params} | {grouped(steps)} steps | {span} | {m:.1f} ± {s:.1f} |")
         print(f"| {joints} | PPO, MLP (published: CleanRL, other code) | — | 1e6 steps | 10 seeds | {ppo} |")
     table = "\n".join(rows)
     if not args.write:

@@ -395,6 +395,11 @@ pub struct RlFlags {
     #[arg(long, value_name = "N")]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub joints: Option<usize>,
+    /// The task: `swim` (default) or `navigate` (an MLP actor; NCAP
+    /// navigates with ES).
+    #[arg(long, value_name = "swim|navigate")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub task: Option<Task>,
     /// Budget in environment steps (default 5e6, the paper's).
     #[arg(long, value_name = "E", value_parser = finite)]
     #[serde(skip_serializing_if = "Option::is_none")]

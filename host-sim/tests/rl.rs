@@ -604,3 +604,73 @@ fn ppo_and_ddpg_checkpoints_that_disagree_with_themselves_are_refused() {
         e.iter().map(|(p, v)| (p.as_str(), v.clone())).collect();
     refuses_edits(&dir, ddpg::resume, &e);
 }
+
+/// The navigate task under PPO and DDPG: an MLP actor reads `to_target`
+/// (two more inputs), the weights file records the task, and `ncap eval`
+/// (which takes the task from the file) scores the policy exactly as the
+/// trainer's last test did. NCAP navigates with ES only, and says so.
+#[test]
+fn an_mlp_trains_on_the_navigate_task_and_evaluates_as_trained() {
+    use host_sim::swimmer::Task;
+    let dir = scratch("ppo-navigate");
+    let config = PpoConfig {
+        task: Task::Navigate,
+        ..small_ppo(mlp(&[8], Activation::Tanh))
+    };
+    ppo::train(
+        config.validated().unwrap(),
+        &dir,
+        "ncap train ppo --task navigate (test)".into(),
+        &quiet(2),
+    )
+    .unwrap();
+    let w = weights(&dir);
+    assert_eq!(w.task, Task::Navigate);
+    let host_sim::weights_file::PolicySpec::Mlp { inputs, .. } = &w.policy else {
+        panic!("MLP expected")
+    };
+    // joints 5, to_target 2, body velocities 18, time feature 1.
+    assert_eq!(*inputs, 26);
+    let rows = metrics(&dir);
+    let (last_logged, report) = logged_and_evaluated(&dir, &rows);
+    assert_eq!(report["task"], "navigate");
+    assert_eq!(
+        report["mean_return"].as_f64().unwrap().to_bits(),
+        last_logged.to_bits(),
+        "ncap eval {report} vs logged {last_logged}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+
+    let dir = scratch("ddpg-navigate");
+    let config = DdpgConfig {
+        task: Task::Navigate,
+        ..small_ddpg(mlp(&[8], Activation::Relu))
+    };
+    ddpg::train(
+        config.validated().unwrap(),
+        &dir,
+        "ncap train ddpg --task navigate (test)".into(),
+        &quiet(2),
+    )
+    .unwrap();
+    assert_eq!(weights(&dir).task, Task::Navigate);
+    std::fs::remove_dir_all(&dir).unwrap();
+
+    for e in [
+        PpoConfig {
+            task: Task::Navigate,
+            ..PpoConfig::default()
+        }
+        .validate()
+        .unwrap_err(),
+        DdpgConfig {
+            task: Task::Navigate,
+            ..DdpgConfig::default()
+        }
+        .validate()
+        .unwrap_err(),
+    ] {
+        let m = e.to_string();
+        assert!(m.contains("task") && m.contains("ES"), "{m}");
+    }
+}

@@ -206,6 +206,19 @@ fn the_steering_law_trains_with_the_circuit() {
     assert!(p.set_params(&before[..8]).is_err());
 }
 
+/// `960000` as `960 000`, as the table script writes it.
+fn grouped(n: u64) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            out.push(' ');
+        }
+        out.push(c);
+    }
+    out
+}
+
 /// The navigate results table as `scripts/navigate-table.py` prints it,
 /// recomputed here from an evaluation and the committed runs.
 fn results_table() -> String {
@@ -238,7 +251,7 @@ fn results_table() -> String {
                 "docs/experiments/{name}/quick/{}",
                 cell["name"].as_str().unwrap()
             ));
-            let mut finals: Vec<(u64, f64, u64)> = std::fs::read_dir(&dir)
+            let mut finals: Vec<(u64, f64, u64, u64)> = std::fs::read_dir(&dir)
                 .map(|entries| {
                     entries
                         .filter_map(|e| {
@@ -249,6 +262,7 @@ fn results_table() -> String {
                                 f["seed"].as_u64()?,
                                 f["mean_return"].as_f64()?,
                                 f["params"].as_u64()?,
+                                f["env_steps"].as_u64()?,
                             ))
                         })
                         .collect()
@@ -271,10 +285,13 @@ fn results_table() -> String {
                     .collect::<Vec<_>>()
                     .join(", ")
             };
+            let last = finals[finals.len() - 1];
             rows.push(format!(
-                "| {joints} | {}, ES | {} | 9.6e5 steps | {span} | {m:.1} ± {s:.1} |",
+                "| {joints} | {}, {} | {} | {} steps | {span} | {m:.1} ± {s:.1} |",
                 cell["label"].as_str().unwrap(),
-                finals[0].2
+                cell["algorithm"].as_str().unwrap().to_uppercase(),
+                last.2,
+                grouped(last.3)
             ));
         }
         rows.push(format!(

@@ -328,15 +328,11 @@ impl Experiment {
             &mut v,
             &serde_json::json!({"seed": seed, "joints": self.joints}),
         );
-        match (cell.algorithm, self.task) {
-            (_, crate::swimmer::Task::Swim) => {}
-            (Algorithm::Es, task) => lay_over(&mut v, &serde_json::json!({ "task": task })),
-            (_, task) => {
-                return Err(format!(
-                "cell {:?}: the {task} task trains with ES here (PPO and DDPG train the swim task)",
-                cell.name
-            ))
-            }
+        // Every trainer's config has a task (its validation refuses what it
+        // cannot train, e.g. NCAP navigating under PPO); swim is every
+        // default, so swim grids' configs stay as they were.
+        if self.task != crate::swimmer::Task::Swim {
+            lay_over(&mut v, &serde_json::json!({ "task": self.task }));
         }
         let typed = |v: Value| -> Result<RunConfig, String> {
             let de = |e: serde_path_to_error::Error<serde_json::Error>| {

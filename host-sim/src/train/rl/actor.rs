@@ -70,12 +70,12 @@ impl ActorNet {
     pub fn new(
         config: &PolicyConfig,
         joints: usize,
+        task: crate::swimmer::Task,
         time: TimeFeature,
         seed: u64,
     ) -> Result<(ActorNet, Vec<f32>), TrainError> {
         let observation = ObservationKind::Full { time: Some(time) };
-        // PPO and DDPG train the swim task.
-        match config.initial_policy(joints, crate::swimmer::Task::Swim, observation, seed)? {
+        match config.initial_policy(joints, task, observation, seed)? {
             AnyPolicy::Ncap(p) => {
                 let params = crate::policy::Parametric::params(&p);
                 Ok((ActorNet::Ncap(NcapActor::new(&p, time)?), params))

@@ -159,10 +159,14 @@ impl Networks {
         let time = TimeFeature {
             horizon: config.episode_steps,
         };
-        let (actor, actor_params) =
-            ActorNet::new(&config.policy, config.joints, time, config.seed)?;
-        let dim = ObservationKind::Full { time: Some(time) }
-            .len(config.joints, crate::swimmer::Task::Swim);
+        let (actor, actor_params) = ActorNet::new(
+            &config.policy,
+            config.joints,
+            config.task,
+            time,
+            config.seed,
+        )?;
+        let dim = ObservationKind::Full { time: Some(time) }.len(config.joints, config.task);
         let mut sizes = vec![dim + config.joints];
         sizes.extend_from_slice(&config.critic_hidden);
         sizes.push(1);
@@ -216,6 +220,7 @@ pub fn train(
     let env = TrainEnv::new(
         &model,
         ckpt.config.joints,
+        ckpt.config.task,
         ckpt.config.seed,
         ckpt.config.episode_steps,
         TimeFeature {
@@ -326,6 +331,7 @@ fn rebuild(
     let mut env = TrainEnv::restore(
         model,
         n,
+        c.task,
         c.seed,
         c.episode_steps,
         time,
@@ -637,6 +643,7 @@ pub fn profile_batches(config: &DdpgConfig, batches: usize) -> Result<BatchTimes
     let mut env = TrainEnv::new(
         &model,
         config.joints,
+        config.task,
         config.seed,
         config.episode_steps,
         time,
@@ -701,6 +708,7 @@ fn metrics_row(
         model,
         &policy,
         c.joints,
+        c.task,
         c.test_episodes,
         c.episode_steps,
         opts.threads,
@@ -766,7 +774,7 @@ fn write_outputs(
         &ckpt.git_revision,
         &ckpt.config,
     );
-    run::write_weights(dir, &policy, crate::swimmer::Task::Swim, provenance)?;
+    run::write_weights(dir, &policy, ckpt.config.task, provenance)?;
     let rows: Vec<Vec<String>> = ckpt
         .metrics
         .iter()

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use super::ppo_config::{check_budget, check_common};
 use crate::policy::Activation;
-use crate::swimmer::EPISODE_STEPS;
+use crate::swimmer::{Task, EPISODE_STEPS};
 use crate::train::config::{bad, positive, within, ConfigError, PolicyConfig};
 
 /// Largest replay buffer accepted: 1e7 transitions (≈ 2.2 GB at N = 5).
@@ -18,6 +18,9 @@ pub const MAX_REPLAY: usize = 10_000_000;
 pub struct DdpgConfig {
     /// Joints of the swimmer trained on.
     pub joints: usize,
+    /// The task trained for (`swim`, or `navigate` with an MLP actor: the
+    /// circuit's differentiable actor has no steering law here).
+    pub task: Task,
     /// Budget in environment steps.
     pub env_steps: f64,
     /// Master seed: initial weights, exploration, replay sampling and
@@ -63,6 +66,7 @@ impl Default for DdpgConfig {
     fn default() -> Self {
         DdpgConfig {
             joints: 5,
+            task: Task::Swim,
             env_steps: 5e6,
             seed: 0,
             policy: PolicyConfig::default(),
@@ -96,6 +100,7 @@ impl DdpgConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         check_common(
             self.joints,
+            self.task,
             &self.policy,
             &self.critic_hidden,
             self.episode_steps,

@@ -1,7 +1,7 @@
 //! The training environment of PPO and DDPG: one swimmer whose episodes run
 //! back to back, as Tonic's Control Suite wrapper presents them
-//! (SWIMMER.md §7): the observation is joint angles, body velocities and
-//! the time feature, in f32; reaching the time limit resets the episode but
+//! (SWIMMER.md §7): the observation is joint angles, (navigate) `to_target`,
+//! body velocities and the time feature, in f32; reaching the time limit resets the episode but
 //! is not a termination. A simulation that goes unstable ends its episode
 //! as a termination with reward 0 (Tonic's wrapper does the same when
 //! MuJoCo raises).
@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::mujoco::Model;
 use crate::policy::TimeFeature;
-use crate::swimmer::{Start, SwimTask, TaskError};
+use crate::swimmer::{Start, SwimTask, Task, TaskError};
 use crate::train::run::{derive_seed, TrainError, CHECKPOINT};
 
 /// Stream index of episode start seeds.
@@ -74,6 +74,7 @@ impl TrainEnv {
     pub fn new(
         model: &Arc<Model>,
         joints: usize,
+        task: Task,
         seed: u64,
         episode_steps: usize,
         time: TimeFeature,
@@ -81,6 +82,7 @@ impl TrainEnv {
         Self::restore(
             model,
             joints,
+            task,
             seed,
             episode_steps,
             time,
@@ -98,13 +100,14 @@ impl TrainEnv {
     pub fn restore(
         model: &Arc<Model>,
         joints: usize,
+        task: Task,
         seed: u64,
         episode_steps: usize,
         time: TimeFeature,
         cursor: &EpisodeCursor,
     ) -> Result<TrainEnv, TrainError> {
         let mut env = TrainEnv {
-            task: SwimTask::with_model(model, joints)?,
+            task: SwimTask::with_model(model, joints)?.with_task(task),
             seed,
             episode_steps,
             time,

@@ -182,6 +182,7 @@ mod tests {
         let (net, p0) = ActorNet::new(
             &PolicyConfig::mlp(&[4], Activation::Tanh),
             2,
+            crate::swimmer::Task::Swim,
             TimeFeature::SWIM,
             1,
         )

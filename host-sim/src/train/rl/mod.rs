@@ -61,6 +61,7 @@ pub fn evaluate_policy(
     model: &Arc<Model>,
     policy: &AnyPolicy,
     joints: usize,
+    task: crate::swimmer::Task,
     episodes: usize,
     steps: usize,
     threads: usize,
@@ -75,7 +76,7 @@ pub fn evaluate_policy(
             zero_state: false,
             steps,
             threads,
-            task: crate::swimmer::Task::Swim,
+            task,
         },
     )?;
     Ok(EvalStats {

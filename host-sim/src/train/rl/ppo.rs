@@ -179,7 +179,13 @@ impl Networks {
     /// The networks for `config`, with their initial parameters.
     pub fn new(config: &PpoConfig) -> Result<(Networks, Vec<f32>, Vec<f32>), TrainError> {
         let time = time_feature(config);
-        let (net, net_params) = ActorNet::new(&config.policy, config.joints, time, config.seed)?;
+        let (net, net_params) = ActorNet::new(
+            &config.policy,
+            config.joints,
+            config.task,
+            time,
+            config.seed,
+        )?;
         let scale = match config.policy {
             PolicyConfig::Ncap { .. } => Scale::Fixed(config.ncap_action_noise as f32),
             PolicyConfig::Mlp { .. } | PolicyConfig::Dense { .. } => Scale::Learned,
@@ -191,7 +197,7 @@ impl Networks {
         };
         let actor_params = actor.initial_params(net_params, config.mlp_scale_init);
         let dim = crate::policy::ObservationKind::Full { time: Some(time) }
-            .len(config.joints, crate::swimmer::Task::Swim);
+            .len(config.joints, config.task);
         let mut sizes = vec![dim];
         sizes.extend_from_slice(&config.critic_hidden);
         sizes.push(1);
@@ -316,6 +322,7 @@ fn run_ppo(
     let mut env = TrainEnv::restore(
         &model,
         config.joints,
+        config.task,
         config.seed,
         config.episode_steps,
         time,
@@ -531,6 +538,7 @@ fn metrics_row(
         model,
         &policy,
         config.joints,
+        config.task,
         config.test_episodes,
         config.episode_steps,
         opts.threads,
@@ -885,7 +893,7 @@ fn write_outputs(
         &ckpt.git_revision,
         &ckpt.config,
     );
-    run::write_weights(dir, &policy, crate::swimmer::Task::Swim, provenance)?;
+    run::write_weights(dir, &policy, ckpt.config.task, provenance)?;
     run::write_metrics(dir, &METRICS_HEADER, &metrics_rows(&ckpt.metrics))?;
     if plot {
         let test: Vec<(f64, f64)> = ckpt
@@ -925,7 +933,15 @@ mod tests {
         };
         let (nets, actor, critic) = Networks::new(&config).unwrap();
         let model = SwimTask::model(5).unwrap();
-        let mut env = TrainEnv::new(&model, 5, 1, 50, time_feature(&config)).unwrap();
+        let mut env = TrainEnv::new(
+            &model,
+            5,
+            crate::swimmer::Task::Swim,
+            1,
+            50,
+            time_feature(&config),
+        )
+        .unwrap();
         let mut ckpt = PpoCheckpoint {
             format: CHECKPOINT_FORMAT.into(),
             actor_adam: Adam::new(actor.len(), config.actor_lr, 0.0),

@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::policy::Activation;
-use crate::swimmer::EPISODE_STEPS;
+use crate::swimmer::{Task, EPISODE_STEPS};
 use crate::train::config::{
     bad, check_joints, check_widths, positive, within, ConfigError, PolicyConfig,
 };
@@ -16,6 +16,9 @@ use crate::train::config::{
 pub struct PpoConfig {
     /// Joints of the swimmer trained on.
     pub joints: usize,
+    /// The task trained for (`swim`, or `navigate` with an MLP actor: the
+    /// circuit's differentiable actor has no steering law here).
+    pub task: Task,
     /// Budget in environment steps; the run stops at the last whole segment within it.
     pub env_steps: f64,
     /// Master seed: initial weights, action noise and episode starts derive from it.
@@ -58,6 +61,7 @@ impl Default for PpoConfig {
     fn default() -> Self {
         PpoConfig {
             joints: 5,
+            task: Task::Swim,
             env_steps: 5e6,
             seed: 0,
             policy: PolicyConfig::default(),
@@ -97,6 +101,7 @@ pub fn check_budget(env_steps: f64, min: u64, what: &str) -> Result<u64, ConfigE
 /// epoch and test settings.
 pub fn check_common(
     joints: usize,
+    task: Task,
     policy: &PolicyConfig,
     critic_hidden: &[usize],
     episode_steps: usize,
@@ -109,6 +114,12 @@ pub fn check_common(
         return Err(bad(
             "policy",
             "dense trains with ES only (it has no differentiable form here)",
+        ));
+    }
+    if let (Task::Navigate, PolicyConfig::Ncap { .. }) = (task, policy) {
+        return Err(bad(
+            "task",
+            "navigate trains NCAP (with its steering law) with ES only: the circuit's differentiable actor has no steering law here; an MLP actor trains with PPO and DDPG",
         ));
     }
     check_widths("critic-hidden", critic_hidden)?;
@@ -137,6 +148,7 @@ impl PpoConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         check_common(
             self.joints,
+            self.task,
             &self.policy,
             &self.critic_hidden,
             self.episode_steps,
