@@ -131,6 +131,20 @@ pub fn exit(success: bool) -> ! {
     }
 }
 
+/// A server binary's whole program: open the host console, say `READY`,
+/// serve `controller` (with `law` for `G` steps, if the firmware has one)
+/// until `Q` or end of input, and exit with the session's status.
+pub fn run_server(mut controller: Controller, law: Option<&ncap_core::Steering>) -> ! {
+    let mut out = HostOut::open();
+    let Some(mut input) = HostIn::open() else {
+        out.write(b"ERR no host input\n");
+        exit(false)
+    };
+    out.write(b"READY\n");
+    let clean = serve(&mut controller, law, &mut input, &mut out);
+    exit(clean)
+}
+
 /// Serve requests from the host until `Q` or end of input, with the
 /// steering law `law` for `G` steps if the firmware has one. Returns
 /// whether the session ended cleanly.

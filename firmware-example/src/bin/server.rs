@@ -5,18 +5,9 @@
 #![no_main]
 
 use cortex_m_rt::entry;
-use ncap_firmware::baked_controller;
-use ncap_firmware::hostio::{self, exit, HostIn, HostOut};
+use ncap_firmware::{baked_controller, hostio};
 
 #[entry]
 fn main() -> ! {
-    let mut out = HostOut::open();
-    let Some(mut input) = HostIn::open() else {
-        out.write(b"ERR no host input\n");
-        exit(false)
-    };
-    let mut ncap = baked_controller();
-    out.write(b"READY\n");
-    let clean = hostio::serve(&mut ncap, None, &mut input, &mut out);
-    exit(clean)
+    hostio::run_server(baked_controller(), None)
 }

@@ -8,23 +8,9 @@
 #![no_main]
 
 use cortex_m_rt::entry;
-use ncap_firmware::hostio::{self, exit, HostIn, HostOut};
-use ncap_firmware::{nav_controller, weights_nav};
+use ncap_firmware::{hostio, nav_controller, weights_nav};
 
 #[entry]
 fn main() -> ! {
-    let mut out = HostOut::open();
-    let Some(mut input) = HostIn::open() else {
-        out.write(b"ERR no host input\n");
-        exit(false)
-    };
-    let mut ncap = nav_controller();
-    out.write(b"READY\n");
-    let clean = hostio::serve(
-        &mut ncap,
-        Some(&weights_nav::STEERING),
-        &mut input,
-        &mut out,
-    );
-    exit(clean)
+    hostio::run_server(nav_controller(), Some(&weights_nav::STEERING))
 }

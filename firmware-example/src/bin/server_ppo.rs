@@ -7,18 +7,9 @@
 #![no_main]
 
 use cortex_m_rt::entry;
-use ncap_firmware::hostio::{self, exit, HostIn, HostOut};
-use ncap_firmware::ppo_controller;
+use ncap_firmware::{hostio, ppo_controller};
 
 #[entry]
 fn main() -> ! {
-    let mut out = HostOut::open();
-    let Some(mut input) = HostIn::open() else {
-        out.write(b"ERR no host input\n");
-        exit(false)
-    };
-    let mut ncap = ppo_controller();
-    out.write(b"READY\n");
-    let clean = hostio::serve(&mut ncap, None, &mut input, &mut out);
-    exit(clean)
+    hostio::run_server(ppo_controller(), None)
 }
