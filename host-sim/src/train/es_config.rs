@@ -138,8 +138,10 @@ impl EsConfig {
         (self.population * self.episode_steps) as u64
     }
 
-    /// The initial policy, from the seed. ES MLPs read joint angles and
-    /// body velocities, without time feature or normaliser.
+    /// The initial policy, from the seed. ES MLPs read joint angles,
+    /// (navigate) `to_target` and body velocities, without time feature or
+    /// normaliser; a navigating NCAP gets its command inputs and the fixed
+    /// steering law.
     pub fn initial_policy(&self) -> Result<AnyPolicy, crate::policy::PolicyError> {
         self.policy.initial_policy(
             self.joints,
