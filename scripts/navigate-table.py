@@ -77,7 +77,10 @@ def main():
                 continue
             m, s = mean_std([r for _, r in finals])
             seeds = [k for k, _ in finals]
-            span = f"{seeds[0]}–{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1)) else ", ".join(map(str, seeds))
+            if len(seeds) > 1 and seeds == list(range(seeds[0], seeds[-1] + 1)):
+                span = f"{seeds[0]}–{seeds[-1]}"
+            else:
+                span = ", ".join(map(str, seeds))
             print(f"| {joints} | {label} | {params} | {grouped(steps)} steps | {span} | {m:.1f} ± {s:.1f} |")
         print(f"| {joints} | PPO, MLP (published: CleanRL, other code) | — | 1e6 steps | 10 seeds | {ppo} |")
     table = "\n".join(rows)

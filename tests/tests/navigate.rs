@@ -8,7 +8,7 @@ use host_sim::episode::{episode_return, EpisodeError};
 use host_sim::eval::{evaluate, EvalConfig};
 use host_sim::policy::{AnyPolicy, NcapPolicy, Parametric};
 use host_sim::recording;
-use host_sim::swimmer::{navigate, Start, SwimTask, Task, EPISODE_STEPS};
+use host_sim::swimmer::{navigate, Start, SwimTask, Task, TaskError, EPISODE_STEPS};
 
 fn navigate_task(joints: usize) -> SwimTask {
     SwimTask::new(joints).unwrap().with_task(Task::Navigate)
@@ -82,8 +82,12 @@ fn to_target_turns_with_the_head() {
     assert!(task.to_target()[0].hypot(task.to_target()[1]) < 1e-12);
     assert_eq!(task.reward(), 1.0);
     // Non-finite targets are refused.
-    assert!(task.set_target(f64::NAN, 0.0).is_err());
-    assert!(task.set_target(0.0, f64::INFINITY).is_err());
+    let before = task.target();
+    for (x, y) in [(f64::NAN, 0.0), (0.0, f64::INFINITY)] {
+        let e = task.set_target(x, y).unwrap_err();
+        assert!(matches!(e, TaskError::Target { .. }), "{e}");
+        assert_eq!(task.target(), before);
+    }
 }
 
 #[test]
@@ -276,7 +280,7 @@ fn results_table() -> String {
             let (m, s) = host_sim::eval::mean_std(&returns);
             let seeds: Vec<u64> = finals.iter().map(|f| f.0).collect();
             let (first, last) = (seeds[0], seeds[seeds.len() - 1]);
-            let span = if seeds == (first..=last).collect::<Vec<_>>() {
+            let span = if seeds.len() > 1 && seeds == (first..=last).collect::<Vec<_>>() {
                 format!("{first}–{last}")
             } else {
                 seeds

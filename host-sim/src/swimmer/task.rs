@@ -32,6 +32,14 @@ pub enum TaskError {
         /// What is missing or different.
         why: String,
     },
+    /// A target position that is not a finite point. Nothing was moved.
+    #[error("target ({x}, {y}) is not a finite position")]
+    Target {
+        /// The x given.
+        x: f64,
+        /// The y given.
+        y: f64,
+    },
     /// The action vector had the wrong length.
     #[error("action has {found} values for {expected} actuators")]
     ActionLength {
@@ -365,10 +373,7 @@ impl SwimTask {
     /// exact target. Non-finite coordinates are refused.
     pub fn set_target(&mut self, x: f64, y: f64) -> Result<(), TaskError> {
         if !(x.is_finite() && y.is_finite()) {
-            return Err(TaskError::NotASwimmer {
-                joints: self.joints,
-                why: format!("target ({x}, {y}) is not finite"),
-            });
+            return Err(TaskError::Target { x, y });
         }
         self.place_target(x, y);
         self.data.forward()?;
