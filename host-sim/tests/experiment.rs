@@ -389,3 +389,42 @@ fn cells_can_be_selected_and_unknown_ones_are_named() {
     assert!(!results.join("quick/ppo-mlp").exists());
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// Committed results are finished runs only: every run directory under
+/// `docs/experiments/<name>/<budget>/<cell>/seed-*` has its `final.json`.
+/// A directory without one is a run that was still training when it was
+/// committed: its report row would read "still running" in a clean clone
+/// and its checkpoint would be stale for anyone resuming it. (In a working
+/// tree with grids running this test skips the directories git does not
+/// track.)
+#[test]
+fn committed_run_directories_are_finished_runs() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let tracked = std::process::Command::new("git")
+        .args(["ls-files", "docs/experiments"])
+        .current_dir(&root)
+        .output();
+    let Some(out) = tracked.ok().filter(|o| o.status.success()) else {
+        return; // not a git checkout (e.g. a source tarball): nothing to check
+    };
+    let mut dirs: Vec<String> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|f| {
+            let (dir, _) = f.rsplit_once('/')?;
+            dir.rsplit('/')
+                .next()?
+                .starts_with("seed-")
+                .then(|| dir.to_owned())
+        })
+        .collect();
+    dirs.sort();
+    dirs.dedup();
+    let unfinished: Vec<&String> = dirs
+        .iter()
+        .filter(|d| !root.join(d).join("final.json").is_file())
+        .collect();
+    assert!(
+        unfinished.is_empty(),
+        "committed run directories without final.json (still training when committed; `git rm -r --cached` them): {unfinished:?}"
+    );
+}
