@@ -1,8 +1,9 @@
 //! Choose `memory.x` for the board and put it where the linker finds it.
 //! (A memory.x in the crate root would silently win, so there is none.)
 //!
-//! The board is a `board-*` feature, or by default the QEMU machine of the
-//! compilation target (`scripts/boards.tsv` lists them all):
+//! The board is a `board-*` feature, or by default the compilation
+//! target's first board in `scripts/boards.tsv`, which also gives each
+//! board's memory (one table for every tool):
 //!
 //! | target | default board | others |
 //! |---|---|---|
@@ -12,84 +13,77 @@
 //! | thumbv8m.main-none-eabihf | `board-m33` (mps2-an505) | `board-m55` (mps3-an547) |
 use std::path::PathBuf;
 
-/// A board: its name, the targets it accepts, and its memory.
+/// A board of `scripts/boards.tsv`: its name, its target, and its memory.
 struct Board {
-    name: &'static str,
-    targets: &'static [&'static str],
-    /// FLASH origin and length, RAM origin and length.
-    memory: (&'static str, &'static str, &'static str, &'static str),
+    name: String,
+    target: String,
+    /// FLASH origin and length, RAM origin and length, as MEMORY writes them.
+    memory: [String; 4],
 }
 
-const BOARDS: &[Board] = &[
-    // nRF51822: 256 KB flash at 0, 16 KB RAM.
-    Board {
-        name: "m0",
-        targets: &["thumbv6m-none-eabi"],
-        memory: ("0x00000000", "256K", "0x20000000", "16K"),
-    },
-    // MPS2 AN385/AN386/AN500: 4 MB SSRAM1 at 0 for code, 4 MB SSRAM2/3 at
-    // 0x20000000.
-    Board {
-        name: "m3",
-        targets: &["thumbv7m-none-eabi"],
-        memory: ("0x00000000", "4M", "0x20000000", "4M"),
-    },
-    Board {
-        name: "m4f",
-        targets: &["thumbv7em-none-eabihf"],
-        memory: ("0x00000000", "4M", "0x20000000", "4M"),
-    },
-    Board {
-        name: "m7",
-        targets: &["thumbv7em-none-eabihf"],
-        memory: ("0x00000000", "4M", "0x20000000", "4M"),
-    },
-    // AN505 (SSE-200): the core boots secure; SSRAM1's secure alias at
-    // 0x10000000 holds code (the initial secure VTOR), SSRAM2's secure
-    // alias at 0x38000000 the data.
-    Board {
-        name: "m33",
-        targets: &["thumbv8m.main-none-eabihf"],
-        memory: ("0x10000000", "4M", "0x38000000", "2M"),
-    },
-    // AN547 (SSE-300): ITCM's secure alias at 0x10000000 for code, DTCM's
-    // secure alias at 0x30000000 for data.
-    Board {
-        name: "m55",
-        targets: &["thumbv8m.main-none-eabihf"],
-        memory: ("0x10000000", "512K", "0x30000000", "512K"),
-    },
-];
+/// The table every tool reads (`scripts/boards.tsv`, one row per board);
+/// the memory is its last four columns.
+fn boards(table: &str) -> Vec<Board> {
+    table
+        .lines()
+        .enumerate()
+        .filter(|(_, row)| !row.starts_with('#') && !row.trim().is_empty())
+        .map(|(i, row)| {
+            let f: Vec<&str> = row.split('\t').collect();
+            let [name, target, _, _, _, _, _, _, flash, flash_len, ram, ram_len] = f[..] else {
+                panic!(
+                    "scripts/boards.tsv line {}: {} tab-separated fields, not 12",
+                    i + 1,
+                    f.len()
+                );
+            };
+            Board {
+                name: name.to_owned(),
+                target: target.to_owned(),
+                memory: [flash, flash_len, ram, ram_len].map(str::to_owned),
+            }
+        })
+        .collect()
+}
 
 fn main() {
+    let table_path = PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets it"))
+        .join("../scripts/boards.tsv");
+    let table = std::fs::read_to_string(&table_path)
+        .unwrap_or_else(|e| panic!("{}: {e}", table_path.display()));
+    println!("cargo:rerun-if-changed={}", table_path.display());
+    let all = boards(&table);
     let target = std::env::var("TARGET").unwrap_or_default();
-    let chosen: Vec<&Board> = BOARDS
+    let chosen: Vec<&Board> = all
         .iter()
         .filter(|b| {
             let feature = format!("CARGO_FEATURE_BOARD_{}", b.name.to_uppercase());
             std::env::var_os(feature).is_some()
         })
         .collect();
+    // Without a feature: the target's first board in the table.
     let board = match chosen.as_slice() {
-        [] => BOARDS.iter().find(|b| b.targets.contains(&target.as_str())),
+        [] => all.iter().find(|b| b.target == target),
         [one] => Some(*one),
         _ => panic!("more than one board-* feature: choose one"),
     };
     let Some(board) = board else {
-        panic!("no board for target {target}: build for one of {BOARDS_TARGETS}");
+        let targets: Vec<&str> = all.iter().map(|b| b.target.as_str()).collect();
+        panic!("no board for target {target}: build for one of {targets:?}");
     };
-    if !board.targets.contains(&target.as_str()) {
+    if board.target != target {
         panic!(
             "board-{} needs target {}, not {target}",
-            board.name, board.targets[0]
+            board.name, board.target
         );
     }
-    let (flash, flash_len, ram, ram_len) = if std::env::var_os("CARGO_FEATURE_SMALL_MCU").is_some()
+    let small = ["0x08000000", "64K", "0x20000000", "16K"].map(str::to_owned);
+    let [flash, flash_len, ram, ram_len] = if std::env::var_os("CARGO_FEATURE_SMALL_MCU").is_some()
     {
         // e.g. a 64 KB / 16 KB Cortex-M4F part.
-        ("0x08000000", "64K", "0x20000000", "16K")
+        small
     } else {
-        board.memory
+        board.memory.clone()
     };
     let layout = format!(
         "MEMORY\n{{\n  FLASH : ORIGIN = {flash}, LENGTH = {flash_len}\n  RAM : ORIGIN = {ram}, LENGTH = {ram_len}\n}}\n"
@@ -105,6 +99,3 @@ fn main() {
     }
     println!("cargo:rerun-if-changed=build.rs");
 }
-
-const BOARDS_TARGETS: &str =
-    "thumbv6m-none-eabi, thumbv7m-none-eabi, thumbv7em-none-eabihf, thumbv8m.main-none-eabihf";

@@ -27,6 +27,9 @@ pub struct Board {
     pub clock_mhz: f64,
     /// The modelled part or FPGA image.
     pub part: String,
+    /// The memory the firmware links for (build.rs writes it as memory.x):
+    /// FLASH origin and length, RAM origin and length, as MEMORY spells them.
+    pub memory: [String; 4],
 }
 
 /// A board that is not in the table, or a malformed table.
@@ -58,8 +61,10 @@ fn parse(table: &str) -> Result<Vec<Board>, BoardError> {
         }
         let bad = |why: String| BoardError::Table { line: i + 1, why };
         let f: Vec<&str> = row.split('\t').collect();
-        let [name, target, cpu, machine, qemu_cpu, fpu, clock, part] = f[..] else {
-            return Err(bad(format!("{} tab-separated fields, not 8", f.len())));
+        let [name, target, cpu, machine, qemu_cpu, fpu, clock, part, flash, flash_len, ram, ram_len] =
+            f[..]
+        else {
+            return Err(bad(format!("{} tab-separated fields, not 12", f.len())));
         };
         let clock_mhz: f64 = clock
             .parse()
@@ -78,6 +83,7 @@ fn parse(table: &str) -> Result<Vec<Board>, BoardError> {
             fpu: fpu.into(),
             clock_mhz,
             part: part.into(),
+            memory: [flash, flash_len, ram, ram_len].map(str::to_owned),
         });
     }
     Ok(boards)
@@ -161,6 +167,9 @@ mod tests {
         assert_eq!(m7.target, "thumbv7em-none-eabihf");
         assert_eq!(m7.target_cpu.as_deref(), Some("cortex-m7"));
         assert_eq!(m7.machine, "mps2-an500");
+        // AN505 boots secure: code and data at the secure aliases.
+        let m33 = Board::named("m33").unwrap();
+        assert_eq!(m33.memory, ["0x10000000", "4M", "0x38000000", "2M"]);
         assert_eq!(
             Board::m4f().unwrap().release_dir(),
             PathBuf::from("firmware-example/target/thumbv7em-none-eabihf/release")
@@ -179,13 +188,24 @@ mod tests {
             parse("m0\tthumbv6m-none-eabi\n"),
             Err(BoardError::Table { line: 1, .. })
         ));
-        let row = "m0\tt\t-\tmicrobit\tcortex-m0\tnone\tfast\tpart\n";
-        assert!(matches!(parse(row), Err(BoardError::Table { line: 1, .. })));
-        let row = "m0\tt\t-\tmicrobit\tcortex-m0\tnone\t16\tpart\n";
+        let memory = "\t0x0\t256K\t0x20000000\t16K";
+        let row = format!("m0\tt\t-\tmicrobit\tcortex-m0\tnone\tfast\tpart{memory}\n");
+        assert!(matches!(
+            parse(&row),
+            Err(BoardError::Table { line: 1, .. })
+        ));
+        let row = format!("m0\tt\t-\tmicrobit\tcortex-m0\tnone\t16\tpart{memory}\n");
+        // Without its memory columns a row is refused.
+        let short = "m0\tt\t-\tmicrobit\tcortex-m0\tnone\t16\tpart\n";
+        assert!(matches!(
+            parse(short),
+            Err(BoardError::Table { line: 1, .. })
+        ));
         assert!(matches!(
             parse(&format!("# c\n{row}{row}")),
             Err(BoardError::Table { line: 3, .. })
         ));
-        assert_eq!(parse(row).unwrap()[0].target_cpu, None);
+        assert_eq!(parse(&row).unwrap()[0].target_cpu, None);
+        assert_eq!(parse(&row).unwrap()[0].memory[3], "16K");
     }
 }
