@@ -606,11 +606,11 @@ fn ppo_and_ddpg_checkpoints_that_disagree_with_themselves_are_refused() {
 }
 
 /// The navigate task under PPO and DDPG: an MLP actor reads `to_target`
-/// (two more inputs), the weights file records the task, and `ncap eval`
-/// (which takes the task from the file) scores the policy exactly as the
-/// trainer's last test did. NCAP navigates with ES only, and says so.
+/// (two more inputs), NCAP trains its steering law with the circuit, the
+/// weights file records the task, and `ncap eval` (which takes the task
+/// from the file) scores the policy exactly as the trainer's last test did.
 #[test]
-fn an_mlp_trains_on_the_navigate_task_and_evaluates_as_trained() {
+fn every_actor_trains_on_the_navigate_task_and_evaluates_as_trained() {
     use host_sim::swimmer::Task;
     let dir = scratch("ppo-navigate");
     let config = PpoConfig {
@@ -656,21 +656,33 @@ fn an_mlp_trains_on_the_navigate_task_and_evaluates_as_trained() {
     assert_eq!(weights(&dir).task, Task::Navigate);
     std::fs::remove_dir_all(&dir).unwrap();
 
-    for e in [
-        PpoConfig {
-            task: Task::Navigate,
-            ..PpoConfig::default()
-        }
-        .validate()
-        .unwrap_err(),
-        DdpgConfig {
-            task: Task::Navigate,
-            ..DdpgConfig::default()
-        }
-        .validate()
-        .unwrap_err(),
-    ] {
-        let m = e.to_string();
-        assert!(m.contains("task") && m.contains("ES"), "{m}");
-    }
+    // NCAP with its steering law: nine raw parameters, the law's last, and
+    // the law moves under PPO.
+    let dir = scratch("ppo-navigate-ncap");
+    let config = PpoConfig {
+        task: Task::Navigate,
+        ..small_ppo(PolicyConfig::default())
+    };
+    let s = ppo::train(
+        config.validated().unwrap(),
+        &dir,
+        "ncap train ppo --task navigate (test)".into(),
+        &quiet(2),
+    )
+    .unwrap();
+    let w = weights(&dir);
+    assert_eq!((w.task, w.params.len()), (Task::Navigate, 9));
+    assert_eq!(
+        &w.param_names[6..],
+        ["steer.turn_gain", "steer.speed_bias", "steer.speed_gain"]
+    );
+    assert_ne!(&s.theta[6..9], ncap_core::Steering::FIXED.params());
+    let rows = metrics(&dir);
+    let (last_logged, report) = logged_and_evaluated(&dir, &rows);
+    assert_eq!(
+        report["mean_return"].as_f64().unwrap().to_bits(),
+        last_logged.to_bits(),
+        "NCAP: ncap eval {report} vs logged {last_logged}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }

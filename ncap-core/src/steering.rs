@@ -107,22 +107,33 @@ impl Steering {
         }
     }
 
+    /// What the law reads of `to_target`: the bearing ([`Steering::bearing`])
+    /// and the distance along the body axis, `|ahead|` (clamped to
+    /// [`Steering::FAR`]); `None` if a coordinate is NaN. The parameters act
+    /// on these two only, which is what lets a trainer differentiate the law.
+    pub fn signals(to_target: [f32; 2]) -> Option<(f32, f32)> {
+        if to_target[0].is_nan() || to_target[1].is_nan() {
+            return None;
+        }
+        let along = (-to_target[1]).clamp(-Self::FAR, Self::FAR).abs();
+        Some((Self::bearing(to_target), along))
+    }
+
     /// The commands for the target at `to_target` (nose to target in the
     /// head frame, metres): each in `[0, 1]` for any input.
     pub fn commands(&self, to_target: [f32; 2]) -> Commands {
-        if to_target[0].is_nan() || to_target[1].is_nan() {
+        let Some((bearing, along)) = Self::signals(to_target) else {
             return Commands {
                 turn_right: 0.0,
                 turn_left: 0.0,
                 speed: 0.0,
             };
-        }
-        let turn = self.turn_gain * Self::bearing(to_target);
-        let ahead = (-to_target[1]).clamp(-Self::FAR, Self::FAR);
+        };
+        let turn = self.turn_gain * bearing;
         Commands {
             turn_right: f(turn),
             turn_left: f(-turn),
-            speed: f(self.speed_bias + self.speed_gain * ahead.abs()),
+            speed: f(self.speed_bias + self.speed_gain * along),
         }
     }
 }

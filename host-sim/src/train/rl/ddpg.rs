@@ -421,7 +421,12 @@ fn run_ddpg(
             seek(&mut policy, env.episode_step());
             let obs64: Vec<f64> = obs.iter().map(|&x| f64::from(x)).collect();
             let act_obs: &[f64] = match &policy {
-                AnyPolicy::Ncap(_) => &obs64[..config.joints],
+                // NCAP reads the joint angles (navigating, then `to_target`,
+                // which follows them in the observation).
+                AnyPolicy::Ncap(p) => {
+                    &obs64[..crate::policy::Policy::observation_kind(p)
+                        .len(config.joints, config.task)]
+                }
                 AnyPolicy::Mlp(_) | AnyPolicy::Dense(_) => &obs64,
             };
             policy.as_policy().act(act_obs, &mut mean)?;

@@ -18,8 +18,8 @@ pub const MAX_REPLAY: usize = 10_000_000;
 pub struct DdpgConfig {
     /// Joints of the swimmer trained on.
     pub joints: usize,
-    /// The task trained for (`swim`, or `navigate` with an MLP actor: the
-    /// circuit's differentiable actor has no steering law here).
+    /// The task trained for (`swim`, or `navigate`: NCAP then trains its
+    /// steering law with the circuit).
     pub task: Task,
     /// Budget in environment steps.
     pub env_steps: f64,
@@ -100,7 +100,6 @@ impl DdpgConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         check_common(
             self.joints,
-            self.task,
             &self.policy,
             &self.critic_hidden,
             self.episode_steps,

@@ -20,9 +20,17 @@
 //! own functions. The oscillator's step comes from the observation's time
 //! feature, as in the reference actor ([`TimeFeature::recovered_step`]); it
 //! equals the step counter ncap-core uses in rollouts.
+//!
+//! A navigating NCAP (turn and speed inputs on, behind its steering law)
+//! reads `to_target` after the joint angles; what the law reads of it (the
+//! bearing and the distance along the body, [`Steering::signals`]) is
+//! gradient-free too, and the commands `r = f(g·β)`, `l = f(−g·β)`,
+//! `s = f(b + g_s·|ahead|)` are computed here from the law's three trainable
+//! parameters, which follow the circuit's in the flat vector — so the
+//! gradient reaches the law as well as the circuit.
 
 use candle_core::{Tensor, Var};
-use ncap_core::{observation, Oscillator, Sign, SignConstraint, Synapse};
+use ncap_core::{observation, Oscillator, Sign, SignConstraint, Steering, Synapse};
 
 use super::nn::{clamp, DEVICE};
 use crate::policy::{NcapPolicy, Parametric, PolicyError, TimeFeature};
@@ -36,6 +44,10 @@ struct Wiring {
     osc: [Vec<Option<u32>>; 2],
     ipsi: [Vec<Option<u32>>; 2],
     contra: [Vec<Option<u32>>; 2],
+    /// The turn inputs onto the head B-neurons (module 0 only).
+    turn: [Vec<Option<u32>>; 2],
+    /// The speed input (`1 − s`) onto every B-neuron.
+    speed: [Vec<Option<u32>>; 2],
 }
 
 /// The differentiable NCAP actor for one architecture and module count.
@@ -47,6 +59,8 @@ pub struct NcapActor {
     constrained: bool,
     wiring: Wiring,
     time: TimeFeature,
+    /// Navigating: the steering law's parameters follow the circuit's.
+    steers: bool,
 }
 
 /// The inputs of a batch that carry no gradient, each `(B, N)` row-major.
@@ -61,6 +75,12 @@ pub struct NcapInputs {
     osc_d: Vec<f32>,
     /// `o^v` in module 0's column, 0 elsewhere.
     osc_v: Vec<f32>,
+    /// Navigating, `(B, 1)` each: the target's bearing and distance along
+    /// the body, and 1 where the target was seen (0 where it was NaN: no
+    /// turn, speed 0).
+    bearing: Vec<f32>,
+    along: Vec<f32>,
+    seen: Vec<f32>,
 }
 
 impl NcapActor {
@@ -70,9 +90,10 @@ impl NcapActor {
         let c = policy.controller();
         let w = c.weights();
         let arch = w.architecture();
-        if arch.turn || arch.speed {
+        let steers = policy.steering().is_some();
+        if (arch.turn || arch.speed) && !steers {
             return Err(PolicyError::Unsupported(
-                "the differentiable NCAP actor covers the swim task's circuit (no turn or speed inputs)",
+                "the differentiable NCAP actor drives the turn and speed inputs from its steering law only",
             ));
         }
         let n = w.modules();
@@ -82,6 +103,8 @@ impl NcapActor {
             osc: empty(),
             ipsi: empty(),
             contra: empty(),
+            turn: empty(),
+            speed: empty(),
         };
         let mut signs = Vec::with_capacity(w.param_count());
         for i in 0..w.param_count() {
@@ -92,11 +115,12 @@ impl NcapActor {
                 Synapse::Osc => &mut wiring.osc,
                 Synapse::Ipsi => &mut wiring.ipsi,
                 Synapse::Contra => &mut wiring.contra,
-                Synapse::Turn | Synapse::Speed => continue,
+                Synapse::Turn => &mut wiring.turn,
+                Synapse::Speed => &mut wiring.speed,
             };
             let modules: Vec<usize> = match (info.synapse, info.module) {
                 (_, Some(m)) => vec![m],
-                (Synapse::Osc, None) => vec![0],
+                (Synapse::Osc | Synapse::Turn, None) => vec![0],
                 (Synapse::Prop, None) => (1..n).collect(),
                 (_, None) => (0..n).collect(),
             };
@@ -118,12 +142,14 @@ impl NcapActor {
             constrained: arch.signs == SignConstraint::Constrained,
             wiring,
             time,
+            steers,
         })
     }
 
-    /// Number of raw parameters.
+    /// Number of raw parameters: the circuit's, then (navigating) the
+    /// steering law's three.
     pub fn param_count(&self) -> usize {
-        self.signs.len()
+        self.signs.len() + if self.steers { Steering::PARAMS } else { 0 }
     }
 
     /// The rollout policy (ncap-core) with these raw parameters.
@@ -134,7 +160,8 @@ impl NcapActor {
     }
 
     /// The gradient-free inputs of a row-major batch of observations
-    /// (`dim` values each: joint angles first, the time feature last).
+    /// (`dim` values each: joint angles first, then (navigating)
+    /// `to_target`, the time feature last).
     pub fn inputs(&self, observations: &[f32], dim: usize) -> NcapInputs {
         let n = self.joints;
         let batch = observations.len() / dim;
@@ -146,6 +173,9 @@ impl NcapActor {
             prop_v: vec![0.0; batch * n],
             osc_d: vec![0.0; batch * n],
             osc_v: vec![0.0; batch * n],
+            bearing: Vec::new(),
+            along: Vec::new(),
+            seen: Vec::new(),
         };
         for (b, row) in observations.chunks_exact(dim).enumerate() {
             for m in 1..n {
@@ -158,6 +188,15 @@ impl NcapActor {
             let (od, ov) = osc.output();
             inputs.osc_d[b * n] = od;
             inputs.osc_v[b * n] = ov;
+            if self.steers {
+                let signals = row
+                    .get(n..n + 2)
+                    .and_then(|t| Steering::signals([t[0], t[1]]));
+                let (bearing, along) = signals.unwrap_or((0.0, 0.0));
+                inputs.bearing.push(bearing);
+                inputs.along.push(along);
+                inputs.seen.push(if signals.is_some() { 1.0 } else { 0.0 });
+            }
         }
         inputs
     }
@@ -166,6 +205,7 @@ impl NcapActor {
     /// tensor), with PyTorch's clamp gradient; then a zero appended, where
     /// absent synapses point.
     fn effective(&self, raw: &Tensor) -> candle_core::Result<Tensor> {
+        let raw = &raw.narrow(0, 0, self.signs.len())?;
         let eff = if self.constrained {
             // Mask of where the constraint passes its input (and gradient):
             // excitatory w ≥ 0, inhibitory w ≤ 0. Elsewhere the value is 0.
@@ -188,7 +228,7 @@ impl NcapActor {
 
     /// A `(1, N)` row of effective weights following `slots`.
     fn row(&self, eff: &Tensor, slots: &[Option<u32>]) -> candle_core::Result<Tensor> {
-        let zero = self.param_count() as u32;
+        let zero = self.signs.len() as u32;
         let idx: Vec<u32> = slots.iter().map(|s| s.unwrap_or(zero)).collect();
         let idx = Tensor::from_slice(&idx, idx.len(), &DEVICE)?;
         eff.index_select(&idx, 0)?.reshape((1, slots.len()))
@@ -206,12 +246,21 @@ impl NcapActor {
         // B-neurons: proprioception from the previous joint, the oscillator on
         // the head module; each term is exactly 0 where the synapse is absent,
         // so every module gets ncap-core's value.
-        let drive_d = prop_d
+        let mut drive_d = prop_d
             .broadcast_mul(&row(&w.prop[0])?)?
             .add(&osc_d.broadcast_mul(&row(&w.osc[0])?)?)?;
-        let drive_v = prop_v
+        let mut drive_v = prop_v
             .broadcast_mul(&row(&w.prop[1])?)?
             .add(&osc_v.broadcast_mul(&row(&w.osc[1])?)?)?;
+        if self.steers {
+            // The steering law's commands, then the turn terms (head only)
+            // and the speed term, added in ncap-core's order.
+            let (r, l, stop) = self.commands(raw, x)?;
+            drive_d = drive_d.add(&r.broadcast_mul(&row(&w.turn[0])?)?)?;
+            drive_v = drive_v.add(&l.broadcast_mul(&row(&w.turn[1])?)?)?;
+            drive_d = drive_d.add(&stop.broadcast_mul(&row(&w.speed[0])?)?)?;
+            drive_v = drive_v.add(&stop.broadcast_mul(&row(&w.speed[1])?)?)?;
+        }
         let bd = clamp(&drive_d, 0.0, 1.0)?;
         let bv = clamp(&drive_v, 0.0, 1.0)?;
         // Muscles: ipsilateral excitation, contralateral inhibition.
@@ -228,6 +277,28 @@ impl NcapActor {
             1.0,
         )?;
         md.sub(&mv)
+    }
+
+    /// The steering law's commands `(r, l, 1 − s)`, each `(B, 1)`, from the
+    /// law's raw parameters (the last three of `raw`) and the batch's
+    /// bearings: the same f32 operations as [`Steering::commands`].
+    fn commands(
+        &self,
+        raw: &Tensor,
+        x: &NcapInputs,
+    ) -> candle_core::Result<(Tensor, Tensor, Tensor)> {
+        let law = raw.narrow(0, self.signs.len(), Steering::PARAMS)?;
+        let gain = |i: usize| law.narrow(0, i, 1)?.reshape((1, 1));
+        let column = |v: &[f32]| Tensor::from_slice(v, (x.batch, 1), &DEVICE);
+        let (bearing, along, seen) = (column(&x.bearing)?, column(&x.along)?, column(&x.seen)?);
+        let turn = bearing.broadcast_mul(&gain(0)?)?;
+        let r = clamp(&turn, 0.0, 1.0)?;
+        let l = clamp(&turn.neg()?, 0.0, 1.0)?;
+        let drive = along.broadcast_mul(&gain(2)?)?.broadcast_add(&gain(1)?)?;
+        // A target lost to NaN stops the body: s = 0 there.
+        let s = clamp(&drive, 0.0, 1.0)?.mul(&seen)?;
+        let stop = s.neg()?.affine(1.0, 1.0)?;
+        Ok((r, l, stop))
     }
 
     /// [`NcapActor::forward`] with trainable raw weights: the actions and
@@ -443,6 +514,142 @@ mod tests {
         assert_eq!(
             g.get(var.as_tensor()).unwrap().to_vec1::<f32>().unwrap()[1],
             0.0
+        );
+    }
+
+    /// A navigating NCAP: turn and speed inputs on, behind a steering law.
+    fn navigator(sharing: Sharing, signs: SignConstraint, joints: usize) -> NcapPolicy {
+        let arch = Architecture {
+            sharing,
+            signs,
+            turn: true,
+            speed: true,
+        };
+        NcapPolicy::new(
+            Weights::new(arch, joints, Init::Constant, 0).unwrap(),
+            Oscillator::SWIM,
+        )
+        .with_steering(Steering::new([1.7, 0.05, 6.0]).unwrap())
+        .unwrap()
+    }
+
+    /// Observations of the navigate task: angles, `to_target`, velocities,
+    /// the time feature; targets all round the head, at the nose, far, and
+    /// once lost (NaN).
+    fn navigate_observation(joints: usize, t: usize, seed: u64) -> Vec<f32> {
+        let mut obs = observation(joints, t, seed);
+        let a = (t as f32 * 0.37).sin() * std::f32::consts::PI;
+        let d = match t % 50 {
+            0 => 0.0,
+            1 => 1e7,
+            _ => 0.02 + (t % 17) as f32 * 0.1,
+        };
+        let target = if t % 97 == 5 {
+            [f32::NAN, 0.3]
+        } else {
+            [-a.sin() * d, -a.cos() * d]
+        };
+        obs.splice(joints..joints, target);
+        obs
+    }
+
+    /// The steering law and the circuit's command inputs, differentiated:
+    /// ncap-core's actions bit for bit along an episode (the commands set
+    /// by the law from `to_target` every step), for both layouts and sign
+    /// switches.
+    #[test]
+    fn navigating_forward_equals_ncap_core_bit_for_bit() {
+        single_threaded();
+        for (sharing, signs, joints) in [
+            (Sharing::Shared, SignConstraint::Constrained, 5),
+            (Sharing::Unshared, SignConstraint::Constrained, 4),
+            (Sharing::Shared, SignConstraint::Unconstrained, 6),
+        ] {
+            let mut p = navigator(sharing, signs, joints);
+            let mut raw = p.params();
+            for (i, r) in raw.iter_mut().enumerate() {
+                *r = *r * 1.1 - 0.15 * (i % 3) as f32;
+            }
+            p.set_params(&raw).unwrap();
+            let actor = NcapActor::new(&p, TimeFeature::SWIM).unwrap();
+            assert_eq!(actor.param_count(), raw.len());
+            let dim = joints + 2 + crate::joints::body_velocities_len(joints) + 1;
+            let obs: Vec<f32> = (0..1000)
+                .flat_map(|t| navigate_observation(joints, t, 3))
+                .collect();
+            let x = actor.inputs(&obs, dim);
+            let y = actor
+                .forward_constant(&raw, &x)
+                .unwrap()
+                .flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap();
+            p.reset();
+            for (t, row) in obs.chunks(dim).enumerate() {
+                let seen: Vec<f64> = row[..joints + 2].iter().map(|&q| f64::from(q)).collect();
+                let mut a = vec![0.0f64; joints];
+                p.act(&seen, &mut a).unwrap();
+                for (j, (&want, &got)) in a.iter().zip(&y[t * joints..(t + 1) * joints]).enumerate()
+                {
+                    assert_eq!(
+                        (want as f32).to_bits(),
+                        got.to_bits(),
+                        "{sharing:?}/{signs:?} N={joints} step {t} joint {j}: {want} vs {got}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// The gradient reaches the steering law: central differences agree
+    /// with autodiff for every parameter, the law's three included, where
+    /// the function is smooth.
+    #[test]
+    fn navigating_gradient_matches_finite_differences_and_reaches_the_law() {
+        single_threaded();
+        let p = navigator(Sharing::Shared, SignConstraint::Constrained, 4);
+        let actor = NcapActor::new(&p, TimeFeature::SWIM).unwrap();
+        // Moderate weights (the right signs) and a law that keeps the
+        // commands off their bounds for most targets.
+        let raw = vec![0.4f32, 0.45, 0.5, -0.35, 0.3, -0.4, 0.6, 0.2, 0.5];
+        assert_eq!(actor.param_count(), raw.len());
+        let dim = 4 + 2 + 15 + 1;
+        let obs: Vec<f32> = (0..64)
+            .flat_map(|t| navigate_observation(4, t * 7 + 2, 1))
+            .collect();
+        let x = actor.inputs(&obs, dim);
+        let weights: Vec<f32> = (0..64 * 4).map(|i| ((i % 7) as f32 - 3.0) * 0.1).collect();
+        let wt = Tensor::from_slice(&weights, (64, 4), &DEVICE).unwrap();
+        let loss = |r: &[f32]| -> f64 {
+            let y = actor.forward_constant(r, &x).unwrap();
+            f64::from(
+                y.mul(&wt)
+                    .unwrap()
+                    .sum_all()
+                    .unwrap()
+                    .to_scalar::<f32>()
+                    .unwrap(),
+            )
+        };
+        let (y, var) = actor.forward_trainable(&raw, &x).unwrap();
+        let g = y.mul(&wt).unwrap().sum_all().unwrap().backward().unwrap();
+        let grad = g.get(var.as_tensor()).unwrap().to_vec1::<f32>().unwrap();
+        let h = 1e-3f32;
+        for i in 0..raw.len() {
+            let (mut a, mut b) = (raw.clone(), raw.clone());
+            a[i] += h;
+            b[i] -= h;
+            let fd = (loss(&a) - loss(&b)) / f64::from(2.0 * h);
+            assert!(
+                (fd - f64::from(grad[i])).abs() < 1e-2 * (1.0 + fd.abs()),
+                "param {i}: fd {fd}, autodiff {}",
+                grad[i]
+            );
+        }
+        assert!(
+            grad[6..].iter().all(|g| *g != 0.0),
+            "the law learns: {grad:?}"
         );
     }
 }

@@ -474,7 +474,11 @@ fn collect(
             *o = f64::from(x);
         }
         let act_obs: &[f64] = match &policy {
-            AnyPolicy::Ncap(_) => &obs64[..n],
+            // NCAP reads the joint angles (navigating, then `to_target`,
+            // which follows them in the observation).
+            AnyPolicy::Ncap(p) => {
+                &obs64[..crate::policy::Policy::observation_kind(p).len(n, config.task)]
+            }
             AnyPolicy::Mlp(_) | AnyPolicy::Dense(_) => &obs64,
         };
         policy.as_policy().act(act_obs, &mut mean)?;

@@ -16,8 +16,8 @@ use crate::train::config::{
 pub struct PpoConfig {
     /// Joints of the swimmer trained on.
     pub joints: usize,
-    /// The task trained for (`swim`, or `navigate` with an MLP actor: the
-    /// circuit's differentiable actor has no steering law here).
+    /// The task trained for (`swim`, or `navigate`: NCAP then trains its
+    /// steering law with the circuit).
     pub task: Task,
     /// Budget in environment steps; the run stops at the last whole segment within it.
     pub env_steps: f64,
@@ -101,7 +101,6 @@ pub fn check_budget(env_steps: f64, min: u64, what: &str) -> Result<u64, ConfigE
 /// epoch and test settings.
 pub fn check_common(
     joints: usize,
-    task: Task,
     policy: &PolicyConfig,
     critic_hidden: &[usize],
     episode_steps: usize,
@@ -116,12 +115,7 @@ pub fn check_common(
             "dense trains with ES only (it has no differentiable form here)",
         ));
     }
-    if let (Task::Navigate, PolicyConfig::Ncap { .. }) = (task, policy) {
-        return Err(bad(
-            "task",
-            "navigate trains NCAP (with its steering law) with ES only: the circuit's differentiable actor has no steering law here; an MLP actor trains with PPO and DDPG",
-        ));
-    }
+
     check_widths("critic-hidden", critic_hidden)?;
     if !(1..=100_000).contains(&episode_steps) {
         return Err(bad("episode-steps", "must lie in 1..=100000"));
@@ -148,7 +142,6 @@ impl PpoConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         check_common(
             self.joints,
-            self.task,
             &self.policy,
             &self.critic_hidden,
             self.episode_steps,
