@@ -645,8 +645,9 @@ pub struct HilArgs {
     /// machine runs the firmware.
     #[arg(long, value_name = "BOARD", default_value = "m4f")]
     pub board: String,
-    /// The firmware server ELF (default: the board's `server`, built by
-    /// `scripts/firmware.sh BOARD build --release`).
+    /// The firmware server ELF (default: the board's `server`, or
+    /// `server_nav` for the navigate task, built by `scripts/firmware.sh
+    /// BOARD build --release`).
     #[arg(long, value_name = "ELF")]
     pub firmware: Option<PathBuf>,
     /// The weights the firmware was baked from (for the host-only reference run).
@@ -1245,9 +1246,15 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
 fn hil_cmd(a: HilArgs) -> Result<()> {
     let board = crate::board::Board::named(&a.board)?;
     let (policy, joints, task) = load_policy(Some(&a.weights), a.joints, a.task)?;
+    // The navigate task needs a firmware with a steering law: by default
+    // the board's `server_nav` (the baked navigator).
+    let server = match task {
+        Task::Swim => "server",
+        Task::Navigate => "server_nav",
+    };
     let elf = a
         .firmware
-        .unwrap_or_else(|| board.release_dir().join("server"));
+        .unwrap_or_else(|| board.release_dir().join(server));
     let report = crate::hil::compare(
         board,
         &elf,
@@ -1256,7 +1263,17 @@ fn hil_cmd(a: HilArgs) -> Result<()> {
         task,
         start(a.seed, a.zero_state),
         a.steps,
-    )?;
+    )
+    .with_context(|| {
+        if task == Task::Navigate {
+            format!(
+                "{}: navigating needs a firmware with a steering law (server_nav, baked from the navigator's weights)",
+                elf.display()
+            )
+        } else {
+            elf.display().to_string()
+        }
+    })?;
     if a.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
