@@ -45,6 +45,11 @@ echo "== 7. the committed firmware (baked from the paper-budget run) in the loop
 (cd firmware-example && cargo build --release -q)
 $NCAP hil --seed 0 | tee "$OUT/hil.txt"
 
+echo "== 8. navigate (the Control Suite's target reaching): NCAP with its fixed steering law, then the trained navigator steering on the firmware"
+$NCAP eval --task navigate --episodes 10 | tail -1
+$NCAP render --weights docs/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json --seed 3 --steps 700 --out "$OUT/navigate.gif"
+$NCAP hil --task navigate --seed 0 --weights docs/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json | tee "$OUT/hil-navigate.txt"
+
 before=$(sed 's/.*"mean_return":\([0-9.]*\).*/\1/' "$OUT/eval-initial.json" | cut -c1-7)
 after=$(sed 's/.*"mean_return":\([0-9.]*\).*/\1/' "$OUT/eval-trained.json" | cut -c1-7)
 ppo=$(sed 's/.*"mean_return":\([0-9.]*\).*/\1/' "$OUT/eval-ppo.json" | cut -c1-7)
@@ -61,4 +66,6 @@ $OUT/transfer.png           return against body length (Figure 6)
 $OUT/swim.gif               top-down animation; $OUT/swim-activity.png unit activities
 $OUT/trace.csv              every step: angles, actions, reward, every unit
 $OUT/hil.txt                firmware-in-the-loop return vs host-only: $(tail -1 "$OUT/hil.txt" | sed 's/^ *//')
+$OUT/navigate.gif           a trained navigator reaching its target; $OUT/navigate-steering.png bearing and commands
+$OUT/hil-navigate.txt       the navigator on the firmware: $(tail -1 "$OUT/hil-navigate.txt" | sed 's/^ *//')
 SUMMARY
