@@ -50,7 +50,9 @@
 //! * [`embedding`] — Appendix B: the same circuit as a sparse MLP.
 //! * [`rng`] — the seeded generator behind random initialisation.
 //! * [`steering`] — a steering law from the target's position to the turn
-//!   and speed commands (target reaching).
+//!   and speed commands (target reaching): the bearing, measured without
+//!   trigonometry, and the distance along the body; three trainable
+//!   parameters; commands in `[0, 1]` for any input.
 //! * [`names`] — the one spelling of every switch (`shared`, `square`, …),
 //!   for files and command lines.
 //!
