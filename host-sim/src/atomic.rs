@@ -76,7 +76,7 @@ fn persist(tmp: tempfile::TempPath, path: &Path) -> std::io::Result<()> {
     Ok(())
 }
 
-/// Whether `name` is one of the temporary files [`write`] or
+/// Whether `name` is one of the temporary files [`write()`] or
 /// [`write_via`] create for the target file named `target`.
 pub fn is_temporary_of(name: &str, target: &str) -> bool {
     name.strip_prefix('.')

@@ -79,7 +79,7 @@ pub struct ExperimentSelect {
     /// Seeds, e.g. 0..10 (end exclusive) or 0,3,7 (default: the file's).
     #[arg(long, value_name = "SEEDS")]
     pub seeds: Option<String>,
-    /// Results directory (default docs/experiments/<name>).
+    /// Results directory (default docs/experiments/NAME).
     #[arg(long, value_name = "DIR")]
     pub results: Option<PathBuf>,
 }
@@ -118,7 +118,7 @@ pub struct ExperimentReportArgs {
     #[command(flatten)]
     #[allow(missing_docs)]
     pub select: ExperimentSelect,
-    /// Output directory (default <results>/<budget>/report).
+    /// Output directory (default RESULTS/BUDGET/report).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
 }
@@ -129,13 +129,13 @@ pub struct ExperimentClaimsArgs {
     /// Directory of experiment files.
     #[arg(long, value_name = "DIR", default_value = "experiments")]
     pub experiments: PathBuf,
-    /// Directory holding each experiment's results as <name>/.
+    /// Directory holding each experiment's results as NAME/.
     #[arg(long, value_name = "DIR", default_value = "docs/experiments")]
     pub results_root: PathBuf,
     /// Budget.
     #[arg(long, default_value = "quick")]
     pub budget: String,
-    /// Output Markdown (default <results-root>/claims-<budget>.md).
+    /// Output Markdown (default RESULTS_ROOT/claims-BUDGET.md).
     #[arg(long, value_name = "FILE.md")]
     pub out: Option<PathBuf>,
 }

@@ -27,7 +27,7 @@ impl TimeFeature {
 
     /// The step the reference NCAP actor recovers from the feature `x` (as
     /// stored in an f32 observation): `round((x + 1)/2 · horizon)`, in f32
-    /// like PyTorch. [`tests`] prove it is the step for every step of an
+    /// like PyTorch. The tests below prove it is the step for every step of an
     /// episode, so NCAP's own counter gives the same oscillator phase.
     pub fn recovered_step(self, x: f32) -> f32 {
         ((x + 1.0) / 2.0 * self.horizon as f32).round_ties_even()

@@ -156,16 +156,14 @@ pub fn io(path: &Path, e: impl std::fmt::Display) -> TrainError {
 }
 
 /// How to run (none of this changes the result).
-///
-/// [`Ranks::LOCAL`]: crate::ranks::Ranks::LOCAL
 #[derive(Debug, Clone)]
 pub struct RunOptions {
     /// Worker threads.
     pub threads: usize,
     /// Print a progress bar (terminal) or log lines.
     pub progress: bool,
-    /// The processes the run is spread over (ES only; [`Ranks::LOCAL`]
-    /// for one process). Rank 0 alone writes the run directory.
+    /// The processes the run is spread over (ES only;
+    /// [`Ranks::LOCAL`](crate::ranks::Ranks::LOCAL) for one process). Rank 0 alone writes the run directory.
     pub ranks: crate::ranks::Ranks,
 }
 

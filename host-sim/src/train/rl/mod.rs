@@ -9,7 +9,7 @@
 //! * [`gaussian`] — PPO's stochastic actor.
 //! * [`normaliser`] — Tonic's `MeanStd`.
 //! * [`returns`] — λ-returns and advantages.
-//! * [`env`] — back-to-back training episodes, resumable mid-episode.
+//! * [`mod@env`] — back-to-back training episodes, resumable mid-episode.
 //! * [`replay`] — DDPG's replay buffer.
 //! * [`ppo`], [`ppo_config`], [`ddpg`], [`ddpg_config`] — the algorithms.
 //!
