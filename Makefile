@@ -19,6 +19,8 @@ lint:
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
 	$(CARGO) clippy -p ncap-core --features defmt -- -D warnings
 	$(CARGO) clippy -p ncap-core --features serde -- -D warnings
+	# Docs on public items are part of the product: no broken links.
+	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --workspace --no-deps
 
 unit:
 	$(CARGO) test --workspace
