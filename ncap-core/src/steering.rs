@@ -88,15 +88,24 @@ impl Steering {
     /// frame), in quarter turns on the diamond: in `[−2, 2]`, 0 ahead,
     /// positive to the right; NaN if a coordinate is NaN.
     pub fn bearing(to_target: [f32; 2]) -> f32 {
+        Self::signals(to_target).map_or(f32::NAN, |(bearing, _)| bearing)
+    }
+
+    /// What the law reads of `to_target`: the bearing ([`Steering::bearing`])
+    /// and the distance along the body axis, `|ahead|` (coordinates clamped
+    /// to ±[`Steering::FAR`]); `None` if a coordinate is NaN. The parameters
+    /// act on these two only, which is what lets a trainer differentiate
+    /// the law.
+    pub fn signals(to_target: [f32; 2]) -> Option<(f32, f32)> {
+        if to_target[0].is_nan() || to_target[1].is_nan() {
+            return None;
+        }
         let right = (-to_target[0]).clamp(-Self::FAR, Self::FAR);
         let ahead = (-to_target[1]).clamp(-Self::FAR, Self::FAR);
-        if right.is_nan() || ahead.is_nan() {
-            return f32::NAN;
-        }
         let l1 = right.abs() + ahead.abs();
         // At the nose (l1 = 0) there is no bearing to turn to.
         let front = if l1 > 0.0 { right / l1 } else { 0.0 };
-        if ahead < 0.0 {
+        let bearing = if ahead < 0.0 {
             if front >= 0.0 {
                 2.0 - front
             } else {
@@ -104,19 +113,8 @@ impl Steering {
             }
         } else {
             front
-        }
-    }
-
-    /// What the law reads of `to_target`: the bearing ([`Steering::bearing`])
-    /// and the distance along the body axis, `|ahead|` (clamped to
-    /// [`Steering::FAR`]); `None` if a coordinate is NaN. The parameters act
-    /// on these two only, which is what lets a trainer differentiate the law.
-    pub fn signals(to_target: [f32; 2]) -> Option<(f32, f32)> {
-        if to_target[0].is_nan() || to_target[1].is_nan() {
-            return None;
-        }
-        let along = (-to_target[1]).clamp(-Self::FAR, Self::FAR).abs();
-        Some((Self::bearing(to_target), along))
+        };
+        Some((bearing, ahead.abs()))
     }
 
     /// The commands for the target at `to_target` (nose to target in the
