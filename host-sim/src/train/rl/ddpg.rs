@@ -420,15 +420,7 @@ fn run_ddpg(
             // phase does not step the actor).
             seek(&mut policy, env.episode_step());
             let obs64: Vec<f64> = obs.iter().map(|&x| f64::from(x)).collect();
-            let act_obs: &[f64] = match &policy {
-                // NCAP reads the joint angles (navigating, then `to_target`,
-                // which follows them in the observation).
-                AnyPolicy::Ncap(p) => {
-                    &obs64[..crate::policy::Policy::observation_kind(p)
-                        .len(config.joints, config.task)]
-                }
-                AnyPolicy::Mlp(_) | AnyPolicy::Dense(_) => &obs64,
-            };
+            let act_obs = super::rollout_observation(&policy, &obs64, config.joints, config.task);
             policy.as_policy().act(act_obs, &mut mean)?;
             let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(config.seed, EXPLORE_STREAM, k));
             mean.iter()

@@ -55,6 +55,25 @@ pub struct EvalStats {
     pub max: f64,
 }
 
+/// The part of a training observation (`joints` angles, (navigate)
+/// `to_target`, body velocities, the time feature) the rollout `policy`
+/// acts on: an MLP reads all of it, NCAP the joint angles and, navigating,
+/// `to_target`, which follows them.
+pub fn rollout_observation<'a>(
+    policy: &AnyPolicy,
+    observation: &'a [f64],
+    joints: usize,
+    task: crate::swimmer::Task,
+) -> &'a [f64] {
+    match policy {
+        AnyPolicy::Ncap(p) => {
+            let n = crate::policy::Policy::observation_kind(p).len(joints, task);
+            observation.get(..n).unwrap_or(observation)
+        }
+        AnyPolicy::Mlp(_) | AnyPolicy::Dense(_) => observation,
+    }
+}
+
 /// Test `policy` on the fixed evaluation seeds (the same as ES's), episodes
 /// in parallel; identical for any thread count.
 pub fn evaluate_policy(

@@ -473,14 +473,7 @@ fn collect(
         for (o, &x) in obs64.iter_mut().zip(&obs) {
             *o = f64::from(x);
         }
-        let act_obs: &[f64] = match &policy {
-            // NCAP reads the joint angles (navigating, then `to_target`,
-            // which follows them in the observation).
-            AnyPolicy::Ncap(p) => {
-                &obs64[..crate::policy::Policy::observation_kind(p).len(n, config.task)]
-            }
-            AnyPolicy::Mlp(_) | AnyPolicy::Dense(_) => &obs64,
-        };
+        let act_obs = super::rollout_observation(&policy, &obs64, n, config.task);
         policy.as_policy().act(act_obs, &mut mean)?;
         let z = noise(config.seed, ckpt.env_steps, n);
         let action: Vec<f32> = mean
