@@ -612,18 +612,32 @@ fn ppo_and_ddpg_checkpoints_that_disagree_with_themselves_are_refused() {
 #[test]
 fn every_actor_trains_on_the_navigate_task_and_evaluates_as_trained() {
     use host_sim::swimmer::Task;
-    let dir = scratch("ppo-navigate");
-    let config = PpoConfig {
-        task: Task::Navigate,
-        ..small_ppo(mlp(&[8], Activation::Tanh))
+    // A PPO run on the navigate task, checked to evaluate as it was tested.
+    let ppo_navigate = |name: &str, policy: PolicyConfig| {
+        let dir = scratch(name);
+        let config = PpoConfig {
+            task: Task::Navigate,
+            ..small_ppo(policy)
+        };
+        let s = ppo::train(
+            config.validated().unwrap(),
+            &dir,
+            "ncap train ppo --task navigate (test)".into(),
+            &quiet(2),
+        )
+        .unwrap();
+        let rows = metrics(&dir);
+        let (last_logged, report) = logged_and_evaluated(&dir, &rows);
+        assert_eq!(report["task"], "navigate");
+        assert_eq!(
+            report["mean_return"].as_f64().unwrap().to_bits(),
+            last_logged.to_bits(),
+            "{name}: ncap eval {report} vs logged {last_logged}"
+        );
+        (dir, s)
     };
-    ppo::train(
-        config.validated().unwrap(),
-        &dir,
-        "ncap train ppo --task navigate (test)".into(),
-        &quiet(2),
-    )
-    .unwrap();
+
+    let (dir, _) = ppo_navigate("ppo-navigate", mlp(&[8], Activation::Tanh));
     let w = weights(&dir);
     assert_eq!(w.task, Task::Navigate);
     let host_sim::weights_file::PolicySpec::Mlp { inputs, .. } = &w.policy else {
@@ -631,14 +645,6 @@ fn every_actor_trains_on_the_navigate_task_and_evaluates_as_trained() {
     };
     // joints 5, to_target 2, body velocities 18, time feature 1.
     assert_eq!(*inputs, 26);
-    let rows = metrics(&dir);
-    let (last_logged, report) = logged_and_evaluated(&dir, &rows);
-    assert_eq!(report["task"], "navigate");
-    assert_eq!(
-        report["mean_return"].as_f64().unwrap().to_bits(),
-        last_logged.to_bits(),
-        "ncap eval {report} vs logged {last_logged}"
-    );
     std::fs::remove_dir_all(&dir).unwrap();
 
     let dir = scratch("ddpg-navigate");
@@ -658,18 +664,7 @@ fn every_actor_trains_on_the_navigate_task_and_evaluates_as_trained() {
 
     // NCAP with its steering law: nine raw parameters, the law's last, and
     // the law moves under PPO.
-    let dir = scratch("ppo-navigate-ncap");
-    let config = PpoConfig {
-        task: Task::Navigate,
-        ..small_ppo(PolicyConfig::default())
-    };
-    let s = ppo::train(
-        config.validated().unwrap(),
-        &dir,
-        "ncap train ppo --task navigate (test)".into(),
-        &quiet(2),
-    )
-    .unwrap();
+    let (dir, s) = ppo_navigate("ppo-navigate-ncap", PolicyConfig::default());
     let w = weights(&dir);
     assert_eq!((w.task, w.params.len()), (Task::Navigate, 9));
     assert_eq!(
@@ -677,12 +672,5 @@ fn every_actor_trains_on_the_navigate_task_and_evaluates_as_trained() {
         ["steer.turn_gain", "steer.speed_bias", "steer.speed_gain"]
     );
     assert_ne!(&s.theta[6..9], ncap_core::Steering::FIXED.params());
-    let rows = metrics(&dir);
-    let (last_logged, report) = logged_and_evaluated(&dir, &rows);
-    assert_eq!(
-        report["mean_return"].as_f64().unwrap().to_bits(),
-        last_logged.to_bits(),
-        "NCAP: ncap eval {report} vs logged {last_logged}"
-    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

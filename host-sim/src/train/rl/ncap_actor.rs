@@ -382,28 +382,8 @@ mod tests {
             let obs: Vec<f32> = (0..steps)
                 .flat_map(|t| observation(joints, t, seed))
                 .collect();
-            let x = actor.inputs(&obs, dim);
-            let y = actor
-                .forward_constant(&raw, &x)
-                .unwrap()
-                .flatten_all()
-                .unwrap()
-                .to_vec1::<f32>()
-                .unwrap();
-            p.reset();
-            for (t, row) in obs.chunks(dim).enumerate() {
-                let angles: Vec<f64> = row[..joints].iter().map(|&q| f64::from(q)).collect();
-                let mut a = vec![0.0f64; joints];
-                p.act(&angles, &mut a).unwrap();
-                for (j, (&want, &got)) in a.iter().zip(&y[t * joints..(t + 1) * joints]).enumerate()
-                {
-                    assert_eq!(
-                        (want as f32).to_bits(),
-                        got.to_bits(),
-                        "{sharing:?}/{signs:?} N={joints} step {t} joint {j}: {want} vs {got}"
-                    );
-                }
-            }
+            let label = format!("{sharing:?}/{signs:?} N={joints}");
+            assert_actions_equal(&actor, &mut p, &raw, &obs, dim, joints, &label);
         }
     }
 
@@ -430,37 +410,86 @@ mod tests {
                 .collect();
             let dim = 4 + 15 + 1;
             let obs: Vec<f32> = (0..64).flat_map(|t| observation(4, t * 7, 1)).collect();
-            let x = actor.inputs(&obs, dim);
-            // A smooth scalar loss of the actions.
-            let weights: Vec<f32> = (0..64 * 4).map(|i| ((i % 7) as f32 - 3.0) * 0.1).collect();
-            let wt = Tensor::from_slice(&weights, (64, 4), &DEVICE).unwrap();
-            let loss = |r: &[f32]| -> f64 {
-                let y = actor.forward_constant(r, &x).unwrap();
-                f64::from(
-                    y.mul(&wt)
-                        .unwrap()
-                        .sum_all()
-                        .unwrap()
-                        .to_scalar::<f32>()
-                        .unwrap(),
-                )
-            };
-            let (y, var) = actor.forward_trainable(&raw, &x).unwrap();
-            let g = y.mul(&wt).unwrap().sum_all().unwrap().backward().unwrap();
-            let grad = g.get(var.as_tensor()).unwrap().to_vec1::<f32>().unwrap();
-            let h = 1e-3f32;
-            for i in 0..raw.len() {
-                let (mut a, mut b) = (raw.clone(), raw.clone());
-                a[i] += h;
-                b[i] -= h;
-                let fd = (loss(&a) - loss(&b)) / f64::from(2.0 * h);
-                assert!(
-                    (fd - f64::from(grad[i])).abs() < 1e-2 * (1.0 + fd.abs()),
-                    "{sharing:?}/{signs:?} param {i}: fd {fd}, autodiff {}",
-                    grad[i]
+            check_gradient(&actor, &raw, &obs, dim, &format!("{sharing:?}/{signs:?}"));
+        }
+    }
+
+    /// The actor's actions for the batch `obs` (`dim` values a row) equal,
+    /// bit for bit, ncap-core's stepping `policy` through the rows in order
+    /// from a reset; `policy` reads the first `reads` values of each row.
+    fn assert_actions_equal(
+        actor: &NcapActor,
+        policy: &mut NcapPolicy,
+        raw: &[f32],
+        obs: &[f32],
+        dim: usize,
+        reads: usize,
+        label: &str,
+    ) {
+        let joints = actor.joints;
+        let x = actor.inputs(obs, dim);
+        let y = actor
+            .forward_constant(raw, &x)
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
+        policy.reset();
+        for (t, row) in obs.chunks(dim).enumerate() {
+            let seen: Vec<f64> = row[..reads].iter().map(|&q| f64::from(q)).collect();
+            let mut a = vec![0.0f64; joints];
+            policy.act(&seen, &mut a).unwrap();
+            for (j, (&want, &got)) in a.iter().zip(&y[t * joints..(t + 1) * joints]).enumerate() {
+                assert_eq!(
+                    (want as f32).to_bits(),
+                    got.to_bits(),
+                    "{label} step {t} joint {j}: {want} vs {got}"
                 );
             }
         }
+    }
+
+    /// Central differences in f64 of a smooth scalar loss of the actions
+    /// (64 observations of 4 joints) against autodiff, for every raw
+    /// parameter; returns the gradient.
+    fn check_gradient(
+        actor: &NcapActor,
+        raw: &[f32],
+        obs: &[f32],
+        dim: usize,
+        label: &str,
+    ) -> Vec<f32> {
+        let x = actor.inputs(obs, dim);
+        let weights: Vec<f32> = (0..64 * 4).map(|i| ((i % 7) as f32 - 3.0) * 0.1).collect();
+        let wt = Tensor::from_slice(&weights, (64, 4), &DEVICE).unwrap();
+        let loss = |r: &[f32]| -> f64 {
+            let y = actor.forward_constant(r, &x).unwrap();
+            f64::from(
+                y.mul(&wt)
+                    .unwrap()
+                    .sum_all()
+                    .unwrap()
+                    .to_scalar::<f32>()
+                    .unwrap(),
+            )
+        };
+        let (y, var) = actor.forward_trainable(raw, &x).unwrap();
+        let g = y.mul(&wt).unwrap().sum_all().unwrap().backward().unwrap();
+        let grad = g.get(var.as_tensor()).unwrap().to_vec1::<f32>().unwrap();
+        let h = 1e-3f32;
+        for i in 0..raw.len() {
+            let (mut a, mut b) = (raw.to_vec(), raw.to_vec());
+            a[i] += h;
+            b[i] -= h;
+            let fd = (loss(&a) - loss(&b)) / f64::from(2.0 * h);
+            assert!(
+                (fd - f64::from(grad[i])).abs() < 1e-2 * (1.0 + fd.abs()),
+                "{label} param {i}: fd {fd}, autodiff {}",
+                grad[i]
+            );
+        }
+        grad
     }
 
     /// At the initial weights (±1) the oscillator drives the head B-neuron to
@@ -577,28 +606,8 @@ mod tests {
             let obs: Vec<f32> = (0..1000)
                 .flat_map(|t| navigate_observation(joints, t, 3))
                 .collect();
-            let x = actor.inputs(&obs, dim);
-            let y = actor
-                .forward_constant(&raw, &x)
-                .unwrap()
-                .flatten_all()
-                .unwrap()
-                .to_vec1::<f32>()
-                .unwrap();
-            p.reset();
-            for (t, row) in obs.chunks(dim).enumerate() {
-                let seen: Vec<f64> = row[..joints + 2].iter().map(|&q| f64::from(q)).collect();
-                let mut a = vec![0.0f64; joints];
-                p.act(&seen, &mut a).unwrap();
-                for (j, (&want, &got)) in a.iter().zip(&y[t * joints..(t + 1) * joints]).enumerate()
-                {
-                    assert_eq!(
-                        (want as f32).to_bits(),
-                        got.to_bits(),
-                        "{sharing:?}/{signs:?} N={joints} step {t} joint {j}: {want} vs {got}"
-                    );
-                }
-            }
+            let label = format!("{sharing:?}/{signs:?} N={joints}");
+            assert_actions_equal(&actor, &mut p, &raw, &obs, dim, joints + 2, &label);
         }
     }
 
@@ -618,35 +627,7 @@ mod tests {
         let obs: Vec<f32> = (0..64)
             .flat_map(|t| navigate_observation(4, t * 7 + 2, 1))
             .collect();
-        let x = actor.inputs(&obs, dim);
-        let weights: Vec<f32> = (0..64 * 4).map(|i| ((i % 7) as f32 - 3.0) * 0.1).collect();
-        let wt = Tensor::from_slice(&weights, (64, 4), &DEVICE).unwrap();
-        let loss = |r: &[f32]| -> f64 {
-            let y = actor.forward_constant(r, &x).unwrap();
-            f64::from(
-                y.mul(&wt)
-                    .unwrap()
-                    .sum_all()
-                    .unwrap()
-                    .to_scalar::<f32>()
-                    .unwrap(),
-            )
-        };
-        let (y, var) = actor.forward_trainable(&raw, &x).unwrap();
-        let g = y.mul(&wt).unwrap().sum_all().unwrap().backward().unwrap();
-        let grad = g.get(var.as_tensor()).unwrap().to_vec1::<f32>().unwrap();
-        let h = 1e-3f32;
-        for i in 0..raw.len() {
-            let (mut a, mut b) = (raw.clone(), raw.clone());
-            a[i] += h;
-            b[i] -= h;
-            let fd = (loss(&a) - loss(&b)) / f64::from(2.0 * h);
-            assert!(
-                (fd - f64::from(grad[i])).abs() < 1e-2 * (1.0 + fd.abs()),
-                "param {i}: fd {fd}, autodiff {}",
-                grad[i]
-            );
-        }
+        let grad = check_gradient(&actor, &raw, &obs, dim, "navigating");
         assert!(
             grad[6..].iter().all(|g| *g != 0.0),
             "the law learns: {grad:?}"
