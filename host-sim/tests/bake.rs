@@ -1,6 +1,9 @@
 //! `ncap bake`: bit-exact round trip, rejection of bad weights files with
 //! nothing written, and staleness of the committed baked file.
 
+mod common;
+use common::Scratch;
+
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -14,13 +17,6 @@ mod sample_weights;
 
 const SAMPLE_JSON: &str = "tests/data/sample.weights.json";
 const SAMPLE_RS: &str = "tests/data/sample_weights.rs";
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("ncap-bake-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// The command recorded in a baked file's first line.
 fn recorded_command(source: &str) -> String {
@@ -67,7 +63,7 @@ fn baked_constants_equal_the_files_effective_weights_bit_for_bit() {
 
 #[test]
 fn bake_is_deterministic_and_written_atomically() {
-    let dir = scratch("det");
+    let dir = Scratch::dir("det");
     let a = dir.join("a.rs");
     let b = dir.join("b.rs");
     for out in [&a, &b] {
@@ -112,7 +108,6 @@ fn bake_is_deterministic_and_written_atomically() {
         ["a.rs", "b.rs", "old-link.rs"],
         "no temporaries left"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -128,16 +123,15 @@ fn only_ncap_weights_bake() {
         matches!(r, Err(host_sim::bake::BakeError::NotNcap(_))),
         "{r:?}"
     );
-    let dir = scratch("mlp");
+    let dir = Scratch::dir("mlp");
     let out = dir.join("w.rs");
     assert!(host_sim::bake::bake_file(mlp, &out, 16).is_err());
     assert!(!out.exists());
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn bad_weights_files_are_rejected_and_nothing_is_written() {
-    let dir = scratch("bad");
+    let dir = Scratch::dir("bad");
     let good = std::fs::read_to_string(SAMPLE_JSON).unwrap();
     let v: serde_json::Value = serde_json::from_str(&good).unwrap();
     let mut wrong_sign = v.clone();
@@ -199,7 +193,6 @@ fn bad_weights_files_are_rejected_and_nothing_is_written() {
         .output()
         .unwrap();
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--capacity 3"));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// The lines of baked Rust that are code (not comments, not blank).

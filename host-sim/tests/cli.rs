@@ -1,6 +1,8 @@
 //! The `ncap` binary end to end: outputs, files, error messages, exit codes.
 
-use std::path::PathBuf;
+mod common;
+use common::Scratch;
+
 use std::process::{Command, Output};
 
 fn ncap(args: &[&str]) -> Output {
@@ -8,13 +10,6 @@ fn ncap(args: &[&str]) -> Output {
         .args(args)
         .output()
         .expect("run ncap")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("ncap-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 fn stdout(o: &Output) -> String {
@@ -111,7 +106,7 @@ fn errors_name_the_argument_and_exit_non_zero() {
 
 #[test]
 fn bad_weights_file_is_rejected_with_the_field() {
-    let dir = scratch("badweights");
+    let dir = Scratch::dir("badweights");
     let path = dir.join("w.json");
     std::fs::write(
         &path,
@@ -128,7 +123,7 @@ fn bad_weights_file_is_rejected_with_the_field() {
 
 #[test]
 fn transfer_writes_table_json_and_plot() {
-    let dir = scratch("transfer");
+    let dir = Scratch::dir("transfer");
     let plot = dir.join("t.png");
     let o = ncap(&[
         "transfer",
@@ -150,7 +145,7 @@ fn transfer_writes_table_json_and_plot() {
 
 #[test]
 fn trace_writes_every_step_and_unit() {
-    let dir = scratch("trace");
+    let dir = Scratch::dir("trace");
     let out = dir.join("t.csv");
     let o = ncap(&[
         "trace",
@@ -176,7 +171,7 @@ fn trace_writes_every_step_and_unit() {
 
 #[test]
 fn render_writes_a_gif_and_an_activity_png() {
-    let dir = scratch("render");
+    let dir = Scratch::dir("render");
     let gif = dir.join("swim.gif");
     let o = ncap(&[
         "render",
@@ -195,7 +190,7 @@ fn render_writes_a_gif_and_an_activity_png() {
 
 #[test]
 fn curves_plot_training_runs() {
-    let dir = scratch("curves");
+    let dir = Scratch::dir("curves");
     let run = dir.join("run");
     let o = ncap(&[
         "train",
@@ -233,7 +228,7 @@ fn curves_plot_training_runs() {
 
 #[test]
 fn sizes_past_their_limits_are_refused_naming_the_field_not_aborted() {
-    let dir = scratch("limits");
+    let dir = Scratch::dir("limits");
     // A 1 KB weights file claiming an MLP of two 1e8-wide layers.
     let mut w: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(concat!(
@@ -364,7 +359,6 @@ fn sizes_past_their_limits_are_refused_naming_the_field_not_aborted() {
         );
         assert!(!e.contains("panicked"), "{args:?}: {e}");
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

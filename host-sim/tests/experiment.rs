@@ -3,6 +3,9 @@
 //! `kill -9`, results equal to direct training runs, and a report that
 //! marks missing seeds.
 
+mod common;
+use common::Scratch;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -10,13 +13,6 @@ use std::time::{Duration, Instant};
 use host_sim::experiment::{Experiment, RunConfig};
 use host_sim::train::{self, RunOptions};
 use host_sim::weights_file::WeightsFile;
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("ncap-exp-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 const TINY: &str = r#"{
   "name": "tiny", "title": "a tiny grid", "seeds": 2, "joints": 5,
@@ -56,8 +52,8 @@ fn params(dir: &Path) -> Vec<u32> {
 }
 
 /// A scratch directory holding the tiny grid's file, and where its results go.
-fn tiny_grid(name: &str) -> (PathBuf, PathBuf, PathBuf) {
-    let root = scratch(name);
+fn tiny_grid(name: &str) -> (Scratch, PathBuf, PathBuf) {
+    let root = Scratch::dir(name);
     let file = root.join("tiny.json");
     std::fs::write(&file, TINY).unwrap();
     let results = root.join("results");
@@ -200,12 +196,11 @@ fn a_tiny_grid_runs_resumes_and_reports() {
     let a = std::fs::read(rep.join("aggregates.csv")).unwrap();
     ncap(&["experiment", "report", f, "--results", r, "--seeds", "0..3"]);
     assert_eq!(a, std::fs::read(rep.join("aggregates.csv")).unwrap());
-    std::fs::remove_dir_all(&root).unwrap();
 }
 
 #[test]
 fn bad_experiment_files_are_refused_with_the_field_named() {
-    let root = scratch("bad");
+    let root = Scratch::dir("bad");
     let file = root.join("bad.json");
     std::fs::write(
         &file,
@@ -237,7 +232,6 @@ fn bad_experiment_files_are_refused_with_the_field_named() {
         "2/2",
     ]);
     assert!(!ok && err.contains("shard"), "{err}");
-    std::fs::remove_dir_all(&root).unwrap();
 }
 
 /// Every committed grid file reads and validates (each cell under each
@@ -285,7 +279,7 @@ fn table_rows(text: &str) -> Vec<String> {
 fn committed_reports_and_claims_regenerate_from_committed_results() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let results = root.join("docs/experiments");
-    let scratch = scratch("committed");
+    let scratch = Scratch::dir("committed");
     let mut checked = 0;
     for entry in std::fs::read_dir(root.join("experiments")).unwrap() {
         let file = entry.unwrap().path();
@@ -358,12 +352,11 @@ fn committed_reports_and_claims_regenerate_from_committed_results() {
         checked += 1;
     }
     assert!(checked > 0, "no committed report or claims found");
-    let _ = std::fs::remove_dir_all(&scratch);
 }
 
 #[test]
 fn cells_can_be_selected_and_unknown_ones_are_named() {
-    let (root, file, results) = tiny_grid("cells");
+    let (_root, file, results) = tiny_grid("cells");
     let (f, r) = (file.to_str().unwrap(), results.to_str().unwrap());
     let (ok, _, err) = ncap(&["experiment", "run", f, "--results", r, "--cells", "nope"]);
     assert!(!ok);
@@ -387,7 +380,6 @@ fn cells_can_be_selected_and_unknown_ones_are_named() {
     assert!(out.contains("1 runs in this shard"), "{out}");
     assert!(results.join("quick/es-ncap/seed-1/final.json").exists());
     assert!(!results.join("quick/ppo-mlp").exists());
-    let _ = std::fs::remove_dir_all(&root);
 }
 
 /// Committed results are finished runs only: every run directory under

@@ -3,6 +3,9 @@
 //! outlives `ncap`, `kill -9` included. (The working firmware's parity and
 //! closed loop are tested in `tests/tests/firmware.rs`.)
 
+mod common;
+use common::Scratch;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -10,14 +13,13 @@ use std::time::{Duration, Instant};
 use host_sim::hil::{Firmware, HilError, Timeouts};
 
 /// A file under a name no other test or process uses, so the QEMU
-/// processes running it can be found by their command line.
-fn image(name: &str, bytes: &[u8]) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("ncap-hil-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+/// processes running it can be found by their command line; it lives as
+/// long as the returned scratch directory.
+fn image(name: &str, bytes: &[u8]) -> (Scratch, PathBuf) {
+    let dir = Scratch::dir(name);
     let p = dir.join(format!("{name}.bin"));
     std::fs::write(&p, bytes).unwrap();
-    p
+    (dir, p)
 }
 
 /// A raw Cortex-M image that spins forever before printing anything:
@@ -62,7 +64,7 @@ fn wait_until(limit: Duration, mut done: impl FnMut() -> bool) -> bool {
 
 #[test]
 fn a_hanging_firmware_times_out_and_qemu_is_gone() {
-    let elf = image("hangs", &HANGS);
+    let (_dir, elf) = image("hangs", &HANGS);
     let t = Instant::now();
     let r = Firmware::start_with(
         &elf,
@@ -85,7 +87,7 @@ fn a_hanging_firmware_times_out_and_qemu_is_gone() {
 fn a_crashing_firmware_reports_qemus_stderr() {
     // Zeros: the reset vector is 0, the core locks up and QEMU exits,
     // saying why on stderr.
-    let elf = image("crashes", &[0u8; 4096]);
+    let (_dir, elf) = image("crashes", &[0u8; 4096]);
     let e = Firmware::start(&elf).expect_err("a firmware that crashes");
     let msg = e.to_string();
     assert!(matches!(e, HilError::Link(_)), "{msg}");
@@ -95,7 +97,7 @@ fn a_crashing_firmware_reports_qemus_stderr() {
 
 #[test]
 fn qemu_does_not_outlive_ncap_killed_with_sigkill() {
-    let elf = image("orphan", &HANGS);
+    let (_dir, elf) = image("orphan", &HANGS);
     let mut ncap = Command::new(env!("CARGO_BIN_EXE_ncap"))
         .args(["hil", "--firmware"])
         .arg(&elf)

@@ -4,6 +4,9 @@
 //! checkpoint stays resumable.
 #![cfg(feature = "mpi")]
 
+mod common;
+use common::Scratch;
+
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -42,12 +45,6 @@ const LONGER: &[&str] = &[
     "3",
     "--quiet",
 ];
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("ncap-mpi-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
 
 fn mpirun(ranks: usize) -> Command {
     let mut c = Command::new("mpirun");
@@ -158,14 +155,14 @@ fn wait_gone(pids: &[u32]) {
 
 #[test]
 fn one_process_and_any_number_of_ranks_give_the_same_weights_to_the_bit() {
-    let base = scratch("equal-local");
+    let base = Scratch::path("equal-local");
     train_local(&base, SMALL, 1);
     let want = result(&base);
-    let threads = scratch("equal-threads");
+    let threads = Scratch::path("equal-threads");
     train_local(&threads, SMALL, 2);
     assert_eq!(result(&threads), want, "2 threads");
     for k in [1, 2, 3] {
-        let dir = scratch(&format!("equal-{k}"));
+        let dir = Scratch::path(&format!("equal-{k}"));
         train_mpi(&dir, SMALL, k);
         assert_eq!(result(&dir), want, "{k} ranks");
         // Rank 0 alone wrote the run directory: one weights file, no strays.
@@ -175,9 +172,9 @@ fn one_process_and_any_number_of_ranks_give_the_same_weights_to_the_bit() {
 
 #[test]
 fn a_run_checkpointed_on_two_ranks_resumes_on_three_to_the_same_end() {
-    let whole = scratch("resume-whole");
+    let whole = Scratch::path("resume-whole");
     train_local(&whole, LONGER, 2);
-    let dir = scratch("resume-k");
+    let dir = Scratch::path("resume-k");
     let mut job = mpirun(2)
         .args(["train", "es", "--mpi", "--threads", "1", "--out"])
         .arg(&dir)
@@ -234,9 +231,9 @@ fn rank_pid(mpirun_pid: u32, rank: usize) -> Option<u32> {
 
 #[test]
 fn a_rank_that_dies_fails_the_job_naming_it_and_the_checkpoint_resumes() {
-    let whole = scratch("death-whole");
+    let whole = Scratch::path("death-whole");
     train_local(&whole, LONGER, 2);
-    let dir = scratch("death");
+    let dir = Scratch::path("death");
     let mut job = mpirun(2)
         .args(["train", "es", "--mpi", "--threads", "1", "--out"])
         .arg(&dir)
@@ -293,7 +290,7 @@ const GRID: &str = r#"{
 
 #[test]
 fn experiment_cells_are_shared_out_over_ranks_with_the_same_results() {
-    let root = scratch("grid");
+    let root = Scratch::path("grid");
     std::fs::create_dir_all(&root).unwrap();
     let file = root.join("grid.json");
     std::fs::write(&file, GRID).unwrap();

@@ -3,7 +3,10 @@
 //! policies that `ncap eval` runs exactly as they were trained, and
 //! configurations refused before anything runs.
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::Scratch;
+
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -11,12 +14,6 @@ use host_sim::policy::Activation;
 use host_sim::train::rl::{ddpg, ppo, DdpgConfig, PpoConfig};
 use host_sim::train::{PolicyConfig, RunOptions};
 use host_sim::weights_file::WeightsFile;
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("ncap-rl-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
 
 fn quiet(threads: usize) -> RunOptions {
     RunOptions {
@@ -176,7 +173,7 @@ fn ppo_is_bit_identical_for_any_thread_count() {
     for policy in [PolicyConfig::default(), mlp(&[8, 8], Activation::Tanh)] {
         let mut runs = Vec::new();
         for threads in [1, 2, 3] {
-            let dir = scratch(&format!("ppo-threads{threads}"));
+            let dir = Scratch::path(&format!("ppo-threads{threads}"));
             let s = ppo::train(
                 small_ppo(policy.clone()).validated().unwrap(),
                 &dir,
@@ -186,7 +183,6 @@ fn ppo_is_bit_identical_for_any_thread_count() {
             .unwrap();
             assert_eq!(s.env_steps, 2048);
             runs.push((bits(&s.theta), metrics(&dir), weights(&dir)));
-            std::fs::remove_dir_all(&dir).unwrap();
         }
         for r in &runs[1..] {
             assert_eq!(r.0, runs[0].0, "{policy:?}: weights differ");
@@ -204,7 +200,7 @@ fn ddpg_is_bit_identical_for_any_thread_count() {
     for policy in [PolicyConfig::default(), mlp(&[16, 16], Activation::Relu)] {
         let mut runs = Vec::new();
         for threads in [1, 2] {
-            let dir = scratch(&format!("ddpg-threads{threads}"));
+            let dir = Scratch::path(&format!("ddpg-threads{threads}"));
             let s = ddpg::train(
                 small_ddpg(policy.clone()).validated().unwrap(),
                 &dir,
@@ -214,7 +210,6 @@ fn ddpg_is_bit_identical_for_any_thread_count() {
             .unwrap();
             assert_eq!(s.env_steps, 1500);
             runs.push((bits(&s.theta), metrics(&dir)));
-            std::fs::remove_dir_all(&dir).unwrap();
         }
         assert_eq!(runs[0], runs[1], "{policy:?}");
     }
@@ -226,7 +221,7 @@ fn ppo_learns_writes_every_output_and_evaluates_as_trained() {
         ("ncap", PolicyConfig::default()),
         ("mlp", mlp(&[8, 8], Activation::Tanh)),
     ] {
-        let dir = scratch(&format!("ppo-outputs-{name}"));
+        let dir = Scratch::path(&format!("ppo-outputs-{name}"));
         let config = small_ppo(policy);
         let s = ppo::train(
             config.clone().validated().unwrap(),
@@ -272,13 +267,12 @@ fn ppo_learns_writes_every_output_and_evaluates_as_trained() {
             assert_eq!(time_feature.unwrap().horizon, 200);
             assert!(normaliser.as_ref().unwrap().std.iter().any(|&s| s != 1.0));
         }
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
 
 #[test]
 fn ddpg_writes_every_output_and_evaluates_as_trained() {
-    let dir = scratch("ddpg-outputs");
+    let dir = Scratch::path("ddpg-outputs");
     let s = ddpg::train(
         small_ddpg(mlp(&[16, 16], Activation::Relu))
             .validated()
@@ -309,7 +303,6 @@ fn ddpg_writes_every_output_and_evaluates_as_trained() {
         report["mean_return"].as_f64().unwrap().to_bits(),
         last_logged.to_bits()
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 fn checkpoint_field(dir: &Path, field: &str) -> u64 {
@@ -349,8 +342,8 @@ fn kill_resume_finish(
     field: &str,
     total: u64,
     delays: [u64; 2],
-) -> (PathBuf, PathBuf) {
-    let reference = scratch(&format!("{algorithm}-reference"));
+) -> (Scratch, Scratch) {
+    let reference = Scratch::path(&format!("{algorithm}-reference"));
     let r = reference.to_str().unwrap();
     let mut args: Vec<&str> = flags.to_vec();
     args.extend(["--out", r, "--quiet"]);
@@ -360,7 +353,7 @@ fn kill_resume_finish(
         .unwrap();
     assert!(status.success());
 
-    let dir = scratch(&format!("{algorithm}-killed"));
+    let dir = Scratch::path(&format!("{algorithm}-killed"));
     let d = dir.to_str().unwrap();
     let mut args: Vec<&str> = flags.to_vec();
     args.extend(["--out", d, "--quiet"]);
@@ -411,9 +404,7 @@ fn ppo_resume_after_kill_9_gives_exactly_the_uninterrupted_run() {
     for policy in [&[][..], &["--policy", "mlp", "--hidden", "8,8"][..]] {
         let mut flags = SMALL_PPO_FLAGS.to_vec();
         flags.extend(policy);
-        let (dir, reference) = kill_resume_finish("ppo", &flags, "updates", 12, [41, 67]);
-        std::fs::remove_dir_all(&dir).unwrap();
-        std::fs::remove_dir_all(&reference).unwrap();
+        kill_resume_finish("ppo", &flags, "updates", 12, [41, 67]);
     }
 }
 
@@ -427,13 +418,11 @@ fn ddpg_resume_after_kill_9_gives_exactly_the_uninterrupted_run() {
         std::fs::read(dir.join("actions.bin")).unwrap(),
         std::fs::read(reference.join("actions.bin")).unwrap()
     );
-    std::fs::remove_dir_all(&dir).unwrap();
-    std::fs::remove_dir_all(&reference).unwrap();
 }
 
 #[test]
 fn ddpg_resume_refuses_a_foreign_action_log() {
-    let dir = scratch("ddpg-foreign");
+    let dir = Scratch::path("ddpg-foreign");
     ddpg::train(
         small_ddpg(PolicyConfig::default()).validated().unwrap(),
         &dir,
@@ -445,7 +434,7 @@ fn ddpg_resume_refuses_a_foreign_action_log() {
     let err = ddpg::resume(&dir, &quiet(1)).unwrap_err().to_string();
     assert!(err.contains("actions.bin"), "{err}");
     // A PPO checkpoint is not a DDPG one, and the message says so.
-    let p = scratch("ppo-for-ddpg");
+    let p = Scratch::path("ppo-for-ddpg");
     ppo::train(
         small_ppo(PolicyConfig::default()).validated().unwrap(),
         &p,
@@ -455,13 +444,11 @@ fn ddpg_resume_refuses_a_foreign_action_log() {
     .unwrap();
     let err = ddpg::resume(&p, &quiet(1)).unwrap_err().to_string();
     assert!(err.contains("not a ncap-ddpg-checkpoint"), "{err}");
-    std::fs::remove_dir_all(&dir).unwrap();
-    std::fs::remove_dir_all(&p).unwrap();
 }
 
 #[test]
 fn bad_configurations_are_refused_before_anything_runs() {
-    let dir = scratch("rl-badconfig");
+    let dir = Scratch::path("rl-badconfig");
     let d = dir.to_str().unwrap();
     for (algorithm, flags, needle) in [
         ("ppo", vec!["--segment", "1"], "segment"),
@@ -523,7 +510,6 @@ fn bad_configurations_are_refused_before_anything_runs() {
         .output()
         .unwrap();
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--resume"));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// Edit one field of a finished run's checkpoint (removing its checksum, as
@@ -578,7 +564,7 @@ fn ppo_and_ddpg_checkpoints_that_disagree_with_themselves_are_refused() {
         e.extend(more.iter().map(|(p, v)| (p.to_string(), v.clone())));
         e
     };
-    let dir = scratch("ppo-inconsistent");
+    let dir = Scratch::path("ppo-inconsistent");
     ppo::train(
         small_ppo(PolicyConfig::default()).validated().unwrap(),
         &dir,
@@ -591,7 +577,7 @@ fn ppo_and_ddpg_checkpoints_that_disagree_with_themselves_are_refused() {
         e.iter().map(|(p, v)| (p.as_str(), v.clone())).collect();
     refuses_edits(&dir, ppo::resume, &e);
 
-    let dir = scratch("ddpg-inconsistent");
+    let dir = Scratch::path("ddpg-inconsistent");
     ddpg::train(
         small_ddpg(PolicyConfig::default()).validated().unwrap(),
         &dir,
@@ -614,7 +600,7 @@ fn every_actor_trains_on_the_navigate_task_and_evaluates_as_trained() {
     use host_sim::swimmer::Task;
     // A PPO run on the navigate task, checked to evaluate as it was tested.
     let ppo_navigate = |name: &str, policy: PolicyConfig| {
-        let dir = scratch(name);
+        let dir = Scratch::path(name);
         let config = PpoConfig {
             task: Task::Navigate,
             ..small_ppo(policy)
@@ -645,9 +631,8 @@ fn every_actor_trains_on_the_navigate_task_and_evaluates_as_trained() {
     };
     // joints 5, to_target 2, body velocities 18, time feature 1.
     assert_eq!(*inputs, 26);
-    std::fs::remove_dir_all(&dir).unwrap();
 
-    let dir = scratch("ddpg-navigate");
+    let dir = Scratch::path("ddpg-navigate");
     let config = DdpgConfig {
         task: Task::Navigate,
         ..small_ddpg(mlp(&[8], Activation::Relu))
@@ -660,7 +645,6 @@ fn every_actor_trains_on_the_navigate_task_and_evaluates_as_trained() {
     )
     .unwrap();
     assert_eq!(weights(&dir).task, Task::Navigate);
-    std::fs::remove_dir_all(&dir).unwrap();
 
     // NCAP with its steering law: nine raw parameters, the law's last, and
     // the law moves under PPO.
@@ -672,5 +656,4 @@ fn every_actor_trains_on_the_navigate_task_and_evaluates_as_trained() {
         ["steer.turn_gain", "steer.speed_bias", "steer.speed_gain"]
     );
     assert_ne!(&s.theta[6..9], ncap_core::Steering::FIXED.params());
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1,18 +1,15 @@
 //! ES training: determinism across thread counts, exact resume after
 //! `kill -9`, and configuration validation before anything runs.
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::Scratch;
+
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use host_sim::train::{self, EsConfig, RunOptions};
 use host_sim::weights_file::WeightsFile;
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("ncap-train-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
 
 /// A small but real configuration: NCAP, 8 candidates, short episodes.
 fn small() -> EsConfig {
@@ -62,7 +59,7 @@ fn bits(v: &[f32]) -> Vec<u32> {
 fn result_is_bit_identical_for_any_thread_count() {
     let mut thetas = Vec::new();
     for threads in [1, 2, 3] {
-        let dir = scratch(&format!("threads{threads}"));
+        let dir = Scratch::path(&format!("threads{threads}"));
         let s = train::train(
             small().validated().unwrap(),
             &dir,
@@ -75,7 +72,6 @@ fn result_is_bit_identical_for_any_thread_count() {
             bits(&s.theta),
             std::fs::read_to_string(dir.join("metrics.csv")).unwrap(),
         ));
-        std::fs::remove_dir_all(&dir).unwrap();
     }
     assert_eq!(thetas[0].0, thetas[1].0);
     assert_eq!(thetas[0].0, thetas[2].0);
@@ -97,7 +93,7 @@ fn result_is_bit_identical_for_any_thread_count() {
 
 #[test]
 fn training_moves_the_weights_and_writes_every_output() {
-    let dir = scratch("outputs");
+    let dir = Scratch::path("outputs");
     let s = train::train(
         small().validated().unwrap(),
         &dir,
@@ -133,12 +129,11 @@ fn training_moves_the_weights_and_writes_every_output() {
         ),
         Err(train::TrainError::Exists(_))
     ));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn mlp_trains_too() {
-    let dir = scratch("mlp");
+    let dir = Scratch::path("mlp");
     let config = EsConfig {
         policy: train::PolicyConfig::Mlp {
             hidden: vec![8, 8],
@@ -150,7 +145,6 @@ fn mlp_trains_too() {
     let s = train::train(config.validated().unwrap(), &dir, "test".into(), &quiet(2)).unwrap();
     assert_eq!(s.theta.len(), 23 * 8 + 8 + 8 * 8 + 8 + 8 * 5 + 5);
     assert!(weights(&dir).policy().is_ok());
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 fn checkpoint_generation(dir: &Path) -> usize {
@@ -184,7 +178,7 @@ fn run_and_kill(args: &[&str], dir: &Path, generation: usize, extra_delay: Durat
 
 #[test]
 fn resume_after_kill_9_gives_exactly_the_uninterrupted_weights() {
-    let reference = scratch("reference");
+    let reference = Scratch::path("reference");
     train::train(
         small().validated().unwrap(),
         &reference,
@@ -194,7 +188,7 @@ fn resume_after_kill_9_gives_exactly_the_uninterrupted_weights() {
     .unwrap();
     let want = weights(&reference);
 
-    let dir = scratch("killed");
+    let dir = Scratch::path("killed");
     let d = dir.to_str().unwrap();
     let mut fresh: Vec<&str> = SMALL_FLAGS.to_vec();
     fresh.extend(["--out", d, "--quiet"]);
@@ -238,8 +232,6 @@ fn resume_after_kill_9_gives_exactly_the_uninterrupted_weights() {
         .filter(|n| n.starts_with('.'))
         .collect();
     assert!(hidden.is_empty(), "left behind: {hidden:?}");
-    std::fs::remove_dir_all(&dir).unwrap();
-    std::fs::remove_dir_all(&reference).unwrap();
 }
 
 /// A metrics CSV's cells with the wall-clock column removed.
@@ -260,7 +252,7 @@ fn without_wall_clock(csv: &str) -> Vec<Vec<String>> {
 
 #[test]
 fn bad_configurations_are_refused_before_anything_runs() {
-    let dir = scratch("badconfig");
+    let dir = Scratch::path("badconfig");
     let d = dir.to_str().unwrap();
     for (flags, needle) in [
         (vec!["--population", "7"], "population"),
@@ -303,13 +295,12 @@ fn bad_configurations_are_refused_before_anything_runs() {
         .output()
         .unwrap();
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--resume"));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// A finished small run of `generations` generations in a fresh scratch
 /// directory.
-fn finished_run(name: &str, generations: usize) -> PathBuf {
-    let dir = scratch(name);
+fn finished_run(name: &str, generations: usize) -> Scratch {
+    let dir = Scratch::path(name);
     let config = EsConfig {
         generations: Some(generations),
         ..small()
@@ -336,7 +327,7 @@ fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
 
 #[test]
 fn a_fresh_run_refuses_a_directory_holding_anything() {
-    let dir = scratch("not-empty");
+    let dir = Scratch::path("not-empty");
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("notes.txt"), b"my notes").unwrap();
     let before = snapshot(&dir);
@@ -344,7 +335,6 @@ fn a_fresh_run_refuses_a_directory_holding_anything() {
     assert!(matches!(e, train::TrainError::NotEmpty { .. }), "{e}");
     assert!(e.to_string().contains("notes.txt"), "{e}");
     assert_eq!(snapshot(&dir), before, "nothing written, nothing removed");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -373,7 +363,6 @@ fn a_run_directory_held_by_another_process_is_refused_naming_it() {
         !dir.join(".lock").exists(),
         "the resumed run released its lock"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -403,7 +392,6 @@ fn a_corrupt_or_edited_checkpoint_is_refused_and_nothing_changes() {
         );
         assert_eq!(snapshot(&dir), before, "case {i}: nothing changed");
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -433,5 +421,4 @@ fn a_checkpoint_that_disagrees_with_itself_is_refused() {
     // Unedited and without its checksum, it is accepted (finished: 3 of 3).
     std::fs::write(&path, v.to_string()).unwrap();
     train::resume(&dir, &quiet(1)).unwrap();
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1,5 +1,8 @@
 //! The weights file: round trips, and rejection of bad files naming the field.
 
+mod common;
+use common::Scratch;
+
 use host_sim::policy::{AnyPolicy, NcapPolicy, Parametric};
 use host_sim::swimmer::Task;
 use host_sim::weights_file::{Provenance, WeightsFile, WeightsFileError};
@@ -32,8 +35,7 @@ fn round_trip_keeps_raw_and_effective() {
     assert_eq!(f.params, vec![0.8, 1.3, -0.2, -0.7]);
     assert_eq!(f.effective, vec![0.8, 1.3, 0.0, -0.7]);
     assert_eq!(f.param_names, vec!["prop", "osc", "ipsi", "contra"]);
-    let dir = std::env::temp_dir().join(format!("ncap-wf-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = Scratch::dir("round-trip");
     let path = dir.join("weights.json");
     f.write(&path).unwrap();
     let back = WeightsFile::read(&path).unwrap();
@@ -42,7 +44,6 @@ fn round_trip_keeps_raw_and_effective() {
         AnyPolicy::Ncap(p) => assert_eq!(p.params(), f.params),
         _ => panic!("NCAP expected"),
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// Every policy kind round-trips through the file and acts identically.
