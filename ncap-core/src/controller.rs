@@ -346,10 +346,7 @@ impl<const CAP: usize> Controller<CAP> {
         let body = body_actions.iter_mut().zip(joint_angles);
         match (arch.sharing, constrained) {
             (Sharing::Shared, true) => {
-                let m = match (prop.get(1), ipsi.get(1), contra.get(1)) {
-                    (Some(p), Some(i), Some(c)) => LeanModule::new(*p, *i, *c),
-                    _ => LeanModule::new([0.0; 2], [0.0; 2], [0.0; 2]),
-                };
+                let m = LeanModule::shared(prop, ipsi, contra);
                 if m.prop[0] >= 1.0 && m.prop[1] >= 1.0 {
                     // p ≥ 1 (typical of trained swimmers): clamping x to 1
                     // before the product changes nothing after it, since
@@ -365,10 +362,7 @@ impl<const CAP: usize> Controller<CAP> {
                 }
             }
             (Sharing::Shared, false) => {
-                let m = match (prop.get(1), ipsi.get(1), contra.get(1)) {
-                    (Some(p), Some(i), Some(c)) => LeanModule::new(*p, *i, *c),
-                    _ => LeanModule::new([0.0; 2], [0.0; 2], [0.0; 2]),
-                };
+                let m = LeanModule::shared(prop, ipsi, contra);
                 for (action, &q) in body {
                     *action = m.general(q / limit);
                 }
@@ -411,6 +405,17 @@ impl LeanModule {
     #[inline(always)]
     fn new(prop: [f32; 2], ipsi: [f32; 2], contra: [f32; 2]) -> Self {
         LeanModule { prop, ipsi, contra }
+    }
+
+    /// The weights every body module has under sharing: module 1's (the
+    /// head, module 0, has its own). Zeros if the capacity holds no body
+    /// module, which leaves no body action to compute anyway.
+    #[inline(always)]
+    fn shared(prop: &[[f32; 2]], ipsi: &[[f32; 2]], contra: &[[f32; 2]]) -> Self {
+        match (prop.get(1), ipsi.get(1), contra.get(1)) {
+            (Some(p), Some(i), Some(c)) => LeanModule::new(*p, *i, *c),
+            _ => LeanModule::new([0.0; 2], [0.0; 2], [0.0; 2]),
+        }
     }
 
     /// The module's action `m^d − m^v` from its normalised angle `x`, any
