@@ -65,6 +65,8 @@ pub enum ExperimentCommand {
     Report(ExperimentReportArgs),
     /// Check the paper's claims against every experiment's results.
     Claims(ExperimentClaimsArgs),
+    /// The navigate results table (fixed law, trained cells, published PPO) from the committed runs.
+    NavigateTable(NavigateTableArgs),
 }
 
 /// Which results of an experiment.
@@ -138,6 +140,24 @@ pub struct ExperimentClaimsArgs {
     /// Output Markdown (default RESULTS_ROOT/claims-BUDGET.md).
     #[arg(long, value_name = "FILE.md")]
     pub out: Option<PathBuf>,
+}
+
+/// Arguments of `ncap experiment navigate-table`.
+#[derive(Debug, Args)]
+pub struct NavigateTableArgs {
+    /// Directory of experiment files.
+    #[arg(long, value_name = "DIR", default_value = "experiments")]
+    pub experiments: PathBuf,
+    /// Directory holding each experiment's results as NAME/.
+    #[arg(long, value_name = "DIR", default_value = "docs/experiments")]
+    pub results_root: PathBuf,
+    /// Budget.
+    #[arg(long, default_value = "quick")]
+    pub budget: String,
+    /// Replace the table between the `navigate-table` markers of these
+    /// Markdown files instead of printing it.
+    #[arg(long, value_name = "FILE.md", value_delimiter = ',')]
+    pub write: Vec<PathBuf>,
 }
 
 /// Training algorithms.
@@ -1332,7 +1352,7 @@ fn experiment_selection(
 }
 
 fn experiment_cmd(c: ExperimentCommand, ranks: crate::ranks::Ranks) -> Result<()> {
-    use crate::experiment::{claims, report, runner};
+    use crate::experiment::{claims, navigate_table, report, runner};
     match c {
         ExperimentCommand::Run(a) => {
             let (exp, seeds, results) = experiment_selection(&a.select)?;
@@ -1430,6 +1450,33 @@ fn experiment_cmd(c: ExperimentCommand, ranks: crate::ranks::Ranks) -> Result<()
                 println!("{} {:?}: {}", c.id, c.verdict, c.claim);
             }
             println!("claims: {}", out.display());
+        }
+        ExperimentCommand::NavigateTable(a) => {
+            let table = navigate_table::table(&a.experiments, &a.results_root, &a.budget)?;
+            if a.write.is_empty() {
+                println!("{table}");
+            }
+            // Every file is checked before any is written, so a file without
+            // the markers leaves all of them as they were.
+            let mut updated = Vec::new();
+            for doc in &a.write {
+                let text = crate::files::read_text(doc, crate::files::RESULT_LIMIT)
+                    .with_context(|| format!("--write {}", doc.display()))?;
+                let new = navigate_table::replace(&text, &table).with_context(|| {
+                    format!(
+                        "--write {}: no `{}` … `{}` markers",
+                        doc.display(),
+                        navigate_table::START.trim_end(),
+                        navigate_table::END
+                    )
+                })?;
+                updated.push((doc, new));
+            }
+            for (doc, new) in updated {
+                crate::atomic::write(doc, new.as_bytes())
+                    .with_context(|| format!("--write {}", doc.display()))?;
+                println!("updated {}", doc.display());
+            }
         }
     }
     Ok(())

@@ -385,3 +385,52 @@ fn a_reader_that_goes_away_ends_ncap_quietly() {
     );
     assert!(stderr(&o).is_empty(), "{}", stderr(&o));
 }
+
+#[test]
+fn navigate_table_writes_every_file_or_none() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let (experiments, results) = (root.join("experiments"), root.join("docs/experiments"));
+    let from = |more: &[&str]| {
+        let mut args = vec![
+            "experiment",
+            "navigate-table",
+            "--experiments",
+            experiments.to_str().unwrap(),
+            "--results-root",
+            results.to_str().unwrap(),
+        ];
+        args.extend(more);
+        ncap(&args)
+    };
+    let printed = from(&[]);
+    assert!(printed.status.success(), "{}", stderr(&printed));
+    let table = stdout(&printed);
+    assert!(table.starts_with("| N | controller |"), "{table}");
+
+    let dir = Scratch::dir("navigate-table");
+    let marked = dir.join("marked.md");
+    let unmarked = dir.join("unmarked.md");
+    let doc = "# Results\n<!-- navigate-table -->\nold rows\n<!-- /navigate-table -->\nafter\n";
+    std::fs::write(&marked, doc).unwrap();
+    std::fs::write(&unmarked, "no table here\n").unwrap();
+    let both = format!("{},{}", marked.display(), unmarked.display());
+    let o = from(&["--write", &both]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("unmarked.md") && stderr(&o).contains("markers"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(
+        std::fs::read_to_string(&marked).unwrap(),
+        doc,
+        "written despite the error"
+    );
+
+    let o = from(&["--write", marked.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(&marked).unwrap(),
+        format!("# Results\n<!-- navigate-table -->\n{table}<!-- /navigate-table -->\nafter\n")
+    );
+}

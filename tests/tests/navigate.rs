@@ -210,118 +210,26 @@ fn the_steering_law_trains_with_the_circuit() {
     assert!(p.set_params(&before[..8]).is_err());
 }
 
-/// `960000` as `960 000`, as the table script writes it.
-fn grouped(n: u64) -> String {
-    let digits = n.to_string();
-    let mut out = String::new();
-    for (i, c) in digits.chars().enumerate() {
-        if i > 0 && (digits.len() - i) % 3 == 0 {
-            out.push(' ');
-        }
-        out.push(c);
-    }
-    out
-}
-
-/// The navigate results table as `scripts/navigate-table.py` prints it,
-/// recomputed here from an evaluation and the committed runs.
-fn results_table() -> String {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let mut rows = vec![
-        "| N | controller | params | trained | seeds | return (mean ± std) |".to_string(),
-        "|---|---|---|---|---|---|".to_string(),
-    ];
-    for (joints, name, ppo) in [
-        (5, "navigate-swimmer6", "158 ± 10"),
-        (14, "navigate-swimmer15", "132 ± 1"),
-    ] {
-        let policy = AnyPolicy::Ncap(NcapPolicy::navigate(joints).unwrap());
-        let config = EvalConfig {
-            episodes: 10,
-            task: Task::Navigate,
-            ..EvalConfig::default()
-        };
-        let r = evaluate(&policy, joints, &config).unwrap();
-        rows.push(format!(
-            "| {joints} | NCAP + fixed steering law, initial weights | 9 | no | episodes 0–9 | {:.1} ± {:.1} |",
-            r.mean_return, r.std_return
-        ));
-        let exp: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(root.join(format!("experiments/{name}.json"))).unwrap(),
-        )
-        .unwrap();
-        for cell in exp["cells"].as_array().unwrap() {
-            let dir = root.join(format!(
-                "docs/experiments/{name}/quick/{}",
-                cell["name"].as_str().unwrap()
-            ));
-            let mut finals: Vec<(u64, f64, u64, u64)> = std::fs::read_dir(&dir)
-                .map(|entries| {
-                    entries
-                        .filter_map(|e| {
-                            let text =
-                                std::fs::read_to_string(e.ok()?.path().join("final.json")).ok()?;
-                            let f: serde_json::Value = serde_json::from_str(&text).ok()?;
-                            Some((
-                                f["seed"].as_u64()?,
-                                f["mean_return"].as_f64()?,
-                                f["params"].as_u64()?,
-                                f["env_steps"].as_u64()?,
-                            ))
-                        })
-                        .collect()
-                })
-                .unwrap_or_default();
-            if finals.is_empty() {
-                continue;
-            }
-            finals.sort_by_key(|f| f.0);
-            let returns: Vec<f64> = finals.iter().map(|f| f.1).collect();
-            let (m, s) = host_sim::eval::mean_std(&returns);
-            let seeds: Vec<u64> = finals.iter().map(|f| f.0).collect();
-            let (first, last) = (seeds[0], seeds[seeds.len() - 1]);
-            let span = if seeds.len() > 1 && seeds == (first..=last).collect::<Vec<_>>() {
-                format!("{first}–{last}")
-            } else {
-                seeds
-                    .iter()
-                    .map(u64::to_string)
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            };
-            let last = finals[finals.len() - 1];
-            rows.push(format!(
-                "| {joints} | {}, {} | {} | {} steps | {span} | {m:.1} ± {s:.1} |",
-                cell["label"].as_str().unwrap(),
-                cell["algorithm"].as_str().unwrap().to_uppercase(),
-                last.2,
-                grouped(last.3)
-            ));
-        }
-        rows.push(format!(
-            "| {joints} | PPO, MLP (published: CleanRL, other code) | — | 1e6 steps | 10 seeds | {ppo} |"
-        ));
-    }
-    rows.join("\n")
-}
-
 /// What the README and docs/navigate.md show between their
 /// `navigate-table` markers is the table the committed runs give: adding
 /// runs without regenerating it, or editing a number by hand, fails here.
 #[test]
 fn the_published_navigate_table_regenerates_from_the_committed_runs() {
+    use host_sim::experiment::navigate_table;
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let table = results_table();
+    let table = navigate_table::table(
+        &root.join("experiments"),
+        &root.join("docs/experiments"),
+        "quick",
+    )
+    .unwrap();
     for doc in ["README.md", "docs/navigate.md"] {
         let text = std::fs::read_to_string(root.join(doc)).unwrap();
-        let (_, rest) = text
-            .split_once("<!-- navigate-table -->\n")
-            .unwrap_or_else(|| panic!("{doc} has no navigate-table marker"));
-        let (shown, _) = rest.split_once("<!-- /navigate-table -->").unwrap();
+        let shown = navigate_table::shown(&text)
+            .unwrap_or_else(|| panic!("{doc} has no navigate-table markers"));
         assert_eq!(
-            shown.trim_end(),
-            table,
-            "{doc}: the navigate table is stale; rerun `python3 scripts/navigate-table.py`"
+            shown, table,
+            "{doc}: the navigate table is stale; rerun `ncap experiment navigate-table --write README.md,docs/navigate.md`"
         );
     }
 }

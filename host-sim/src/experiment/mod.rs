@@ -25,8 +25,11 @@
 //! * [`stats`] — the mean and 95 % percentile-bootstrap interval.
 //! * [`report`] — `ncap experiment report`: aggregates, plots, tables.
 //! * [`claims`] — `ncap experiment claims`: the paper's claims, verdicts computed.
+//! * [`navigate_table`] — `ncap experiment navigate-table`: the navigate
+//!   benchmark's results beside the published figures.
 
 pub mod claims;
+pub mod navigate_table;
 pub mod report;
 pub mod runner;
 pub mod stats;
