@@ -125,9 +125,9 @@ pub struct ExperimentReportArgs {
     pub out: Option<PathBuf>,
 }
 
-/// Arguments of `ncap experiment claims`.
+/// Every experiment's results at one budget (`claims`, `navigate-table`).
 #[derive(Debug, Args)]
-pub struct ExperimentClaimsArgs {
+pub struct ExperimentsAt {
     /// Directory of experiment files.
     #[arg(long, value_name = "DIR", default_value = "experiments")]
     pub experiments: PathBuf,
@@ -137,6 +137,14 @@ pub struct ExperimentClaimsArgs {
     /// Budget.
     #[arg(long, default_value = "quick")]
     pub budget: String,
+}
+
+/// Arguments of `ncap experiment claims`.
+#[derive(Debug, Args)]
+pub struct ExperimentClaimsArgs {
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub all: ExperimentsAt,
     /// Output Markdown (default RESULTS_ROOT/claims-BUDGET.md).
     #[arg(long, value_name = "FILE.md")]
     pub out: Option<PathBuf>,
@@ -145,15 +153,9 @@ pub struct ExperimentClaimsArgs {
 /// Arguments of `ncap experiment navigate-table`.
 #[derive(Debug, Args)]
 pub struct NavigateTableArgs {
-    /// Directory of experiment files.
-    #[arg(long, value_name = "DIR", default_value = "experiments")]
-    pub experiments: PathBuf,
-    /// Directory holding each experiment's results as NAME/.
-    #[arg(long, value_name = "DIR", default_value = "docs/experiments")]
-    pub results_root: PathBuf,
-    /// Budget.
-    #[arg(long, default_value = "quick")]
-    pub budget: String,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub all: ExperimentsAt,
     /// Replace the table between the `navigate-table` markers of these
     /// Markdown files instead of printing it.
     #[arg(long, value_name = "FILE.md", value_delimiter = ',')]
@@ -1416,34 +1418,40 @@ fn experiment_cmd(c: ExperimentCommand, ranks: crate::ranks::Ranks) -> Result<()
         }
         ExperimentCommand::Claims(a) => {
             let mut reports = claims::Reports::new();
-            let mut files: Vec<PathBuf> = std::fs::read_dir(&a.experiments)
-                .with_context(|| format!("--experiments {}", a.experiments.display()))?
+            let mut files: Vec<PathBuf> = std::fs::read_dir(&a.all.experiments)
+                .with_context(|| format!("--experiments {}", a.all.experiments.display()))?
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|p| p.extension().is_some_and(|x| x == "json"))
                 .collect();
             files.sort();
             for f in &files {
                 let exp = crate::experiment::Experiment::read(f)?;
-                if !exp.budgets.contains_key(&a.budget) {
+                if !exp.budgets.contains_key(&a.all.budget) {
                     continue;
                 }
                 let seeds = exp.seed_list(None);
-                let r = report::gather(&exp, &a.budget, &seeds, &a.results_root.join(&exp.name))?;
+                let r = report::gather(
+                    &exp,
+                    &a.all.budget,
+                    &seeds,
+                    &a.all.results_root.join(&exp.name),
+                )?;
                 reports.insert(exp.name.clone(), r);
             }
             let checked = claims::check(&reports);
-            let out = a
-                .out
-                .clone()
-                .unwrap_or_else(|| a.results_root.join(format!("claims-{}.md", a.budget)));
+            let out = a.out.clone().unwrap_or_else(|| {
+                a.all
+                    .results_root
+                    .join(format!("claims-{}.md", a.all.budget))
+            });
             let commands = vec![format!(
                 "ncap experiment claims --budget {} --out {}",
-                a.budget,
+                a.all.budget,
                 out.display()
             )];
             crate::atomic::write(
                 &out,
-                claims::markdown(&checked, &a.budget, &commands).as_bytes(),
+                claims::markdown(&checked, &a.all.budget, &commands).as_bytes(),
             )
             .with_context(|| format!("--out {}", out.display()))?;
             for c in &checked {
@@ -1452,7 +1460,8 @@ fn experiment_cmd(c: ExperimentCommand, ranks: crate::ranks::Ranks) -> Result<()
             println!("claims: {}", out.display());
         }
         ExperimentCommand::NavigateTable(a) => {
-            let table = navigate_table::table(&a.experiments, &a.results_root, &a.budget)?;
+            let table =
+                navigate_table::table(&a.all.experiments, &a.all.results_root, &a.all.budget)?;
             if a.write.is_empty() {
                 println!("{table}");
             }
