@@ -51,10 +51,16 @@ pub struct Checked {
 /// Reports by experiment name.
 pub type Reports = BTreeMap<String, Report>;
 
+/// Finished seeds a cell needs before a claim uses it: the interval of
+/// one seed is a point and of two is the pair itself, neither says how the
+/// next seed would land (a grid started at a new budget has such cells).
+pub const MIN_SEEDS: usize = 3;
+
+/// A cell with at least [`MIN_SEEDS`] finished seeds.
 fn cell<'a>(r: &'a Reports, experiment: &str, name: &str) -> Option<&'a CellReport> {
     r.get(experiment)?
         .cell(name)
-        .filter(|c| c.final_return.n > 0)
+        .filter(|c| c.final_return.n >= MIN_SEEDS)
 }
 
 /// Seeds behind each side of a comparison: a verdict on unequal or few
@@ -321,7 +327,8 @@ pub fn markdown(checked: &[Checked], budget: &str, commands: &[String]) -> Strin
         s,
         "Verdicts are computed by `ncap experiment claims` from the experiments' results \
          (means over seeds with 95 % bootstrap intervals): \"better\" needs non-overlapping \
-         intervals, \"comparable\" overlapping intervals or means within 10 %.\n"
+         intervals, \"comparable\" overlapping intervals or means within 10 %; a cell with \
+         fewer than {MIN_SEEDS} finished seeds is not used.\n"
     );
     let _ = writeln!(s, "| | claim (SWIMMER.md §6) | measured | verdict |");
     let _ = writeln!(s, "|---|---|---|---|");
@@ -377,6 +384,67 @@ mod tests {
         ));
         assert!(est(10.0, 9.0, 11.0).above(&est(5.0, 4.0, 8.9)));
         assert!(!est(10.0, 9.0, 11.0).above(&est(5.0, 4.0, 9.0)));
+    }
+
+    /// A PPO report of `cells`, each with `estimate` for every aggregate.
+    fn ppo_report(cells: &[(&str, Estimate)]) -> Report {
+        let list: Vec<String> = cells
+            .iter()
+            .map(|(name, _)| {
+                format!(r#"{{"name": "{name}", "label": "{name}", "algorithm": "ppo"}}"#)
+            })
+            .collect();
+        let text = format!(
+            r#"{{"name": "ppo-architectures", "title": "t", "seeds": 10, "joints": 5,
+                "budgets": {{"quick": {{"note": "n", "ppo": {{"env_steps": 8192}}}}}},
+                "cells": [{}]}}"#,
+            list.join(", ")
+        );
+        let experiment = crate::experiment::Experiment::parse(&text, "test").unwrap();
+        let cells = cells
+            .iter()
+            .map(|&(name, e)| CellReport {
+                name: name.into(),
+                label: name.into(),
+                algorithm: crate::experiment::Algorithm::Ppo,
+                seeds: Vec::new(),
+                partial: Vec::new(),
+                missing: Vec::new(),
+                params: None,
+                curve: Vec::new(),
+                initial: e,
+                final_return: e,
+                area: e,
+                transfer: Vec::new(),
+            })
+            .collect();
+        Report {
+            experiment,
+            budget: "quick".into(),
+            seeds: (0..10).collect(),
+            cells,
+        }
+    }
+
+    #[test]
+    fn a_cell_with_too_few_seeds_gives_no_verdict() {
+        let c4 = |ncap_seeds: usize| {
+            let ncap = Estimate {
+                n: ncap_seeds,
+                ..est(870.0, 860.0, 880.0)
+            };
+            let mut r = Reports::new();
+            r.insert(
+                "ppo-architectures".into(),
+                ppo_report(&[("ncap", ncap), ("mlp-2", est(490.0, 430.0, 550.0))]),
+            );
+            check(&r).into_iter().find(|c| c.id == "C4").unwrap()
+        };
+        assert_eq!(c4(10).verdict, Verdict::Holds);
+        assert_eq!(c4(MIN_SEEDS).verdict, Verdict::Holds);
+        let few = c4(MIN_SEEDS - 1);
+        assert_eq!(few.verdict, Verdict::NotMeasured);
+        assert!(few.evidence.is_empty(), "{}", few.evidence);
     }
 
     #[test]
