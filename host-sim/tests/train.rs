@@ -422,3 +422,29 @@ fn a_checkpoint_that_disagrees_with_itself_is_refused() {
     std::fs::write(&path, v.to_string()).unwrap();
     train::resume(&dir, &quiet(1)).unwrap();
 }
+
+/// Weights provenance names the code: built in a git checkout, the binary
+/// records that checkout's revision (the build script once asked a path
+/// compiled into it, a since-deleted clone sharing the target directory,
+/// and runs recorded no revision at all).
+#[test]
+fn the_build_records_this_checkouts_git_revision() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let head = std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .current_dir(root)
+        .output();
+    let Some(head) = head
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned())
+    else {
+        eprintln!("not a git checkout: nothing to compare");
+        return;
+    };
+    let recorded = train::run::git_revision().expect("a git checkout's build records its revision");
+    assert!(
+        recorded.starts_with(&head),
+        "recorded {recorded}, HEAD {head}"
+    );
+}
