@@ -316,6 +316,7 @@ fn committed_reports_and_claims_regenerate_from_committed_results() {
         }
     }
     let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let experiments_doc = std::fs::read_to_string(root.join("docs/experiments.md")).unwrap();
     for budget in ["quick", "paper"] {
         let committed = results.join(format!("claims-{budget}.md"));
         let Ok(committed) = std::fs::read_to_string(&committed) else {
@@ -341,13 +342,17 @@ fn committed_reports_and_claims_regenerate_from_committed_results() {
             table_rows(&committed),
             "claims-{budget}.md is stale; rerun `ncap experiment claims --budget {budget}`"
         );
-        if budget == "quick" {
-            for row in fresh.iter().filter(|r| r.starts_with("| C")) {
-                assert!(
-                    readme.contains(row.as_str()),
-                    "README lacks the claims row {row}"
-                );
-            }
+        // The README shows the quick budget's verdicts, docs/experiments.md
+        // the paper budget's (still partial).
+        let (doc, text) = match budget {
+            "quick" => ("README.md", &readme),
+            _ => ("docs/experiments.md", &experiments_doc),
+        };
+        for row in fresh.iter().filter(|r| r.starts_with("| C")) {
+            assert!(
+                text.contains(row.as_str()),
+                "{doc} lacks the {budget} claims row {row}"
+            );
         }
         checked += 1;
     }
