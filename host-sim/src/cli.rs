@@ -417,8 +417,8 @@ pub struct RlFlags {
     #[arg(long, value_name = "N")]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub joints: Option<usize>,
-    /// The task: `swim` (default) or `navigate` (an MLP actor; NCAP
-    /// navigates with ES).
+    /// The task: `swim` (default) or `navigate` (NCAP then trains its
+    /// steering law with the circuit).
     #[arg(long, value_name = "swim|navigate")]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub task: Option<Task>,
