@@ -265,12 +265,39 @@ pub fn check(r: &Reports) -> Vec<Checked> {
         verdict,
     });
 
-    let (evidence, verdict) = above_all(
-        r,
-        &[("sparsity", "dense-unconstrained", "ncap-unconstrained")],
-        "final",
-        fin,
-    );
+    // C8: "we remove this sparsity and find that the MLP can learn the
+    // task with similar asymptotic performance as NCAP" (the paper, on the
+    // dense circuit without sign constraints): its final return must be
+    // comparable to NCAP's, and above the sparse circuit's without sign
+    // constraints (which C5 finds does not learn).
+    let (evidence, verdict) = match (
+        cell(r, "sparsity", "dense-unconstrained"),
+        cell(r, "sparsity", "ncap-constrained"),
+        cell(r, "sparsity", "ncap-unconstrained"),
+    ) {
+        (Some(dense), Some(ncap), Some(sparse)) => {
+            let (d, n, s) = (dense.final_return, ncap.final_return, sparse.final_return);
+            (
+                format!(
+                    "sparsity: final {} {} vs {} {} ({}) and vs {} {} ({})",
+                    dense.label,
+                    d.show(),
+                    ncap.label,
+                    n.show(),
+                    n_of(dense, ncap),
+                    sparse.label,
+                    s.show(),
+                    n_of(dense, sparse)
+                ),
+                if comparable(&d, &n) && d.above(&s) {
+                    Verdict::Holds
+                } else {
+                    Verdict::DoesNotHold
+                },
+            )
+        }
+        _ => (String::new(), Verdict::NotMeasured),
+    };
     out.push(Checked {
         id: "C8",
         claim: "Removing sparsity (a dense MLP(12, 10, 10)) restores learning without sign constraints",
@@ -386,8 +413,9 @@ mod tests {
         assert!(!est(10.0, 9.0, 11.0).above(&est(5.0, 4.0, 9.0)));
     }
 
-    /// A PPO report of `cells`, each with `estimate` for every aggregate.
-    fn ppo_report(cells: &[(&str, Estimate)]) -> Report {
+    /// A report of experiment `name` with `cells`, each with its estimate
+    /// for every aggregate.
+    fn report(name: &str, cells: &[(&str, Estimate)]) -> Report {
         let list: Vec<String> = cells
             .iter()
             .map(|(name, _)| {
@@ -395,7 +423,7 @@ mod tests {
             })
             .collect();
         let text = format!(
-            r#"{{"name": "ppo-architectures", "title": "t", "seeds": 10, "joints": 5,
+            r#"{{"name": "{name}", "title": "t", "seeds": 10, "joints": 5,
                 "budgets": {{"quick": {{"note": "n", "ppo": {{"env_steps": 8192}}}}}},
                 "cells": [{}]}}"#,
             list.join(", ")
@@ -436,7 +464,10 @@ mod tests {
             let mut r = Reports::new();
             r.insert(
                 "ppo-architectures".into(),
-                ppo_report(&[("ncap", ncap), ("mlp-2", est(490.0, 430.0, 550.0))]),
+                report(
+                    "ppo-architectures",
+                    &[("ncap", ncap), ("mlp-2", est(490.0, 430.0, 550.0))],
+                ),
             );
             check(&r).into_iter().find(|c| c.id == "C4").unwrap()
         };
@@ -445,6 +476,36 @@ mod tests {
         let few = c4(MIN_SEEDS - 1);
         assert_eq!(few.verdict, Verdict::NotMeasured);
         assert!(few.evidence.is_empty(), "{}", few.evidence);
+    }
+
+    /// The dense circuit without sign constraints must learn as NCAP does,
+    /// not merely beat the sparse circuit without them.
+    #[test]
+    fn sparsity_needs_the_dense_circuit_comparable_to_ncap() {
+        let c8 = |dense: Estimate| {
+            let mut r = Reports::new();
+            r.insert(
+                "sparsity".into(),
+                report(
+                    "sparsity",
+                    &[
+                        ("ncap-constrained", est(854.0, 853.0, 855.0)),
+                        ("ncap-unconstrained", est(27.0, 1.0, 57.0)),
+                        ("dense-unconstrained", dense),
+                    ],
+                ),
+            );
+            check(&r)
+                .into_iter()
+                .find(|c| c.id == "C8")
+                .unwrap()
+                .verdict
+        };
+        assert_eq!(c8(est(840.0, 800.0, 870.0)), Verdict::Holds);
+        // Above the sparse circuit, far below NCAP (as measured at the quick budget).
+        assert_eq!(c8(est(107.0, 91.0, 121.0)), Verdict::DoesNotHold);
+        // A dense circuit that fails as the sparse one does.
+        assert_eq!(c8(est(30.0, 2.0, 60.0)), Verdict::DoesNotHold);
     }
 
     #[test]
