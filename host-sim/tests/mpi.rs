@@ -290,8 +290,7 @@ const GRID: &str = r#"{
 
 #[test]
 fn experiment_cells_are_shared_out_over_ranks_with_the_same_results() {
-    let root = Scratch::path("grid");
-    std::fs::create_dir_all(&root).unwrap();
+    let root = Scratch::dir("grid");
     let file = root.join("grid.json");
     std::fs::write(&file, GRID).unwrap();
     let (one, many) = (root.join("one"), root.join("many"));

@@ -327,8 +327,7 @@ fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
 
 #[test]
 fn a_fresh_run_refuses_a_directory_holding_anything() {
-    let dir = Scratch::path("not-empty");
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = Scratch::dir("not-empty");
     std::fs::write(dir.join("notes.txt"), b"my notes").unwrap();
     let before = snapshot(&dir);
     let e = train::train(small().validated().unwrap(), &dir, "t".into(), &quiet(1)).unwrap_err();
