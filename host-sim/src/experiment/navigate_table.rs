@@ -91,11 +91,15 @@ fn fixed_law(length: &Length) -> Result<String, ExperimentError> {
         task: Task::Navigate,
         ..EvalConfig::default()
     };
-    let r = evaluate(&AnyPolicy::Ncap(policy), length.joints, &config)
+    let policy = AnyPolicy::Ncap(policy);
+    let r = evaluate(&policy, length.joints, &config)
         .map_err(|e| invalid(format!("evaluating the fixed steering law: {e}")))?;
     Ok(format!(
-        "| {} | NCAP + fixed steering law, initial weights | 9 | no | episodes 0–9 | {:.1} ± {:.1} |",
-        length.joints, r.mean_return, r.std_return
+        "| {} | NCAP + fixed steering law, initial weights | {} | no | episodes 0–9 | {:.1} ± {:.1} |",
+        length.joints,
+        policy.params().len(),
+        r.mean_return,
+        r.std_return
     ))
 }
 
