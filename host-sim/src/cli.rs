@@ -458,10 +458,16 @@ pub struct RlFlags {
     #[arg(long, value_name = "K")]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub epoch_steps: Option<u64>,
-    /// Test episodes of the deterministic policy per evaluation.
+    /// Test episodes per evaluation.
     #[arg(long, value_name = "K")]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub test_episodes: Option<usize>,
+    /// The test that draws the curve: tonic (the reference's: its own
+    /// continuing episode stream; PPO samples its actions, DDPG is greedy)
+    /// or fixed (the mean action on the fixed evaluation episodes).
+    #[arg(long, value_name = "tonic|fixed")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub test_protocol: Option<crate::train::rl::TestProtocol>,
 }
 
 /// PPO-only settings (`train::rl::PpoConfig`).
@@ -491,6 +497,19 @@ pub struct PpoFlags {
     #[arg(long, value_name = "S", value_parser = finite)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ncap_action_noise: Option<f64>,
+    /// An MLP actor's σ head: softplus (Tonic's, σ₀ = ln 2) or exp (this
+    /// project's before the correction, σ₀ = --mlp-scale-init).
+    #[arg(long, value_name = "softplus|exp")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mlp_scale_head: Option<crate::train::rl::gaussian::ScaleHead>,
+    /// The exp head's initial σ.
+    #[arg(long, value_name = "S", value_parser = finite)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mlp_scale_init: Option<f64>,
+    /// The softplus head's initial log_scale (Tonic's 0).
+    #[arg(long, value_name = "L", value_parser = finite, allow_hyphen_values = true)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mlp_log_scale_init: Option<f64>,
 }
 
 /// Arguments of `ncap train ppo`.

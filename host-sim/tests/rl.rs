@@ -11,7 +11,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use host_sim::policy::Activation;
-use host_sim::train::rl::{ddpg, ppo, DdpgConfig, PpoConfig};
+use host_sim::train::rl::{ddpg, ppo, DdpgConfig, PpoConfig, TestProtocol};
 use host_sim::train::{PolicyConfig, RunOptions};
 use host_sim::weights_file::WeightsFile;
 
@@ -47,9 +47,11 @@ fn metrics(dir: &Path) -> Vec<String> {
 }
 
 /// A small but real PPO run: 512-step segments over 200-step episodes, so
-/// segments end mid-episode.
+/// segments end mid-episode. Tested on the fixed episodes, so the logged
+/// test is what `ncap eval` of the weights gives.
 fn small_ppo(policy: PolicyConfig) -> PpoConfig {
     PpoConfig {
+        test_protocol: TestProtocol::Fixed,
         env_steps: 2048.0,
         segment: 512,
         batch_iterations: 8,
@@ -86,6 +88,7 @@ const SMALL_PPO_FLAGS: &[&str] = &[
 
 fn small_ddpg(policy: PolicyConfig) -> DdpgConfig {
     DdpgConfig {
+        test_protocol: TestProtocol::Fixed,
         env_steps: 1500.0,
         replay_size: 1000,
         batch_size: 32,
@@ -213,6 +216,55 @@ fn ddpg_is_bit_identical_for_any_thread_count() {
         }
         assert_eq!(runs[0], runs[1], "{policy:?}");
     }
+}
+
+/// The test protocol draws the curve and nothing else: PPO (NCAP and an
+/// MLP) and DDPG give the same weights to the bit under `tonic` and
+/// `fixed`, while the logged test returns differ (sampled actions, other
+/// episodes).
+#[test]
+fn weights_are_the_same_under_either_test_protocol() {
+    let eval_column = |dir: &Path| -> Vec<String> {
+        metrics(dir)
+            .iter()
+            .skip(1)
+            .map(|r| r.split(',').nth(1).unwrap().to_owned())
+            .collect()
+    };
+    for policy in [PolicyConfig::default(), mlp(&[8, 8], Activation::Tanh)] {
+        let mut runs = Vec::new();
+        for protocol in [TestProtocol::Tonic, TestProtocol::Fixed] {
+            let dir = Scratch::path(&format!("ppo-protocol-{}", protocol.name()));
+            let config = PpoConfig {
+                test_protocol: protocol,
+                ..small_ppo(policy.clone())
+            };
+            let s = ppo::train(config.validated().unwrap(), &dir, "t".into(), &quiet(2)).unwrap();
+            runs.push((bits(&s.theta), weights(&dir).policy, eval_column(&dir)));
+        }
+        assert_eq!(runs[0].0, runs[1].0, "{policy:?}: weights differ");
+        assert_eq!(runs[0].1, runs[1].1, "{policy:?}: normaliser differs");
+        assert!(
+            runs[0].2.iter().zip(&runs[1].2).all(|(a, b)| a != b),
+            "{policy:?}: the protocols logged the same test: {:?}",
+            runs[0].2
+        );
+    }
+    let mut runs = Vec::new();
+    for protocol in [TestProtocol::Tonic, TestProtocol::Fixed] {
+        let dir = Scratch::path(&format!("ddpg-protocol-{}", protocol.name()));
+        let config = DdpgConfig {
+            test_protocol: protocol,
+            ..small_ddpg(PolicyConfig::default())
+        };
+        let s = ddpg::train(config.validated().unwrap(), &dir, "t".into(), &quiet(1)).unwrap();
+        runs.push((bits(&s.theta), eval_column(&dir)));
+    }
+    assert_eq!(runs[0].0, runs[1].0, "DDPG: weights differ");
+    assert_ne!(
+        runs[0].1, runs[1].1,
+        "DDPG: the protocols logged the same test"
+    );
 }
 
 #[test]

@@ -38,7 +38,8 @@ use super::env::{TrainEnv, Transition};
 use super::nn::{matrix, scalar, single_threaded, MlpLayout, Output, DEVICE};
 use super::normaliser::{normalise_batch, MeanStd};
 use super::replay::{Replay, TransitionRef};
-use super::{evaluate_policy, EvalStats};
+use super::test_protocol::{test, TestSpec};
+use super::EvalStats;
 use crate::mujoco::Model;
 use crate::policy::{AnyPolicy, Normaliser, ObservationKind, TimeFeature};
 use crate::swimmer::SwimTask;
@@ -107,6 +108,7 @@ pub struct DdpgCheckpoint {
     /// Always `ncap-ddpg-checkpoint`.
     pub format: String,
     /// The configuration.
+    #[serde(deserialize_with = "super::ddpg_config::legacy_checkpoint_config")]
     pub config: DdpgConfig,
     /// The command line of the fresh run.
     pub command: String,
@@ -179,6 +181,13 @@ impl Networks {
     pub fn policy(&self, actor: &[f32], normaliser: &Normaliser) -> Result<AnyPolicy, TrainError> {
         self.actor.policy(actor, normaliser)
     }
+}
+
+/// The deterministic policy a fresh run of `config` starts from: the
+/// actor's initial weights and an empty normaliser, before any update.
+pub fn initial_policy(config: &DdpgConfig) -> Result<AnyPolicy, TrainError> {
+    let (nets, actor, _) = Networks::new(config)?;
+    nets.policy(&actor, &MeanStd::new(nets.dim).frozen())
 }
 
 /// Start a fresh run in `dir` (which must not already hold one).
@@ -701,19 +710,22 @@ fn metrics_row(
 ) -> Result<DdpgMetrics, TrainError> {
     let c = &ckpt.config;
     let policy = nets.policy(&ckpt.actor, &ckpt.normaliser.frozen())?;
-    let EvalStats { mean, min, max } = evaluate_policy(
-        model,
-        &policy,
-        c.joints,
-        c.task,
-        c.test_episodes,
-        c.episode_steps,
-        opts.threads,
-    )
-    .map_err(|source| TrainError::Evaluation {
-        at: format!("{} env steps", ckpt.env_steps),
-        source,
-    })?;
+    // Tonic's DDPG tests greedily: no action noise.
+    let spec = TestSpec {
+        protocol: c.test_protocol,
+        seed: c.seed,
+        index: ckpt.metrics.len() as u64,
+        episodes: c.test_episodes,
+        steps: c.episode_steps,
+        joints: c.joints,
+        task: c.task,
+        sigma: None,
+    };
+    let EvalStats { mean, min, max } =
+        test(model, &policy, &spec, opts.threads).map_err(|source| TrainError::Evaluation {
+            at: format!("{} env steps", ckpt.env_steps),
+            source,
+        })?;
     let e = &ckpt.epoch;
     let per_batch = |v: f64| {
         if e.batches == 0 {

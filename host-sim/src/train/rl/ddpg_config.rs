@@ -5,6 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::ppo_config::{check_budget, check_common};
+use super::test_protocol::TestProtocol;
 use crate::policy::Activation;
 use crate::swimmer::{Task, EPISODE_STEPS};
 use crate::train::config::{bad, positive, within, ConfigError, PolicyConfig};
@@ -60,6 +61,10 @@ pub struct DdpgConfig {
     pub epoch_steps: u64,
     /// Test episodes of the deterministic policy per evaluation.
     pub test_episodes: usize,
+    /// The test that draws the curve: `tonic` (the reference's: a separate
+    /// continuing episode stream, greedy actions) or `fixed` (the fixed
+    /// evaluation episodes).
+    pub test_protocol: TestProtocol,
 }
 
 impl Default for DdpgConfig {
@@ -86,8 +91,23 @@ impl Default for DdpgConfig {
             episode_steps: EPISODE_STEPS,
             epoch_steps: 20_000,
             test_episodes: 5,
+            test_protocol: TestProtocol::Tonic,
         }
     }
+}
+
+/// A checkpoint's configuration, read as the binary that wrote it meant it:
+/// checkpoints from before the test protocol was a field (stop 19) ran the
+/// `fixed` test, so a missing field there means that.
+pub fn legacy_checkpoint_config<'de, D>(d: D) -> Result<DdpgConfig, D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    let mut v = serde_json::Value::deserialize(d)?;
+    if let Some(o) = v.as_object_mut() {
+        o.entry("test_protocol").or_insert("fixed".into());
+    }
+    serde_json::from_value(v).map_err(serde::de::Error::custom)
 }
 
 impl DdpgConfig {

@@ -11,6 +11,7 @@
 //! * [`returns`] — λ-returns and advantages.
 //! * [`mod@env`] — back-to-back training episodes, resumable mid-episode.
 //! * [`replay`] — DDPG's replay buffer.
+//! * [`test_protocol`] — the test that draws a run's curve: Tonic's, or fixed episodes.
 //! * [`ppo`], [`ppo_config`], [`ddpg`], [`ddpg_config`] — the algorithms.
 //!
 //! Rollouts never run the autodiff library: the NCAP actor rolls out as
@@ -32,11 +33,13 @@ pub mod ppo;
 pub mod ppo_config;
 pub mod replay;
 pub mod returns;
+pub mod test_protocol;
 
 use std::sync::Arc;
 
 pub use ddpg_config::DdpgConfig;
 pub use ppo_config::PpoConfig;
+pub use test_protocol::TestProtocol;
 
 use crate::episode::EpisodeError;
 use crate::eval::{evaluate_on, EvalConfig};

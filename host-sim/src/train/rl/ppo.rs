@@ -40,7 +40,8 @@ use super::nn::{matrix, minimum, scalar, single_threaded, MlpLayout, Output};
 use super::normaliser::{normalise_batch, MeanStd};
 use super::ppo_config::PpoConfig;
 use super::returns::{lambda_returns, normalised_advantages};
-use super::{evaluate_policy, EvalStats};
+use super::test_protocol::{test, TestSpec};
+use super::EvalStats;
 use crate::mujoco::Model;
 use crate::policy::{AnyPolicy, Normaliser, Policy, TimeFeature};
 use crate::swimmer::SwimTask;
@@ -122,6 +123,7 @@ pub struct PpoCheckpoint {
     /// Always `ncap-ppo-checkpoint`.
     pub format: String,
     /// The configuration.
+    #[serde(deserialize_with = "super::ppo_config::legacy_checkpoint_config")]
     pub config: PpoConfig,
     /// The command line of the fresh run.
     pub command: String,
@@ -188,14 +190,16 @@ impl Networks {
         )?;
         let scale = match config.policy {
             PolicyConfig::Ncap { .. } => Scale::Fixed(config.ncap_action_noise as f32),
-            PolicyConfig::Mlp { .. } | PolicyConfig::Dense { .. } => Scale::Learned,
+            PolicyConfig::Mlp { .. } | PolicyConfig::Dense { .. } => {
+                Scale::Learned(config.mlp_scale_head)
+            }
         };
         let actor = GaussianActor {
             net,
             scale,
             joints: config.joints,
         };
-        let actor_params = actor.initial_params(net_params, config.mlp_scale_init);
+        let actor_params = actor.initial_params(net_params, config.log_scale_init());
         let dim = crate::policy::ObservationKind::Full { time: Some(time) }
             .len(config.joints, config.task);
         let mut sizes = vec![dim];
@@ -212,6 +216,13 @@ impl Networks {
             .net
             .policy(self.actor.net_params(actor), normaliser)
     }
+}
+
+/// The deterministic policy a fresh run of `config` starts from: the
+/// actor's initial weights and an empty normaliser, before any update.
+pub fn initial_policy(config: &PpoConfig) -> Result<AnyPolicy, TrainError> {
+    let (nets, actor, _) = Networks::new(config)?;
+    nets.policy(&actor, &MeanStd::new(nets.dim).frozen())
 }
 
 /// A collected segment.
@@ -531,19 +542,23 @@ fn metrics_row(
     wall_seconds: f64,
 ) -> Result<PpoMetrics, TrainError> {
     let policy = nets.policy(&ckpt.actor, &ckpt.normaliser.frozen())?;
-    let EvalStats { mean, min, max } = evaluate_policy(
-        model,
-        &policy,
-        config.joints,
-        config.task,
-        config.test_episodes,
-        config.episode_steps,
-        opts.threads,
-    )
-    .map_err(|source| TrainError::Evaluation {
-        at: format!("{} env steps", ckpt.env_steps),
-        source,
-    })?;
+    let sigma = nets.actor.sigma(&ckpt.actor);
+    // Tonic's PPO tests its stochastic policy: the actions are sampled.
+    let spec = TestSpec {
+        protocol: config.test_protocol,
+        seed: config.seed,
+        index: ckpt.metrics.len() as u64,
+        episodes: config.test_episodes,
+        steps: config.episode_steps,
+        joints: config.joints,
+        task: config.task,
+        sigma: Some(&sigma),
+    };
+    let EvalStats { mean, min, max } =
+        test(model, &policy, &spec, opts.threads).map_err(|source| TrainError::Evaluation {
+            at: format!("{} env steps", ckpt.env_steps),
+            source,
+        })?;
     let e = &ckpt.epoch;
     let per_update = |v: f64| {
         if e.updates == 0 {
@@ -552,7 +567,6 @@ fn metrics_row(
             v / e.updates as f64
         }
     };
-    let sigma = nets.actor.sigma(&ckpt.actor);
     Ok(PpoMetrics {
         env_steps: ckpt.env_steps,
         wall_seconds,

@@ -4,6 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::gaussian::ScaleHead;
+use super::test_protocol::TestProtocol;
 use crate::policy::Activation;
 use crate::swimmer::{Task, EPISODE_STEPS};
 use crate::train::config::{
@@ -43,7 +45,13 @@ pub struct PpoConfig {
     pub critic_lr: f64,
     /// Fixed Gaussian action noise σ around the NCAP actor's action.
     pub ncap_action_noise: f64,
-    /// Initial σ of an MLP actor's learned scale (Tonic's 0.6).
+    /// How an MLP actor's learned `log_scale` becomes σ: `softplus`
+    /// (Tonic's `DetachedScaleGaussianPolicyHead`) or `exp` (this project's
+    /// head before the correction).
+    pub mlp_scale_head: ScaleHead,
+    /// The `softplus` head's initial `log_scale` (Tonic's 0: σ₀ = ln 2).
+    pub mlp_log_scale_init: f64,
+    /// The `exp` head's initial σ (0.6; unused by the `softplus` head).
     pub mlp_scale_init: f64,
     /// Critic hidden widths.
     pub critic_hidden: Vec<usize>,
@@ -53,8 +61,12 @@ pub struct PpoConfig {
     pub episode_steps: usize,
     /// Environment steps between test evaluations (Tonic's epoch).
     pub epoch_steps: u64,
-    /// Test episodes of the deterministic policy per evaluation.
+    /// Test episodes per evaluation.
     pub test_episodes: usize,
+    /// The test that draws the curve: `tonic` (the reference's: a separate
+    /// continuing episode stream, actions sampled) or `fixed` (the mean
+    /// action on the fixed evaluation episodes).
+    pub test_protocol: TestProtocol,
 }
 
 impl Default for PpoConfig {
@@ -74,14 +86,36 @@ impl Default for PpoConfig {
             actor_lr: 3e-4,
             critic_lr: 1e-3,
             ncap_action_noise: 0.1,
+            mlp_scale_head: ScaleHead::Softplus,
+            mlp_log_scale_init: 0.0,
             mlp_scale_init: 0.6,
             critic_hidden: vec![64, 64],
             critic_activation: Activation::Tanh,
             episode_steps: EPISODE_STEPS,
             epoch_steps: 20_000,
             test_episodes: 5,
+            test_protocol: TestProtocol::Tonic,
         }
     }
+}
+
+/// A checkpoint's configuration, read as the binary that wrote it meant it.
+///
+/// Checkpoints written before the σ head and the test protocol were
+/// fields (stop 19) ran the `exp` head and the `fixed` test; a missing field
+/// there means that, not today's defaults, so such a run resumes exactly as
+/// it would have. (Config files given by hand are laid over the defaults
+/// instead, where a missing field means the default.)
+pub fn legacy_checkpoint_config<'de, D>(d: D) -> Result<PpoConfig, D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    let mut v = serde_json::Value::deserialize(d)?;
+    if let Some(o) = v.as_object_mut() {
+        o.entry("mlp_scale_head").or_insert("exp".into());
+        o.entry("test_protocol").or_insert("fixed".into());
+    }
+    serde_json::from_value(v).map_err(serde::de::Error::custom)
 }
 
 /// Check a budget in environment steps: finite, whole, at least `min`, and
@@ -165,8 +199,17 @@ impl PpoConfig {
         positive("critic-lr", self.critic_lr)?;
         positive("ncap-action-noise", self.ncap_action_noise)?;
         within("mlp-scale-init", self.mlp_scale_init, 1e-4, 1.0)?;
+        within("mlp-log-scale-init", self.mlp_log_scale_init, -9.0, 0.5)?;
         check_budget(self.env_steps, self.segment as u64, "one segment")?;
         Ok(())
+    }
+
+    /// The initial raw `log_scale` of an MLP actor's σ head.
+    pub fn log_scale_init(&self) -> f32 {
+        match self.mlp_scale_head {
+            ScaleHead::Softplus => self.mlp_log_scale_init as f32,
+            ScaleHead::Exp => (self.mlp_scale_init as f32).ln(),
+        }
     }
 
     /// Updates (segments) the budget allows.
@@ -187,8 +230,31 @@ mod tests {
         assert_eq!((c.discount, c.trace_decay), (0.99, 0.97));
         assert_eq!((c.ratio_clip, c.kl_threshold), (0.2, 0.015));
         assert_eq!((c.actor_lr, c.critic_lr), (3e-4, 1e-3));
+        assert_eq!(
+            (c.mlp_scale_head, c.log_scale_init()),
+            (ScaleHead::Softplus, 0.0)
+        );
+        assert_eq!(c.test_protocol, TestProtocol::Tonic);
         // 5e6 / 4096 = 1220.7: 1220 whole segments.
         assert_eq!(c.total_updates(), 1220);
+    }
+
+    /// A checkpoint from before the σ head and the test protocol were
+    /// fields resumes with what it ran (exp head, fixed test); a new
+    /// checkpoint keeps what it says.
+    #[test]
+    fn legacy_checkpoints_keep_their_head_and_protocol() {
+        let mut old = serde_json::to_value(PpoConfig::default()).unwrap();
+        let o = old.as_object_mut().unwrap();
+        o.remove("mlp_scale_head");
+        o.remove("test_protocol");
+        o.remove("mlp_log_scale_init");
+        let c = legacy_checkpoint_config(old).unwrap();
+        assert_eq!(c.mlp_scale_head, ScaleHead::Exp);
+        assert_eq!(c.test_protocol, TestProtocol::Fixed);
+        assert_eq!(c.log_scale_init(), (0.6f32).ln());
+        let new = serde_json::to_value(PpoConfig::default()).unwrap();
+        assert_eq!(legacy_checkpoint_config(new).unwrap(), PpoConfig::default());
     }
 
     #[test]
