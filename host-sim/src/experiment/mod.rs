@@ -155,6 +155,20 @@ pub enum RunConfig {
     Ddpg(Valid<DdpgConfig>),
 }
 
+impl RunConfig {
+    /// The deterministic policy the run starts from, before any update
+    /// (what its `final.json` evaluates as the initial return).
+    pub fn initial_policy(&self) -> Result<crate::policy::AnyPolicy, crate::train::TrainError> {
+        match self {
+            RunConfig::Es(c) => Ok(c
+                .initial_policy()
+                .map_err(crate::episode::EpisodeError::from)?),
+            RunConfig::Ppo(c) => crate::train::rl::ppo::initial_policy(c),
+            RunConfig::Ddpg(c) => crate::train::rl::ddpg::initial_policy(c),
+        }
+    }
+}
+
 /// Why an experiment cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ExperimentError {

@@ -60,6 +60,14 @@ pub struct SeedResult {
     /// Zero-shot transfer: `(joints, mean return over the same episodes)`.
     #[serde(default)]
     pub transfer: Vec<(usize, f64)>,
+    /// Returns of the same episodes at the run's initial weights, before
+    /// any update (absent in results written before stop 19; `ncap
+    /// experiment run` adds them to a done run that lacks them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_returns: Option<Vec<f64>>,
+    /// Their mean.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_mean_return: Option<f64>,
 }
 
 /// `i/k`: this process takes grid items `i`, `i + k`, ….
@@ -190,13 +198,82 @@ pub fn is_done(dir: &Path) -> bool {
     dir.join(FINAL).is_file()
 }
 
-/// Remove every file of a run directory but its lock.
-fn clear_except_lock(dir: &Path) -> std::io::Result<()> {
-    for entry in std::fs::read_dir(dir)? {
-        let entry = entry?;
-        if entry.file_name() != train::lock::LOCK && entry.file_type()?.is_file() {
-            std::fs::remove_file(entry.path())?;
+/// The files of a run directory that the runner and the trainers write,
+/// by name: the only ones the runner ever removes.
+const RUN_FILES: [&str; 6] = [
+    train::run::CHECKPOINT,
+    train::run::METRICS,
+    train::run::WEIGHTS,
+    train::run::CURVE,
+    train::rl::ddpg::ACTIONS,
+    FINAL,
+];
+
+/// Whether `name` is one of [`RUN_FILES`] or an atomic write's temporary
+/// of one (`.<name>.<random>`, [`crate::atomic`]).
+fn is_run_file(name: &str) -> bool {
+    RUN_FILES.contains(&name)
+        || RUN_FILES.iter().any(|f| {
+            name.strip_prefix('.')
+                .and_then(|rest| rest.strip_prefix(f))
+                .is_some_and(|rest| rest.starts_with('.'))
+        })
+}
+
+/// Refuse a seed directory the runner must not write into: one that is a
+/// symbolic link (whatever it points to is not this grid's), or that is not
+/// a directory.
+fn check_run_dir(dir: &Path) -> Result<(), ExperimentError> {
+    let refuse = |message: &str| ExperimentError::File {
+        path: dir.display().to_string(),
+        message: message.into(),
+    };
+    match std::fs::symlink_metadata(dir) {
+        Ok(m) if m.file_type().is_symlink() => Err(refuse(
+            "is a symbolic link: the runner never writes or deletes through one (make it a plain directory)",
+        )),
+        Ok(m) if !m.is_dir() => Err(refuse("is not a directory")),
+        _ => Ok(()),
+    }
+}
+
+/// Before a fresh start, remove what an earlier attempt of this run left
+/// (a run killed before its first checkpoint), by name: the files of
+/// [`RUN_FILES`] and their temporaries, never following a link. Anything
+/// else in the directory (a user's notes, a link, a subdirectory) is
+/// refused, naming it, before anything is removed.
+fn clear_run_files(dir: &Path) -> Result<(), ExperimentError> {
+    check_run_dir(dir)?;
+    let file_err = |path: &Path, message: String| ExperimentError::File {
+        path: path.display().to_string(),
+        message,
+    };
+    let mut remove = Vec::new();
+    let entries = std::fs::read_dir(dir).map_err(|e| file_err(dir, e.to_string()))?;
+    for entry in entries {
+        let entry = entry.map_err(|e| file_err(dir, e.to_string()))?;
+        let name = entry.file_name();
+        if name == train::lock::LOCK {
+            continue;
         }
+        let path = entry.path();
+        // `file_type` of a directory entry does not follow links.
+        let kind = entry
+            .file_type()
+            .map_err(|e| file_err(&path, e.to_string()))?;
+        let ours = name.to_str().is_some_and(is_run_file);
+        if !(ours && kind.is_file()) {
+            return Err(file_err(
+                &path,
+                "is not a file this grid writes; the run directory must hold only the \
+                 runner's and trainer's files, so nothing was removed (move it elsewhere)"
+                    .into(),
+            ));
+        }
+        remove.push(path);
+    }
+    for path in remove {
+        std::fs::remove_file(&path).map_err(|e| file_err(&path, e.to_string()))?;
     }
     Ok(())
 }
@@ -217,10 +294,7 @@ fn run_item(
     if !resuming {
         // A run killed before its first checkpoint left files a fresh run
         // would refuse to overwrite; they are this grid's own, so clear them.
-        clear_except_lock(&item.dir).map_err(|e| ExperimentError::File {
-            path: item.dir.display().to_string(),
-            message: e.to_string(),
-        })?;
+        clear_run_files(&item.dir)?;
     }
     let command = format!("{command} [cell {}, seed {}]", item.cell, item.seed);
     let train_err = |source: TrainError| ExperimentError::Train {
@@ -253,6 +327,10 @@ fn run_item(
         task: exp.task,
     };
     let report = eval::evaluate(&policy, exp.joints, &config).map_err(eval_err)?;
+    let initial = initial_evaluation(item, &config).map_err(|e| match e {
+        Initial::Train(source) => train_err(source),
+        Initial::Eval(source) => eval_err(source),
+    })?;
     let transfer = match (exp.transfer, &policy) {
         (Some([a, b]), AnyPolicy::Ncap(_)) => eval::transfer(&policy, a..=b, &config)
             .map_err(eval_err)?
@@ -276,16 +354,10 @@ fn run_item(
         mean_return: report.mean_return,
         returns: report.returns,
         transfer,
+        initial_mean_return: Some(initial.mean_return),
+        initial_returns: Some(initial.returns),
     };
-    let path = item.dir.join(FINAL);
-    let text = serde_json::to_string_pretty(&result).map_err(|e| ExperimentError::File {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })?;
-    crate::atomic::write(&path, text.as_bytes()).map_err(|e| ExperimentError::File {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })?;
+    write_final(&item.dir, &result)?;
     // The report reads metrics.csv, weights.json and final.json only.
     for f in [
         train::run::CHECKPOINT,
@@ -295,6 +367,71 @@ fn run_item(
         let _ = std::fs::remove_file(item.dir.join(f));
     }
     Ok(result)
+}
+
+/// Why the initial evaluation failed.
+enum Initial {
+    Train(TrainError),
+    Eval(crate::episode::EpisodeError),
+}
+
+/// The run's initial policy on the final evaluation's episodes.
+fn initial_evaluation(item: &Item, config: &EvalConfig) -> Result<eval::EvalReport, Initial> {
+    let policy = item.config.initial_policy().map_err(Initial::Train)?;
+    eval::evaluate(&policy, policy.joints(), config).map_err(Initial::Eval)
+}
+
+/// Write `final.json` atomically.
+fn write_final(dir: &Path, result: &SeedResult) -> Result<(), ExperimentError> {
+    let path = dir.join(FINAL);
+    let file_err = |message: String| ExperimentError::File {
+        path: path.display().to_string(),
+        message,
+    };
+    let text = serde_json::to_string_pretty(result).map_err(|e| file_err(e.to_string()))?;
+    crate::atomic::write(&path, text.as_bytes()).map_err(|e| file_err(e.to_string()))
+}
+
+/// A done run whose `final.json` predates the initial evaluation gets it:
+/// it depends only on the run's configuration and seed, so it is the
+/// number a fresh run records. Returns whether the file changed.
+fn add_initial(exp: &Experiment, item: &Item, threads: usize) -> Result<bool, ExperimentError> {
+    let path = item.dir.join(FINAL);
+    let file_err = |message: String| ExperimentError::File {
+        path: path.display().to_string(),
+        message,
+    };
+    let text = crate::files::read_text(&path, crate::files::RESULT_LIMIT)
+        .map_err(|e| file_err(e.to_string()))?;
+    let mut result: SeedResult =
+        serde_json::from_str(&text).map_err(|e| file_err(e.to_string()))?;
+    if result.initial_returns.is_some() {
+        return Ok(false);
+    }
+    let config = EvalConfig {
+        episodes: exp.final_episodes,
+        seed: 0,
+        zero_state: false,
+        steps: EPISODE_STEPS,
+        threads,
+        task: exp.task,
+    };
+    let initial = initial_evaluation(item, &config).map_err(|e| match e {
+        Initial::Train(source) => ExperimentError::Train {
+            cell: item.cell.clone(),
+            seed: item.seed,
+            source,
+        },
+        Initial::Eval(source) => ExperimentError::Eval {
+            cell: item.cell.clone(),
+            seed: item.seed,
+            source,
+        },
+    })?;
+    result.initial_mean_return = Some(initial.mean_return);
+    result.initial_returns = Some(initial.returns);
+    write_final(&item.dir, &result)?;
+    Ok(true)
 }
 
 /// The wall time of the last metrics row.
@@ -311,6 +448,15 @@ fn read_last_wall(dir: &Path) -> Option<f64> {
 pub fn run(exp: &Experiment, grid: &RunGrid) -> Result<GridSummary, ExperimentError> {
     let work = items(exp, grid)?;
     let total = work.len();
+    for item in &work {
+        check_run_dir(&item.dir)?;
+    }
+    for item in work.iter().filter(|i| is_done(&i.dir)) {
+        // Under the run's lock, so a shard finishing it now is not raced.
+        if let Ok(Ok(_held)) = crate::train::lock::try_lock(&item.dir) {
+            add_initial(exp, item, grid.threads)?;
+        }
+    }
     let pending: Vec<&Item> = work.iter().filter(|i| !is_done(&i.dir)).collect();
     let summary = Mutex::new(GridSummary {
         items: total,
@@ -392,6 +538,81 @@ pub fn run(exp: &Experiment, grid: &RunGrid) -> Result<GridSummary, ExperimentEr
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A scratch directory removed when the test ends.
+    struct Scratch(PathBuf);
+    impl Scratch {
+        fn new(tag: &str) -> Scratch {
+            let p = std::env::temp_dir().join(format!("ncap-runner-{tag}-{}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&p);
+            std::fs::create_dir_all(&p).unwrap();
+            Scratch(p)
+        }
+    }
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    /// Only the grid's own files (and their temporaries) are removed; a
+    /// user's file is refused by name and nothing is removed.
+    #[test]
+    fn clearing_removes_only_the_runs_own_files() {
+        let s = Scratch::new("clear");
+        let dir = s.0.join("seed-0");
+        std::fs::create_dir_all(&dir).unwrap();
+        for f in [
+            "metrics.csv",
+            "weights.json",
+            ".checkpoint.json.a1B2c3",
+            ".lock",
+        ] {
+            std::fs::write(dir.join(f), "x").unwrap();
+        }
+        clear_run_files(&dir).unwrap();
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        assert_eq!(left, vec![".lock".to_string()]);
+
+        std::fs::write(dir.join("metrics.csv"), "x").unwrap();
+        std::fs::write(dir.join("notes.txt"), "mine").unwrap();
+        let e = clear_run_files(&dir).unwrap_err().to_string();
+        assert!(e.contains("notes.txt"), "{e}");
+        assert!(dir.join("notes.txt").exists() && dir.join("metrics.csv").exists());
+        // Near misses of the names are not the grid's either.
+        assert!(!is_run_file("metrics.csv.bak") && !is_run_file(".metrics.csv"));
+        assert!(is_run_file(".final.json.XyZ"));
+    }
+
+    /// A symlinked seed directory (or a link inside one) is refused and
+    /// nothing behind it is touched.
+    #[cfg(unix)]
+    #[test]
+    fn links_are_never_followed() {
+        let s = Scratch::new("links");
+        let elsewhere = s.0.join("elsewhere");
+        std::fs::create_dir_all(&elsewhere).unwrap();
+        std::fs::write(elsewhere.join("metrics.csv"), "precious").unwrap();
+        let seed = s.0.join("seed-0");
+        std::os::unix::fs::symlink(&elsewhere, &seed).unwrap();
+        let e = clear_run_files(&seed).unwrap_err().to_string();
+        assert!(e.contains("symbolic link"), "{e}");
+        assert!(elsewhere.join("metrics.csv").exists());
+
+        let plain = s.0.join("seed-1");
+        std::fs::create_dir_all(&plain).unwrap();
+        std::os::unix::fs::symlink(elsewhere.join("metrics.csv"), plain.join("metrics.csv"))
+            .unwrap();
+        let e = clear_run_files(&plain).unwrap_err().to_string();
+        assert!(e.contains("metrics.csv"), "{e}");
+        assert_eq!(
+            std::fs::read_to_string(elsewhere.join("metrics.csv")).unwrap(),
+            "precious"
+        );
+    }
 
     #[test]
     fn shards_parse_and_partition() {
