@@ -145,6 +145,13 @@ pub struct ExperimentClaimsArgs {
     #[command(flatten)]
     #[allow(missing_docs)]
     pub all: ExperimentsAt,
+    /// The registered measures (a claims file).
+    #[arg(
+        long,
+        value_name = "FILE.json",
+        default_value = "experiments/claims/paper.json"
+    )]
+    pub claims: PathBuf,
     /// Output Markdown (default RESULTS_ROOT/claims-BUDGET.md).
     #[arg(long, value_name = "FILE.md")]
     pub out: Option<PathBuf>,
@@ -1457,20 +1464,28 @@ fn experiment_cmd(c: ExperimentCommand, ranks: crate::ranks::Ranks) -> Result<()
                 )?;
                 reports.insert(exp.name.clone(), r);
             }
-            let checked = claims::check(&reports);
+            let registered = claims::Registered::read(&a.claims)?;
+            if !a.all.results_root.is_dir() {
+                anyhow::bail!(
+                    "--results-root {}: not a directory",
+                    a.all.results_root.display()
+                );
+            }
+            let checked = claims::check(&registered, &reports);
             let out = a.out.clone().unwrap_or_else(|| {
                 a.all
                     .results_root
                     .join(format!("claims-{}.md", a.all.budget))
             });
             let commands = vec![format!(
-                "ncap experiment claims --budget {} --out {}",
+                "ncap experiment claims --budget {} --claims {} --out {}",
                 a.all.budget,
+                a.claims.display(),
                 out.display()
             )];
             crate::atomic::write(
                 &out,
-                claims::markdown(&checked, &a.all.budget, &commands).as_bytes(),
+                claims::markdown(&registered, &checked, &a.all.budget, &commands).as_bytes(),
             )
             .with_context(|| format!("--out {}", out.display()))?;
             for c in &checked {

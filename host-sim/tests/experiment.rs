@@ -283,6 +283,9 @@ fn committed_reports_and_claims_regenerate_from_committed_results() {
     let mut checked = 0;
     for entry in std::fs::read_dir(root.join("experiments")).unwrap() {
         let file = entry.unwrap().path();
+        if file.extension().and_then(|e| e.to_str()) != Some("json") {
+            continue;
+        }
         let exp = Experiment::read(&file).unwrap();
         for budget in exp.budgets.keys() {
             let committed = results
@@ -328,6 +331,8 @@ fn committed_reports_and_claims_regenerate_from_committed_results() {
             "claims",
             "--budget",
             budget,
+            "--claims",
+            root.join("experiments/claims/paper.json").to_str().unwrap(),
             "--experiments",
             root.join("experiments").to_str().unwrap(),
             "--results-root",

@@ -48,7 +48,10 @@ pub struct CellReport {
     pub params: Option<usize>,
     /// `(env_steps, estimate)` at every step logged by every done seed.
     pub curve: Vec<(f64, Estimate)>,
-    /// The first logged test return (the untrained policy for PPO and DDPG).
+    /// The return at the initial weights, before any update, on the final
+    /// evaluation's episodes (`final.json`'s `initial_mean_return`), for
+    /// every algorithm alike; for results that predate that record, the
+    /// first logged test return.
     pub initial: Estimate,
     /// Final return: episodes with seeds 0..10 of each delivered policy.
     pub final_return: Estimate,
@@ -131,10 +134,18 @@ pub fn gather(
                 }
             }
         }
-        let firsts: Vec<f64> = done
-            .iter()
-            .filter_map(|s| s.curve.first().map(|p| p.1))
-            .collect();
+        // The initial weights' own evaluation where every seed has it; the
+        // cell never mixes it with first curve points (ES logs its first
+        // row after one generation's update).
+        let recorded: Option<Vec<f64>> =
+            done.iter().map(|s| s.result.initial_mean_return).collect();
+        let firsts: Vec<f64> = match recorded {
+            Some(v) if !v.is_empty() => v,
+            _ => done
+                .iter()
+                .filter_map(|s| s.curve.first().map(|p| p.1))
+                .collect(),
+        };
         let finals: Vec<f64> = done.iter().map(|s| s.result.mean_return).collect();
         let areas: Vec<f64> = done
             .iter()

@@ -86,6 +86,69 @@ pub fn bootstrap(values: &[f64], resamples: usize, seed: u64) -> Estimate {
     }
 }
 
+/// A statistic of several groups of values (e.g. the difference of two
+/// means) with a 95 % percentile-bootstrap interval: each resample draws
+/// every group anew, with replacement and at its own size, from the stream
+/// `seed`. The point value is the statistic of the groups as they are. An
+/// empty group gives n = 0 and NaN everywhere; `n` is the smallest group's
+/// size.
+pub fn bootstrap_groups(
+    groups: &[&[f64]],
+    resamples: usize,
+    seed: u64,
+    stat: impl Fn(&[Vec<f64>]) -> f64,
+) -> Estimate {
+    let n = groups.iter().map(|g| g.len()).min().unwrap_or(0);
+    if n == 0 {
+        return Estimate {
+            n,
+            mean: f64::NAN,
+            lo: f64::NAN,
+            hi: f64::NAN,
+        };
+    }
+    let owned: Vec<Vec<f64>> = groups.iter().map(|g| g.to_vec()).collect();
+    let point = stat(&owned);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut draw: Vec<Vec<f64>> = owned.iter().map(|g| vec![0.0; g.len()]).collect();
+    let mut values: Vec<f64> = (0..resamples.max(1))
+        .map(|_| {
+            for (d, g) in draw.iter_mut().zip(&owned) {
+                for x in d.iter_mut() {
+                    *x = g[rng.random_range(0..g.len())];
+                }
+            }
+            stat(&draw)
+        })
+        .collect();
+    values.sort_by(f64::total_cmp);
+    let rank = |q: f64| {
+        let k = (q * values.len() as f64).ceil() as usize;
+        values[k.clamp(1, values.len()) - 1]
+    };
+    Estimate {
+        n,
+        mean: point,
+        lo: rank(0.025),
+        hi: rank(0.975),
+    }
+}
+
+/// The mean of `v`.
+pub fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// The sample standard deviation of `v` (n − 1 in the denominator; 0 for
+/// one value).
+pub fn std_dev(v: &[f64]) -> f64 {
+    if v.len() < 2 {
+        return 0.0;
+    }
+    let m = mean(v);
+    (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -110,6 +173,25 @@ mod tests {
         // Deterministic for a seed.
         let v = [3.1, 2.7, 9.4, 5.5, 6.0];
         assert_eq!(bootstrap(&v, 500, 9), bootstrap(&v, 500, 9));
+    }
+
+    /// The difference of two means: the point is the difference, and with
+    /// one value in each group the interval is that point; two groups far
+    /// apart give an interval far from 0, overlapping ones one around it.
+    #[test]
+    fn difference_of_means() {
+        let diff = |g: &[Vec<f64>]| mean(&g[0]) - mean(&g[1]);
+        let e = bootstrap_groups(&[&[5.0], &[2.0]], 100, 1, diff);
+        assert_eq!((e.n, e.mean, e.lo, e.hi), (1, 3.0, 3.0, 3.0));
+        let a = [10.0, 11.0, 9.0, 10.5, 9.5];
+        let b = [1.0, 2.0, 0.0, 1.5, 0.5];
+        let e = bootstrap_groups(&[&a, &b], 2000, 2, diff);
+        assert_eq!(e.mean, 9.0);
+        assert!(e.lo > 8.0 && e.hi < 10.0, "{e:?}");
+        let e = bootstrap_groups(&[&a, &a], 2000, 3, diff);
+        assert!(e.lo < 0.0 && e.hi > 0.0, "{e:?}");
+        assert_eq!(bootstrap_groups(&[&a, &[]], 10, 1, diff).n, 0);
+        assert_eq!(std_dev(&[1.0, 3.0]), 2f64.sqrt());
     }
 
     /// Known coverage: for samples of 10 from a normal distribution, the
