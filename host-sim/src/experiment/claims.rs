@@ -365,7 +365,14 @@ fn rise(rules: &Rules, label: &str, c: &CellReport) -> Option<(Estimate, bool)> 
     Some((e, e.lo > floor))
 }
 
-/// Why a cell cannot decide, if it cannot.
+/// `experiment's label` from a `experiment/budget/cell` label.
+fn place(label: &str, c: &CellReport) -> String {
+    let exp = label.split('/').next().unwrap_or("");
+    format!("{exp}'s {}", c.label)
+}
+
+/// Why a cell cannot decide, if it cannot (`label` is
+/// `experiment/budget/cell`).
 fn unusable(rules: &Rules, label: &str, c: &CellReport, asymptote: bool) -> Option<String> {
     if c.seeds.len() < rules.min_seeds {
         return Some(format!(
@@ -711,7 +718,16 @@ fn data_ratio(
     population: usize,
 ) -> (String, Verdict) {
     let (Some(ce), Some(cr)) = (find(r, &es[0], &es[1]), find(r, &rl[0], &rl[1])) else {
-        return (String::new(), Verdict::NotMeasured);
+        let any = find(r, &es[0], &es[1]).is_some() || find(r, &rl[0], &rl[1]).is_some();
+        let verdict = if any {
+            Verdict::Undetermined(format!(
+                "{} {} / {} {} not measured",
+                es[0], es[1], rl[0], rl[1]
+            ))
+        } else {
+            Verdict::NotMeasured
+        };
+        return (String::new(), verdict);
     };
     let steps = |c: &CellReport| -> Option<(f64, f64, f64)> {
         let start = mean(&values(c, Statistic::Initial));
