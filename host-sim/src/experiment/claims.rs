@@ -377,7 +377,7 @@ fn unusable(rules: &Rules, label: &str, c: &CellReport, asymptote: bool) -> Opti
     if c.seeds.len() < rules.min_seeds {
         return Some(format!(
             "{} has {} of {} seeds",
-            c.label,
+            place(label, c),
             c.seeds.len(),
             rules.min_seeds
         ));
@@ -386,7 +386,10 @@ fn unusable(rules: &Rules, label: &str, c: &CellReport, asymptote: bool) -> Opti
         if let Some((e, true)) = rise(rules, label, c) {
             return Some(format!(
                 "{} still rising: +{:.1} [{:.1}, {:.1}] over its last 20 %",
-                c.label, e.mean, e.lo, e.hi
+                place(label, c),
+                e.mean,
+                e.lo,
+                e.hi
             ));
         }
     }
