@@ -23,8 +23,78 @@ pub fn read_text(path: &Path, limit: u64) -> std::io::Result<String> {
         .map_err(|_| std::io::Error::new(std::io::ErrorKind::InvalidData, "not UTF-8 text"))
 }
 
+/// Read a file of a run directory (checkpoint, lock, metrics, action log,
+/// `final.json`) as bytes: as [`read_bytes`], and never through a symbolic
+/// link, since a link planted in a run directory points at what the run
+/// does not own.
+pub fn read_run_bytes(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
+    if std::fs::symlink_metadata(path)?.file_type().is_symlink() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "is a symbolic link (a run directory's files are never read or written through one)",
+        ));
+    }
+    read_opened(path, limit, true)
+}
+
+/// How [`open_run_file`] opens a run directory's file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunFileMode {
+    /// Create it; it must not exist yet.
+    CreateNew,
+    /// Read and write an existing one.
+    ReadWrite,
+    /// Append to an existing one.
+    Append,
+}
+
+/// Open a file of a run directory for writing without ever following a
+/// symbolic link (`O_NOFOLLOW`; a new file is created exclusively), and
+/// only if it is a regular file: a link planted in a run directory cannot
+/// redirect a write onto what the run does not own.
+pub fn open_run_file(path: &Path, mode: RunFileMode) -> std::io::Result<std::fs::File> {
+    let mut options = std::fs::OpenOptions::new();
+    match mode {
+        RunFileMode::CreateNew => options.write(true).create_new(true),
+        RunFileMode::ReadWrite => options.read(true).write(true),
+        RunFileMode::Append => options.append(true),
+    };
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK);
+    }
+    let file = options.open(path).map_err(|e| {
+        if e.raw_os_error() == Some(libc::ELOOP) {
+            std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "is a symbolic link (a run directory's files are never read or written through one)",
+            )
+        } else {
+            e
+        }
+    })?;
+    if !file.metadata()?.is_file() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file",
+        ));
+    }
+    Ok(file)
+}
+
+/// [`read_run_bytes`] as UTF-8 text.
+pub fn read_run_text(path: &Path, limit: u64) -> std::io::Result<String> {
+    String::from_utf8(read_run_bytes(path, limit)?)
+        .map_err(|_| std::io::Error::new(std::io::ErrorKind::InvalidData, "not UTF-8 text"))
+}
+
 /// Read `path` as bytes: it must be a regular file of at most `limit` bytes.
 pub fn read_bytes(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
+    read_opened(path, limit, false)
+}
+
+fn read_opened(path: &Path, limit: u64, no_follow: bool) -> std::io::Result<Vec<u8>> {
     // Look before opening: opening a FIFO for reading blocks until a writer
     // appears. The open is non-blocking as well, for a path swapped for a
     // FIFO in between, and the opened file is checked again.
@@ -39,8 +109,11 @@ pub fn read_bytes(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
     #[cfg(target_os = "linux")]
     {
         use std::os::unix::fs::OpenOptionsExt;
-        options.custom_flags(libc::O_NONBLOCK);
+        let nofollow = if no_follow { libc::O_NOFOLLOW } else { 0 };
+        options.custom_flags(libc::O_NONBLOCK | nofollow);
     }
+    #[cfg(not(target_os = "linux"))]
+    let _ = no_follow;
     let file = options.open(path)?;
     let meta = file.metadata()?;
     if !meta.is_file() {

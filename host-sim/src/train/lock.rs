@@ -33,16 +33,60 @@ pub fn hostname() -> String {
         .unwrap_or_default()
 }
 
-/// Who holds `dir`'s lock, as its file says (`host pid`), if anyone does.
-fn holder(path: &Path) -> Option<(String, String)> {
-    let text = std::fs::read_to_string(path).ok()?;
+/// Largest lock file read (`host pid` is a few dozen bytes).
+const LOCK_LIMIT: u64 = 4096;
+
+/// Who holds a lock, as its file says (`host pid`); `Ok(None)` for an
+/// empty file (one being written this instant). A lock that is not a
+/// regular file (a FIFO, a link to `/dev/zero`), too large, or not of the
+/// form `host pid` is an error: it was not written by a run.
+fn read_holder(path: &Path) -> std::io::Result<Option<(String, String)>> {
+    let bytes = crate::files::read_run_bytes(path, LOCK_LIMIT)?;
+    let text = String::from_utf8_lossy(&bytes);
     let mut f = text.split_whitespace();
-    Some((f.next()?.to_owned(), f.next().unwrap_or("").to_owned()))
+    match (f.next(), f.next(), f.next()) {
+        (None, _, _) => Ok(None),
+        (Some(host), Some(pid), None)
+            if !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()) =>
+        {
+            Ok(Some((host.to_owned(), pid.to_owned())))
+        }
+        _ => Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "does not hold `host pid`",
+        )),
+    }
 }
 
-fn alive(host: &str, pid: &str) -> bool {
-    host != hostname() || (!pid.is_empty() && Path::new("/proc").join(pid).exists())
+/// A lock error that names the file and says what to do.
+fn lock_error(path: &Path, e: impl std::fmt::Display) -> std::io::Error {
+    std::io::Error::other(format!(
+        "run lock {}: {e}; remove it if no run is training there",
+        path.display()
+    ))
 }
+
+/// Whether the process `pid` of `host` may still hold a lock: another
+/// host's is assumed alive (it cannot be checked from here); on this host
+/// a process that is gone, or a zombie that has exited but not been
+/// reaped, holds nothing.
+fn alive(host: &str, pid: &str) -> bool {
+    if host != hostname() {
+        return true;
+    }
+    let Ok(stat) = std::fs::read_to_string(Path::new("/proc").join(pid).join("stat")) else {
+        return false;
+    };
+    // `pid (comm) S ...`: the state follows the last `)` (comm may hold one).
+    let state = stat
+        .rsplit_once(')')
+        .and_then(|(_, rest)| rest.trim_start().chars().next());
+    !matches!(state, Some('Z' | 'X') | None)
+}
+
+/// How long an empty lock may stay empty before it is an error: its
+/// writer writes `host pid` right after creating it.
+const EMPTY_LOCK_WAIT: std::time::Duration = std::time::Duration::from_secs(1);
 
 /// Take `dir`'s lock (creating `dir`), or `Ok(Err(holder))` naming the
 /// live process that holds it — this process included.
@@ -61,15 +105,25 @@ pub fn try_lock(dir: &Path) -> std::io::Result<Result<RunLock, String>> {
                 return Ok(Ok(RunLock { path, owned: true }));
             }
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                match holder(&path) {
-                    Some((host, pid)) if alive(&host, &pid) => {
-                        return Ok(Err(format!("process {pid} on host {host}")));
-                    }
-                    // Being written this instant: treat as held.
-                    None if path.exists() => return Ok(Err("another process".into())),
-                    // Left by a process of this host that is gone.
-                    _ => {
-                        let _ = std::fs::remove_file(&path);
+                let since = std::time::Instant::now();
+                loop {
+                    match read_holder(&path) {
+                        Ok(Some((host, pid))) if alive(&host, &pid) => {
+                            return Ok(Err(format!("process {pid} on host {host}")));
+                        }
+                        // Left by a process of this host that is gone.
+                        Ok(Some(_)) => {
+                            let _ = std::fs::remove_file(&path);
+                            break;
+                        }
+                        // Being written this instant: wait for its writer.
+                        Ok(None) if since.elapsed() < EMPTY_LOCK_WAIT => {
+                            std::thread::sleep(std::time::Duration::from_millis(10));
+                        }
+                        Ok(None) => return Err(lock_error(&path, "is empty")),
+                        // Removed meanwhile: try to create it again.
+                        Err(e) if e.kind() == std::io::ErrorKind::NotFound => break,
+                        Err(e) => return Err(lock_error(&path, e)),
                     }
                 }
             }
@@ -84,7 +138,7 @@ pub fn try_lock(dir: &Path) -> std::io::Result<Result<RunLock, String>> {
 /// locks a run before handing it to its trainer) is accepted as is.
 pub fn lock_for_training(dir: &Path) -> std::io::Result<Result<RunLock, String>> {
     let path = dir.join(LOCK);
-    if let Some((host, pid)) = holder(&path) {
+    if let Ok(Some((host, pid))) = read_holder(&path) {
         if host == hostname() && pid == std::process::id().to_string() {
             return Ok(Ok(RunLock { path, owned: false }));
         }
@@ -117,6 +171,44 @@ mod tests {
         // Another host's lock is never taken over.
         std::fs::write(dir.join(LOCK), "some-other-host 1\n").unwrap();
         assert!(lock_for_training(&dir).unwrap().is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Locks that no run wrote are errors naming the file, never a hang or
+    /// an unbounded read: a FIFO, a link to `/dev/zero`, an empty file,
+    /// garbage. A zombie's lock is free.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn foreign_locks_are_refused_and_zombies_hold_nothing() {
+        let dir = std::env::temp_dir().join(format!("ncap-lock-bad-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let lock = dir.join(LOCK);
+        let refused = |what: &str| {
+            let e = try_lock(&dir).unwrap_err().to_string();
+            assert!(e.contains(".lock") && e.contains(what), "{e}");
+        };
+        assert!(std::process::Command::new("mkfifo")
+            .arg(&lock)
+            .status()
+            .unwrap()
+            .success());
+        refused("not a regular file");
+        std::fs::remove_file(&lock).unwrap();
+        std::os::unix::fs::symlink("/dev/zero", &lock).unwrap();
+        refused("symbolic link");
+        std::fs::remove_file(&lock).unwrap();
+        std::fs::write(&lock, "").unwrap();
+        refused("is empty");
+        std::fs::write(&lock, "host 12x\n").unwrap();
+        refused("host pid");
+        // A child that has exited but is not reaped yet: a zombie.
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let pid = child.id();
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        std::fs::write(&lock, format!("{} {pid}\n", hostname())).unwrap();
+        assert!(try_lock(&dir).unwrap().is_ok(), "a zombie's lock is free");
+        child.wait().unwrap();
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
