@@ -482,7 +482,34 @@ fn ddpg_resume_refuses_a_foreign_action_log() {
         &quiet(1),
     )
     .unwrap();
-    std::fs::write(dir.join("actions.bin"), [0u8; 12]).unwrap();
+    let log = dir.join("actions.bin");
+    let good = std::fs::read(&log).unwrap();
+    // One flipped byte: the checkpoint's CRC-32 of the log refuses it.
+    let mut flipped = good.clone();
+    flipped[100] ^= 0x01;
+    std::fs::write(&log, &flipped).unwrap();
+    let err = ddpg::resume(&dir, &quiet(1)).unwrap_err().to_string();
+    assert!(
+        err.contains("actions.bin") && err.contains("CRC-32"),
+        "{err}"
+    );
+    // A log that is a link to a file elsewhere is neither read nor cut
+    // back through the link (a longer target would have been truncated).
+    let elsewhere = Scratch::path("ddpg-log-elsewhere");
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    let target = elsewhere.join("precious.bin");
+    let mut longer = good.clone();
+    longer.extend_from_slice(&[7u8; 64]);
+    std::fs::write(&target, &longer).unwrap();
+    std::fs::remove_file(&log).unwrap();
+    std::os::unix::fs::symlink(&target, &log).unwrap();
+    let err = ddpg::resume(&dir, &quiet(1)).unwrap_err().to_string();
+    assert!(err.contains("symbolic link"), "{err}");
+    assert_eq!(std::fs::read(&target).unwrap(), longer);
+    std::fs::remove_file(&log).unwrap();
+    std::fs::write(&log, &good).unwrap();
+    ddpg::resume(&dir, &quiet(1)).unwrap();
+    std::fs::write(&log, [0u8; 12]).unwrap();
     let err = ddpg::resume(&dir, &quiet(1)).unwrap_err().to_string();
     assert!(err.contains("actions.bin"), "{err}");
     // A PPO checkpoint is not a DDPG one, and the message says so.

@@ -163,7 +163,7 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError>
     // resume works with any number of ranks, whatever wrote it.
     let (_lock, text) = if opts.ranks.is_root() {
         let lock = run::lock(dir)?;
-        let text = crate::files::read_text(&path, crate::files::CHECKPOINT_LIMIT)
+        let text = crate::files::read_run_text(&path, crate::files::CHECKPOINT_LIMIT)
             .map_err(|e| io(&path, e))?;
         (Some(lock), opts.ranks.broadcast(text.into_bytes()))
     } else {

@@ -290,8 +290,8 @@ pub fn read_checkpoint<T: DeserializeOwned>(
     found_format: impl Fn(&T) -> &str,
 ) -> Result<T, TrainError> {
     let path = dir.join(CHECKPOINT);
-    let text =
-        crate::files::read_text(&path, crate::files::CHECKPOINT_LIMIT).map_err(|e| io(&path, e))?;
+    let text = crate::files::read_run_text(&path, crate::files::CHECKPOINT_LIMIT)
+        .map_err(|e| io(&path, e))?;
     parse_checkpoint(&text, &path, format, found_format)
 }
 

@@ -40,6 +40,7 @@ use super::normaliser::{normalise_batch, MeanStd};
 use super::replay::{Replay, TransitionRef};
 use super::test_protocol::{test, TestSpec};
 use super::EvalStats;
+use crate::files::RunFileMode;
 use crate::mujoco::Model;
 use crate::policy::{AnyPolicy, Normaliser, ObservationKind, TimeFeature};
 use crate::swimmer::SwimTask;
@@ -142,6 +143,11 @@ pub struct DdpgCheckpoint {
     pub epoch: EpochSums,
     /// Wall time of all sessions so far, s.
     pub wall_seconds: f64,
+    /// CRC-32 of the action log's first `env_steps` actions, so a log that
+    /// changed since (one flipped byte) is refused on resume. Absent in
+    /// checkpoints from before stop 19, whose log is taken as it is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actions_crc32: Option<u32>,
 }
 
 /// The networks of a run.
@@ -202,7 +208,8 @@ pub fn train(
     let _lock = run::create_fresh(dir)?;
     let (nets, actor, critic) = Networks::new(&config)?;
     // A fresh, empty action log.
-    std::fs::File::create(dir.join(ACTIONS)).map_err(|e| io(&dir.join(ACTIONS), e))?;
+    crate::files::open_run_file(&dir.join(ACTIONS), RunFileMode::CreateNew)
+        .map_err(|e| io(&dir.join(ACTIONS), e))?;
     let ckpt = DdpgCheckpoint {
         format: CHECKPOINT_FORMAT.into(),
         actor_adam: Adam::new(actor.len(), config.actor_lr, 0.0),
@@ -221,6 +228,7 @@ pub fn train(
         metrics: Vec::new(),
         epoch: EpochSums::default(),
         wall_seconds: 0.0,
+        actions_crc32: Some(0),
         config,
     };
     run::write_checkpoint(dir, &ckpt)?;
@@ -243,9 +251,9 @@ pub fn train(
 pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
     single_threaded();
     let _lock = run::lock(dir)?;
-    let ckpt: DdpgCheckpoint =
+    let mut ckpt: DdpgCheckpoint =
         run::read_checkpoint(dir, CHECKPOINT_FORMAT, |c: &DdpgCheckpoint| &c.format)?;
-    let config = &ckpt.config;
+    let config = &ckpt.config.clone();
     config.validate()?;
     let path = dir.join(run::CHECKPOINT);
     let bad = |what: &str| run::inconsistent(&path, what);
@@ -283,24 +291,33 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError>
     {
         return Err(bad("step counts"));
     }
-    let actions = read_actions(dir, ckpt.env_steps, config.joints)?;
+    let (actions, crc) = read_actions(dir, ckpt.env_steps, config.joints)?;
+    match ckpt.actions_crc32 {
+        Some(want) if want != crc => {
+            return Err(io(
+                &dir.join(ACTIONS),
+                format!(
+                    "its first {} actions have CRC-32 {crc:08x}, the checkpoint recorded {want:08x}: the log changed since",
+                    ckpt.env_steps
+                ),
+            ))
+        }
+        _ => ckpt.actions_crc32 = Some(crc),
+    }
     let model = SwimTask::model(config.joints)?;
     let (env, replay) = rebuild(&ckpt, &nets, &model, &actions)?;
     run_ddpg(ckpt, nets, model, env, replay, dir, opts)
 }
 
 /// The first `steps` actions of the log, which is cut back to them (a run
-/// killed after its last checkpoint may have logged more).
-fn read_actions(dir: &Path, steps: u64, joints: usize) -> Result<Vec<f32>, TrainError> {
+/// killed after its last checkpoint may have logged more), and their CRC-32.
+fn read_actions(dir: &Path, steps: u64, joints: usize) -> Result<(Vec<f32>, u32), TrainError> {
     let path = dir.join(ACTIONS);
     let need = steps
         .checked_mul(joints as u64 * 4)
         .ok_or_else(|| io(&path, "step count overflows"))?;
-    let file = std::fs::OpenOptions::new()
-        .read(true)
-        .write(true)
-        .open(&path)
-        .map_err(|e| io(&path, e))?;
+    let file =
+        crate::files::open_run_file(&path, RunFileMode::ReadWrite).map_err(|e| io(&path, e))?;
     let have = file.metadata().map_err(|e| io(&path, e))?.len();
     if have < need {
         return Err(io(
@@ -310,11 +327,15 @@ fn read_actions(dir: &Path, steps: u64, joints: usize) -> Result<Vec<f32>, Train
     }
     file.set_len(need).map_err(|e| io(&path, e))?;
     drop(file);
-    let bytes = crate::files::read_bytes(&path, need).map_err(|e| io(&path, e))?;
-    Ok(bytes
-        .chunks_exact(4)
-        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-        .collect())
+    let bytes = crate::files::read_run_bytes(&path, need).map_err(|e| io(&path, e))?;
+    let crc = crc32fast::hash(&bytes);
+    Ok((
+        bytes
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect(),
+        crc,
+    ))
 }
 
 /// Re-simulate the episodes the replay window covers with the logged
@@ -409,11 +430,11 @@ fn run_ddpg(
     let mut progress = Progress::new(opts.progress, "step", total, ckpt.env_steps);
     let log_path = dir.join(ACTIONS);
     let mut log = std::io::BufWriter::new(
-        std::fs::OpenOptions::new()
-            .append(true)
-            .open(&log_path)
+        crate::files::open_run_file(&log_path, RunFileMode::Append)
             .map_err(|e| io(&log_path, e))?,
     );
+    // The log's CRC-32 so far, carried on as it grows.
+    let mut log_crc = crc32fast::Hasher::new_with_initial(ckpt.actions_crc32.unwrap_or(0));
     if ckpt.metrics.is_empty() {
         let row = metrics_row(&ckpt, &nets, &model, opts, 0.0)?;
         ckpt.metrics.push(row);
@@ -453,6 +474,7 @@ fn run_ddpg(
         for a in &action {
             log.write_all(&a.to_le_bytes())
                 .map_err(|e| io(&log_path, e))?;
+            log_crc.update(&a.to_le_bytes());
         }
         ckpt.normaliser.record(&obs);
         let t = env.act(&action)?;
@@ -481,6 +503,7 @@ fn run_ddpg(
             // The log first, then the checkpoint that counts it.
             log.flush().map_err(|e| io(&log_path, e))?;
             log.get_ref().sync_data().map_err(|e| io(&log_path, e))?;
+            ckpt.actions_crc32 = Some(log_crc.clone().finalize());
             run::write_checkpoint(dir, &ckpt)?;
             write_outputs(dir, &ckpt, &nets, true)?;
             let m = &ckpt.metrics[ckpt.metrics.len() - 1];
@@ -683,6 +706,7 @@ pub fn profile_batches(config: &DdpgConfig, batches: usize) -> Result<BatchTimes
         metrics: Vec::new(),
         epoch: EpochSums::default(),
         wall_seconds: 0.0,
+        actions_crc32: None,
     };
     let frozen = ckpt.normaliser.frozen();
     let mut total = BatchTimes::default();
@@ -869,6 +893,7 @@ mod tests {
             metrics: Vec::new(),
             epoch: EpochSums::default(),
             wall_seconds: 0.0,
+            actions_crc32: None,
         };
         let d = nets.dim;
         let batch = super::super::replay::Batch {
