@@ -51,7 +51,7 @@ pub fn read_metrics(path: &Path) -> Result<Vec<(f64, f64)>, CurveError> {
         path: path.display().to_string(),
         message,
     };
-    let text = crate::files::read_text(path, crate::files::CHECKPOINT_LIMIT)
+    let text = crate::files::read_text(path, crate::files::RESULT_LIMIT)
         .map_err(|e| err(e.to_string()))?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
@@ -67,9 +67,20 @@ pub fn read_metrics(path: &Path) -> Result<Vec<(f64, f64)>, CurveError> {
         .map(|(k, l)| {
             let f: Vec<&str> = l.split(',').collect();
             let get = |i: usize| -> Result<f64, CurveError> {
-                f.get(i)
+                let v: f64 = f
+                    .get(i)
                     .and_then(|v| v.parse().ok())
-                    .ok_or_else(|| err(format!("line {}: bad number", k + 2)))
+                    .ok_or_else(|| err(format!("line {}: bad number", k + 2)))?;
+                // A trainer never logs a non-finite test return or step: a
+                // file that holds one was not written by a run.
+                if !v.is_finite() {
+                    return Err(err(format!(
+                        "line {}: `{}` is {v}, not a finite number",
+                        k + 2,
+                        header.get(i).copied().unwrap_or("?")
+                    )));
+                }
+                Ok(v)
             };
             Ok((get(xs)?, get(ys)?))
         })
@@ -116,4 +127,41 @@ pub fn plot(runs: &[RunCurve], title: &str, log_x: bool, out: &Path) -> Result<(
         .collect();
     crate::plot::curve_plot(&series, title, "environment steps", "episode return", out)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A metrics file holding `inf` or `NaN` is refused with the line and
+    /// column named (it used to send the plot into an endless loop); a
+    /// curve given such a point directly is drawn without it, and returns.
+    #[test]
+    fn non_finite_returns_are_refused_or_skipped() {
+        let dir = std::env::temp_dir().join(format!("ncap-curves-inf-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let csv = dir.join("metrics.csv");
+        for bad in ["inf", "-inf", "NaN"] {
+            std::fs::write(
+                &csv,
+                format!("env_steps,eval_return\n0,10.5\n20000,{bad}\n"),
+            )
+            .unwrap();
+            let e = read_metrics(&csv).unwrap_err().to_string();
+            assert!(e.contains("line 3") && e.contains("eval_return"), "{e}");
+        }
+        let runs = [RunCurve {
+            label: "x".into(),
+            points: vec![
+                (0.0, 1.0),
+                (1.0, f64::INFINITY),
+                (2.0, f64::NAN),
+                (3.0, 4.0),
+            ],
+        }];
+        for log_x in [false, true] {
+            plot(&runs, "t", log_x, &dir.join(format!("c{log_x}.png"))).unwrap();
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

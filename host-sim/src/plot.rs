@@ -150,7 +150,12 @@ pub fn curve_plot(
         ensure_font().map_err(|e| err(path, e))?;
         let root = BitMapBackend::new(path, (800, 500)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(path, e))?;
-        let all = series.iter().flat_map(|(_, s)| s.iter());
+        // A NaN or ±inf point would make the axes infinite and send the
+        // rasteriser into an endless loop: such points are not drawn.
+        let finite = |&(x, y): &(f64, f64)| x.is_finite() && y.is_finite();
+        let all = series
+            .iter()
+            .flat_map(|(_, s)| s.iter().filter(|p| finite(p)));
         let (mut x1, mut y0, mut y1) = (1.0f64, 0.0f64, 1.0f64);
         for &(x, y) in all {
             x1 = x1.max(x);
@@ -175,7 +180,10 @@ pub fn curve_plot(
         for (k, (label, s)) in series.iter().enumerate() {
             let color = Palette99::pick(k).to_rgba();
             chart
-                .draw_series(LineSeries::new(s.iter().copied(), color.stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    s.iter().copied().filter(|p| finite(p)),
+                    color.stroke_width(2),
+                ))
                 .map_err(|e| err(path, e))?
                 .label(*label)
                 .legend(move |(x, y)| {
@@ -260,6 +268,9 @@ where
     let pts = series.iter().flat_map(|s| s.points.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64, 1.0f64);
     for &(x, m, lo, hi) in pts {
+        if !fx(x).is_finite() {
+            continue;
+        }
         x0 = x0.min(fx(x));
         x1 = x1.max(fx(x));
         for v in [m, lo, hi] {
@@ -305,7 +316,10 @@ where
             .points
             .iter()
             .map(|&(x, m, lo, hi)| (fx(x), m, lo, hi))
-            .filter(|p| p.1.is_finite())
+            // A NaN or ±inf anywhere in a point would send the rasteriser
+            // to infinity: such a point is not drawn (readers refuse them
+            // before they get here; this is the last guard).
+            .filter(|p| p.0.is_finite() && p.1.is_finite() && p.2.is_finite() && p.3.is_finite())
             .collect();
         if lines {
             let mut outline: Vec<(f64, f64)> = p.iter().map(|&(x, _, lo, _)| (x, lo)).collect();
