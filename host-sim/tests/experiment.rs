@@ -196,6 +196,27 @@ fn a_tiny_grid_runs_resumes_and_reports() {
     let a = std::fs::read(rep.join("aggregates.csv")).unwrap();
     ncap(&["experiment", "report", f, "--results", r, "--seeds", "0..3"]);
     assert_eq!(a, std::fs::read(rep.join("aggregates.csv")).unwrap());
+
+    // Every final.json records the initial weights' return on the same
+    // episodes; a hand-edited or misplaced one is refused by name.
+    let final0 = seed0.join("final.json");
+    let good = std::fs::read_to_string(&final0).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&good).unwrap();
+    assert_eq!(v["initial_returns"].as_array().unwrap().len(), 2, "{v}");
+    for (field, value, says) in [
+        ("mean_return", serde_json::json!(99999.0), "not the mean"),
+        ("seed", serde_json::json!(1), "seed 1"),
+        ("env_steps", serde_json::json!(7), "env steps"),
+    ] {
+        let mut bad = v.clone();
+        bad[field] = value;
+        std::fs::write(&final0, bad.to_string()).unwrap();
+        let (ok, _, err) = ncap(&["experiment", "report", f, "--results", r]);
+        assert!(!ok && err.contains("final.json") && err.contains(says), "{field}: {err}");
+    }
+    std::fs::write(&final0, &good).unwrap();
+    let (ok, _, err) = ncap(&["experiment", "report", f, "--results", r]);
+    assert!(ok, "{err}");
 }
 
 #[test]

@@ -81,10 +81,6 @@ impl Report {
     }
 }
 
-fn read_curve(path: &Path) -> Option<Vec<(f64, f64)>> {
-    crate::curves::read_metrics(path).ok()
-}
-
 fn estimate(values: &[f64], label: &str) -> Estimate {
     bootstrap(values, RESAMPLES, label_seed(label))
 }
@@ -107,11 +103,36 @@ pub fn gather(
         let (mut done, mut partial, mut missing) = (Vec::new(), Vec::new(), Vec::new());
         for &seed in seeds {
             let dir = exp.run_dir(results, budget, &cell.name, seed);
-            let result = crate::files::read_text(&dir.join(FINAL), crate::files::RESULT_LIMIT)
-                .ok()
-                .and_then(|t| serde_json::from_str::<SeedResult>(&t).ok());
-            match (result, read_curve(&dir.join(crate::train::run::METRICS))) {
-                (Some(result), Some(curve)) => done.push(SeedData {
+            let final_path = dir.join(FINAL);
+            // A run is done when its final.json exists; then that file and
+            // its metrics must be sound, or the report refuses them by name
+            // (a run still training has no final.json, and is partial).
+            let done_run = std::fs::symlink_metadata(&final_path).is_ok();
+            let read = |what: &Path, message: String| ExperimentError::File {
+                path: what.display().to_string(),
+                message,
+            };
+            let result = if done_run {
+                let text = crate::files::read_run_text(&final_path, crate::files::RESULT_LIMIT)
+                    .map_err(|e| read(&final_path, e.to_string()))?;
+                let r: SeedResult =
+                    serde_json::from_str(&text).map_err(|e| read(&final_path, e.to_string()))?;
+                let metrics = dir.join(crate::train::run::METRICS);
+                let curve = crate::curves::read_metrics(&metrics)
+                    .map_err(|e| read(&metrics, e.to_string()))?;
+                r.check(
+                    &cell.name,
+                    seed,
+                    curve.last().map(|p| p.0),
+                    crate::swimmer::EPISODE_STEPS as f64,
+                )
+                .map_err(|m| read(&final_path, m))?;
+                Some((r, curve))
+            } else {
+                None
+            };
+            match result {
+                Some((result, curve)) => done.push(SeedData {
                     seed,
                     result,
                     curve,

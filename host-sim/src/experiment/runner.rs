@@ -70,6 +70,65 @@ pub struct SeedResult {
     pub initial_mean_return: Option<f64>,
 }
 
+impl SeedResult {
+    /// Check that this is the `final.json` of `cell`'s seed `seed` whose
+    /// curve ends at `last_steps`: the names match, every return is a
+    /// finite episode return (0 to `max_return`), each mean is the mean of
+    /// its returns, and the steps are the curve's. A hand-edited or
+    /// misplaced file is refused, naming what disagrees, before it enters
+    /// any statistic.
+    pub fn check(
+        &self,
+        cell: &str,
+        seed: u64,
+        last_steps: Option<f64>,
+        max_return: f64,
+    ) -> Result<(), String> {
+        if self.cell != cell || self.seed != seed {
+            return Err(format!(
+                "records cell {:?} seed {}, but lies in cell {cell:?} seed {seed}",
+                self.cell, self.seed
+            ));
+        }
+        let check_mean = |what: &str, returns: &[f64], mean: f64| -> Result<(), String> {
+            if returns.is_empty()
+                || returns
+                    .iter()
+                    .any(|r| !r.is_finite() || *r < 0.0 || *r > max_return)
+            {
+                return Err(format!(
+                    "{what}: every return must be finite and in [0, {max_return}]"
+                ));
+            }
+            let m = returns.iter().sum::<f64>() / returns.len() as f64;
+            if !mean.is_finite() || (m - mean).abs() > 1e-9 * m.abs().max(1.0) {
+                return Err(format!(
+                    "{what}: the recorded mean {mean} is not the mean of its returns ({m})"
+                ));
+            }
+            Ok(())
+        };
+        check_mean("returns", &self.returns, self.mean_return)?;
+        match (&self.initial_returns, self.initial_mean_return) {
+            (Some(r), Some(m)) => check_mean("initial_returns", r, m)?,
+            (None, None) => {}
+            _ => return Err("initial_returns and initial_mean_return come together".into()),
+        }
+        if self.transfer.iter().any(|t| !t.1.is_finite()) {
+            return Err("transfer: a mean return is not finite".into());
+        }
+        if let Some(x) = last_steps {
+            if x != self.env_steps as f64 {
+                return Err(format!(
+                    "records {} env steps, its metrics.csv ends at {x}",
+                    self.env_steps
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// `i/k`: this process takes grid items `i`, `i + k`, ….
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Shard {
@@ -401,7 +460,7 @@ fn add_initial(exp: &Experiment, item: &Item, threads: usize) -> Result<bool, Ex
         path: path.display().to_string(),
         message,
     };
-    let text = crate::files::read_text(&path, crate::files::RESULT_LIMIT)
+    let text = crate::files::read_run_text(&path, crate::files::RESULT_LIMIT)
         .map_err(|e| file_err(e.to_string()))?;
     let mut result: SeedResult =
         serde_json::from_str(&text).map_err(|e| file_err(e.to_string()))?;
@@ -437,7 +496,8 @@ fn add_initial(exp: &Experiment, item: &Item, threads: usize) -> Result<bool, Ex
 /// The wall time of the last metrics row.
 fn read_last_wall(dir: &Path) -> Option<f64> {
     let text =
-        crate::files::read_text(&dir.join(train::run::METRICS), crate::files::RESULT_LIMIT).ok()?;
+        crate::files::read_run_text(&dir.join(train::run::METRICS), crate::files::RESULT_LIMIT)
+            .ok()?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next()?.split(',').collect();
     let col = header.iter().position(|h| *h == "wall_seconds")?;
