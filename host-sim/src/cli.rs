@@ -1392,10 +1392,10 @@ fn experiment_cmd(c: ExperimentCommand, ranks: crate::ranks::Ranks) -> Result<()
                 None => (crate::parallel::available_threads() / a.jobs).max(1),
             };
             // Under MPI each rank is a shard of this process's shard.
-            let shard = runner::Shard {
-                index: a.shard.index * ranks.size() + ranks.rank(),
-                count: a.shard.count * ranks.size(),
-            };
+            let shard = a
+                .shard
+                .split(ranks.rank(), ranks.size())
+                .map_err(|e| anyhow::anyhow!("--shard: {e}"))?;
             let grid = runner::RunGrid {
                 budget: a.select.budget.clone(),
                 seeds,

@@ -212,7 +212,10 @@ fn a_tiny_grid_runs_resumes_and_reports() {
         bad[field] = value;
         std::fs::write(&final0, bad.to_string()).unwrap();
         let (ok, _, err) = ncap(&["experiment", "report", f, "--results", r]);
-        assert!(!ok && err.contains("final.json") && err.contains(says), "{field}: {err}");
+        assert!(
+            !ok && err.contains("final.json") && err.contains(says),
+            "{field}: {err}"
+        );
     }
     std::fs::write(&final0, &good).unwrap();
     let (ok, _, err) = ncap(&["experiment", "report", f, "--results", r]);

@@ -155,6 +155,37 @@ impl std::str::FromStr for Shard {
         if count == 0 || index >= count {
             return Err(format!("{s:?}: need 0 <= i < k"));
         }
+        if count > MAX_SHARDS {
+            return Err(format!("{s:?}: at most {MAX_SHARDS} shards"));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+/// The most shards a grid is split into (a grid holds far fewer items).
+pub const MAX_SHARDS: usize = 1 << 20;
+
+impl Shard {
+    /// Part `part` of `parts` of this shard (MPI ranks within a process's
+    /// shard): the items `index + count·part` modulo `count·parts`, so the
+    /// parts together take exactly this shard's items. Checked: a count
+    /// that would overflow is an error, never a wrapped, wrong split.
+    pub fn split(self, part: usize, parts: usize) -> Result<Shard, String> {
+        let count = self
+            .count
+            .checked_mul(parts)
+            .filter(|&c| c <= MAX_SHARDS && part < parts)
+            .ok_or_else(|| {
+                format!(
+                    "shard {}/{} over {parts} ranks: more than {MAX_SHARDS} shards",
+                    self.index, self.count
+                )
+            })?;
+        let index = self
+            .count
+            .checked_mul(part)
+            .and_then(|x| x.checked_add(self.index))
+            .ok_or_else(|| "shard index overflows".to_string())?;
         Ok(Shard { index, count })
     }
 }
@@ -672,6 +703,34 @@ mod tests {
             std::fs::read_to_string(elsewhere.join("metrics.csv")).unwrap(),
             "precious"
         );
+    }
+
+    /// Ranks split a shard into parts that take exactly its items, and a
+    /// split that would overflow is refused (it used to divide by zero).
+    #[test]
+    fn ranks_split_a_shard_exactly() {
+        let items = 0..97usize;
+        for (i, k) in [(0, 1), (0, 2), (1, 2), (2, 3)] {
+            let s = Shard { index: i, count: k };
+            let mine: Vec<usize> = items.clone().filter(|x| x % k == i).collect();
+            for ranks in 1..=4 {
+                let mut got: Vec<usize> = (0..ranks)
+                    .flat_map(|r| {
+                        let p = s.split(r, ranks).unwrap();
+                        items.clone().filter(move |x| x % p.count == p.index)
+                    })
+                    .collect();
+                got.sort_unstable();
+                assert_eq!(got, mine, "shard {i}/{k} over {ranks} ranks");
+            }
+        }
+        assert!("0/9223372036854775808".parse::<Shard>().is_err());
+        let big = Shard {
+            index: 0,
+            count: MAX_SHARDS,
+        };
+        assert!(big.split(1, 3).is_err());
+        assert!(Shard { index: 0, count: 2 }.split(2, 2).is_err());
     }
 
     #[test]
