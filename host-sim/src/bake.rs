@@ -76,18 +76,21 @@ pub const MAX_HEADER_TEXT: usize = 512;
 
 /// `text` made safe inside a `//!` comment: a line comment ends only at a
 /// line break, so every control character (line feeds, carriage returns,
-/// …), Unicode line and paragraph separators and the backtick (which would
+/// …), every non-ASCII character (Unicode line separators, and the bidi
+/// controls of the "Trojan Source" class, which make the code read other
+/// than it compiles and which rustc rejects) and the backtick (which would
 /// close the header's code span) are written as `\u{…}` escapes, and the
-/// text is bounded. Nothing a weights file's provenance or a path holds can
-/// then add an item to, or break, the generated Rust.
+/// text is bounded (cut with `...`). Nothing a weights file's provenance or
+/// a path holds can then add an item to, hide code in, or break the
+/// generated Rust.
 fn header_text(text: &str) -> String {
     let mut out = String::new();
     for (i, c) in text.chars().enumerate() {
         if i == MAX_HEADER_TEXT {
-            out.push('…');
+            out.push_str("...");
             break;
         }
-        if c.is_control() || matches!(c, '\u{2028}' | '\u{2029}' | '`') {
+        if !c.is_ascii() || c.is_ascii_control() || c == '`' {
             let _ = write!(out, "\\u{{{:x}}}", u32::from(c));
         } else {
             out.push(c);

@@ -233,6 +233,29 @@ fn provenance_and_paths_cannot_inject_code_into_baked_rust() {
         );
     }
 
+    // Every bidi control (the "Trojan Source" class) and any other
+    // non-ASCII character is escaped: the baked file is ASCII outside the
+    // template's own text, so rustc never meets one.
+    let bidi = [
+        '\u{061c}', '\u{200e}', '\u{200f}', '\u{202a}', '\u{202b}', '\u{202c}', '\u{202d}',
+        '\u{202e}', '\u{2066}', '\u{2067}', '\u{2068}', '\u{2069}', 'é', '\u{feff}',
+    ];
+    for c in bidi {
+        let payload = format!("x{c}y");
+        let mut hostile = clean.clone();
+        hostile.provenance.command = payload.clone();
+        hostile.provenance.git_revision = Some(payload.clone());
+        let baked =
+            host_sim::bake::bake(&hostile, &payload, &format!("ncap bake {payload}"), 16).unwrap();
+        assert!(!baked.contains(c), "U+{:04X} survives", u32::from(c));
+        assert!(
+            baked.contains(&format!("\\u{{{:x}}}", u32::from(c))),
+            "U+{:04X}",
+            u32::from(c)
+        );
+        assert_eq!(code_lines(&baked), code_lines(&expected));
+    }
+
     // Size is bounded whatever the provenance holds.
     let mut long = clean.clone();
     long.provenance.command = "a".repeat(100_000);
