@@ -183,6 +183,42 @@ pub fn hex(v: f32) -> String {
     format!("{:08x}", v.to_bits())
 }
 
+/// Longest line the firmware may send: the longest reply (a step's
+/// actions and activities at capacity) is a few hundred bytes.
+pub const MAX_LINE: usize = 64 << 10;
+/// Most output a firmware session may send: far above the longest HIL
+/// session (transfer over eleven lengths, ten 1000-step episodes each).
+pub const MAX_OUTPUT: u64 = 1 << 30;
+
+/// One line of `r` without its line ending, `None` at the end of the
+/// stream. A line longer than [`MAX_LINE`] (a firmware that never sends a
+/// newline) or output past [`MAX_OUTPUT`] in all (`total` counts it) is an
+/// error, so a runaway firmware cannot exhaust the host's memory.
+fn read_bounded_line(r: &mut impl BufRead, total: &mut u64) -> std::io::Result<Option<String>> {
+    let mut buf = Vec::new();
+    let n = r
+        .by_ref()
+        .take(MAX_LINE as u64 + 1)
+        .read_until(b'\n', &mut buf)?;
+    if n == 0 {
+        return Ok(None);
+    }
+    *total += n as u64;
+    if *total > MAX_OUTPUT {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("the firmware sent more than {MAX_OUTPUT} bytes in one session"),
+        ));
+    }
+    if buf.last() != Some(&b'\n') && buf.len() > MAX_LINE {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("the firmware sent a line longer than {MAX_LINE} bytes"),
+        ));
+    }
+    Ok(Some(String::from_utf8_lossy(&buf).trim_end().to_owned()))
+}
+
 impl Firmware {
     /// Start the server ELF on the Cortex-M4F under QEMU and wait for
     /// `READY`, with the default [`Timeouts`].
@@ -217,12 +253,12 @@ impl Firmware {
         let (tx, lines) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
             let mut stdout = BufReader::new(stdout);
+            let mut total: u64 = 0;
             loop {
-                let mut s = String::new();
-                match stdout.read_line(&mut s) {
-                    Ok(0) => break,
-                    Ok(_) => {
-                        if tx.send(Ok(s.trim_end().to_owned())).is_err() {
+                match read_bounded_line(&mut stdout, &mut total) {
+                    Ok(None) => break,
+                    Ok(Some(line)) => {
+                        if tx.send(Ok(line)).is_err() {
                             break;
                         }
                     }
@@ -605,4 +641,34 @@ pub fn compare(
         clean_exit,
         seconds,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A firmware that never ends its line, or talks without end, is cut
+    /// off with an error; ordinary lines come through as they were.
+    #[test]
+    fn firmware_output_is_bounded() {
+        let mut total = 0;
+        let mut ok = std::io::Cursor::new(b"READY\r\nNCAP 16 5 5\n".to_vec());
+        assert_eq!(
+            read_bounded_line(&mut ok, &mut total).unwrap().as_deref(),
+            Some("READY")
+        );
+        assert_eq!(
+            read_bounded_line(&mut ok, &mut total).unwrap().as_deref(),
+            Some("NCAP 16 5 5")
+        );
+        assert_eq!(read_bounded_line(&mut ok, &mut total).unwrap(), None);
+        let mut endless = BufReader::new(std::io::repeat(b'x'));
+        let e = read_bounded_line(&mut endless, &mut total).unwrap_err();
+        assert!(e.to_string().contains("longer than"), "{e}");
+        let mut chatty = BufReader::new(std::io::repeat(b'\n'));
+        let mut total = MAX_OUTPUT - 1;
+        assert!(read_bounded_line(&mut chatty, &mut total).is_ok());
+        let e = read_bounded_line(&mut chatty, &mut total).unwrap_err();
+        assert!(e.to_string().contains("more than"), "{e}");
+    }
 }
