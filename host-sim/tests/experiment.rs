@@ -123,6 +123,32 @@ fn a_tiny_grid_runs_resumes_and_reports() {
         !es1.join("final.json").exists(),
         "the shard finished before it was killed"
     );
+    // The grid changed since the kill (another budget's steps): the
+    // checkpoint is not resumed under the new label, and the field is named.
+    let changed = root.join("tiny-changed.json");
+    std::fs::write(
+        &changed,
+        TINY.replace(r#""generations": 3"#, r#""generations": 4"#),
+    )
+    .unwrap();
+    let (ok, _, err) = ncap(&[
+        "experiment",
+        "run",
+        changed.to_str().unwrap(),
+        "--results",
+        r,
+        "--shard",
+        "1/2",
+        "--quiet",
+    ]);
+    assert!(
+        !ok && err.contains("generations") && err.contains("not resumed"),
+        "{err}"
+    );
+    assert!(
+        es1.join("checkpoint.json").exists(),
+        "the checkpoint is kept"
+    );
     // The stale lock of the killed process does not block the rerun.
     let (ok, out, err) = ncap(&[
         "experiment",
@@ -256,6 +282,24 @@ fn bad_experiment_files_are_refused_with_the_field_named() {
         "2/2",
     ]);
     assert!(!ok && err.contains("shard"), "{err}");
+    // A cell that trains another task than the grid's could never finish:
+    // refused before anything runs.
+    std::fs::write(
+        &file,
+        TINY.replace(
+            r#""algorithm": "es" }"#,
+            r#""algorithm": "es", "config": { "task": "navigate" } }"#,
+        ),
+    )
+    .unwrap();
+    let (ok, _, err) = ncap(&[
+        "experiment",
+        "run",
+        file.to_str().unwrap(),
+        "--results",
+        root.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("grid's task"), "{err}");
 }
 
 /// Every committed grid file reads and validates (each cell under each

@@ -351,6 +351,14 @@ impl Experiment {
         if self.task != crate::swimmer::Task::Swim {
             lay_over(&mut v, &serde_json::json!({ "task": self.task }));
         }
+        // Every run is evaluated on the grid's task: a cell or budget that
+        // trains another could never finish, so it is refused up front.
+        let grid_task = serde_json::to_value(self.task).map_err(|e| e.to_string())?;
+        if let Some(t) = v.get("task").filter(|t| **t != grid_task) {
+            return Err(format!(
+                "task {t}: every cell trains and is evaluated on the grid's task ({grid_task})"
+            ));
+        }
         let typed = |v: Value| -> Result<RunConfig, String> {
             let de = |e: serde_path_to_error::Error<serde_json::Error>| {
                 format!("field `{}`: {}", e.path(), e.inner())

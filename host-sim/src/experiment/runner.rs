@@ -368,6 +368,95 @@ fn clear_run_files(dir: &Path) -> Result<(), ExperimentError> {
     Ok(())
 }
 
+/// The first field (a dotted path) where two configurations differ, with
+/// both values.
+fn first_difference(
+    want: &serde_json::Value,
+    found: &serde_json::Value,
+    at: &str,
+) -> Option<(String, String, String)> {
+    use serde_json::Value;
+    match (want, found) {
+        (Value::Object(a), Value::Object(b)) => {
+            let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            keys.into_iter().find_map(|k| {
+                let path = if at.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{at}.{k}")
+                };
+                match (a.get(k), b.get(k)) {
+                    (Some(x), Some(y)) => first_difference(x, y, &path),
+                    (x, y) => Some((
+                        path,
+                        x.map_or("(absent)".into(), Value::to_string),
+                        y.map_or("(absent)".into(), Value::to_string),
+                    )),
+                }
+            })
+        }
+        _ if want == found => None,
+        _ => Some((at.to_owned(), want.to_string(), found.to_string())),
+    }
+}
+
+/// Before resuming an item, check that its checkpoint was started with the
+/// configuration the grid gives this cell and seed now (its budget, the
+/// cell's fields, the seed): a checkpoint from another budget or cell, or
+/// one edited between a kill and the rerun, is refused with the first
+/// differing field named, instead of being trained on under this label.
+/// A checkpoint from before stop 19 is read as its trainer reads it
+/// (missing fields mean what that binary ran).
+fn check_resume_config(item: &Item) -> Result<(), ExperimentError> {
+    let path = item.dir.join(train::run::CHECKPOINT);
+    let refuse = |message: String| ExperimentError::File {
+        path: path.display().to_string(),
+        message,
+    };
+    let text = crate::files::read_run_text(&path, crate::files::CHECKPOINT_LIMIT)
+        .map_err(|e| refuse(e.to_string()))?;
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| refuse(format!("not JSON: {e}")))?;
+    let Some(stored) = value.get("config").cloned() else {
+        return Err(refuse("has no `config`".into()));
+    };
+    let unreadable = |e: serde_json::Error| refuse(format!("its `config` cannot be read: {e}"));
+    let (want, found) = match &item.config {
+        RunConfig::Es(c) => (
+            serde_json::to_value(&**c),
+            serde_json::to_value(
+                serde_json::from_value::<train::EsConfig>(stored).map_err(unreadable)?,
+            ),
+        ),
+        RunConfig::Ppo(c) => (
+            serde_json::to_value(&**c),
+            serde_json::to_value(
+                train::rl::ppo_config::legacy_checkpoint_config(stored).map_err(unreadable)?,
+            ),
+        ),
+        RunConfig::Ddpg(c) => (
+            serde_json::to_value(&**c),
+            serde_json::to_value(
+                train::rl::ddpg_config::legacy_checkpoint_config(stored).map_err(unreadable)?,
+            ),
+        ),
+    };
+    let (want, found) = (
+        want.map_err(|e| refuse(e.to_string()))?,
+        found.map_err(|e| refuse(e.to_string()))?,
+    );
+    match first_difference(&want, &found, "") {
+        None => Ok(()),
+        Some((field, w, f)) => Err(refuse(format!(
+            "was started with {field} = {f}, but the grid's cell {} seed {} has {field} = {w}: \
+             not resumed (move the directory away to train it afresh)",
+            item.cell, item.seed
+        ))),
+    }
+}
+
 /// Train one item (fresh or resumed) and write its `final.json`.
 fn run_item(
     exp: &Experiment,
@@ -381,7 +470,9 @@ fn run_item(
         ranks: crate::ranks::Ranks::LOCAL,
     };
     let resuming = item.dir.join(train::run::CHECKPOINT).exists();
-    if !resuming {
+    if resuming {
+        check_resume_config(item)?;
+    } else {
         // A run killed before its first checkpoint left files a fresh run
         // would refuse to overwrite; they are this grid's own, so clear them.
         clear_run_files(&item.dir)?;
