@@ -590,6 +590,24 @@ fn train_batch(
     batch: &super::replay::Batch,
     frozen: &Normaliser,
 ) -> Result<(BatchStats, BatchTimes), TrainError> {
+    batch_step(ckpt, nets, batch, frozen).map(|(stats, times, _)| (stats, times))
+}
+
+/// The gradients one batch stepped on (for the checks against an
+/// independent computation).
+#[derive(Debug, Clone)]
+struct BatchGrads {
+    critic: Vec<f32>,
+    actor: Vec<f32>,
+}
+
+/// [`train_batch`], also returning the gradients it stepped on.
+fn batch_step(
+    ckpt: &mut DdpgCheckpoint,
+    nets: &Networks,
+    batch: &super::replay::Batch,
+    frozen: &Normaliser,
+) -> Result<(BatchStats, BatchTimes, BatchGrads), TrainError> {
     let c = &ckpt.config;
     let (b, d, n) = (c.batch_size, nets.dim, c.joints);
     let tau = c.target_coeff as f32;
@@ -619,8 +637,8 @@ fn train_batch(
         .forward(&critic_t, &critic_input(&obs_t, &actions)?)?
         .flatten_all()?;
     let critic_loss = q.sub(&targets)?.sqr()?.mean_all()?;
-    let grad = critic_t.flat_grad(&critic_loss.backward()?)?;
-    ckpt.critic_adam.descend(&mut ckpt.critic, &grad);
+    let critic_grad = critic_t.flat_grad(&critic_loss.backward()?)?;
+    ckpt.critic_adam.descend(&mut ckpt.critic, &critic_grad);
     let t1 = Instant::now();
     // Actor: ascend Q(s, μ(s)) through the updated critic (held constant).
     let input = nets.actor.prepare(&batch.observations, &obs_norm, d)?;
@@ -631,8 +649,8 @@ fn train_batch(
         .forward(&critic_now, &critic_input(&obs_t, &mu)?)?
         .mean_all()?
         .neg()?;
-    let grad = trainable.flat_grad(&actor_loss.backward()?)?;
-    ckpt.actor_adam.descend(&mut ckpt.actor, &grad);
+    let actor_grad = trainable.flat_grad(&actor_loss.backward()?)?;
+    ckpt.actor_adam.descend(&mut ckpt.actor, &actor_grad);
     let t2 = Instant::now();
     // Targets: t ← (1 − τ)·t + τ·o, as torch's `mul_` then `add_` in f32.
     for (t, o) in ckpt
@@ -654,6 +672,10 @@ fn train_batch(
             critic: (t1 - t0).as_secs_f64(),
             actor: (t2 - t1).as_secs_f64(),
             targets: (t3 - t2).as_secs_f64(),
+        },
+        BatchGrads {
+            critic: critic_grad,
+            actor: actor_grad,
         },
     ))
 }
@@ -927,5 +949,162 @@ mod tests {
         let mut again = before.clone();
         train_batch(&mut again, &nets, &batch, &frozen).unwrap();
         assert_eq!(again.actor, ckpt.actor);
+    }
+
+    /// One batch against an independent NumPy computation of the
+    /// reference's formulas (`scripts/ddpg_one_update.py`, its output
+    /// committed in `tests/data/ddpg-one-update/case.json`): the critic's
+    /// loss and gradient, the actor's loss and gradient through the updated
+    /// critic, Adam's first step on both, and both Polyak targets. A change
+    /// of order (actor before critic), of the target (no discount, online
+    /// instead of target networks), of the normalisation or of Adam fails it.
+    #[test]
+    fn one_update_matches_numpy() {
+        single_threaded();
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/ddpg-one-update/case.json"
+        );
+        let case: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let f32s = |v: &serde_json::Value| -> Vec<f32> {
+            v.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap() as f32)
+                .collect()
+        };
+        let f64s = |v: &serde_json::Value| -> Vec<f64> {
+            v.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        };
+        let widths = |v: &serde_json::Value| -> Vec<usize> {
+            v.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_u64().unwrap() as usize)
+                .collect()
+        };
+        let (inp, want) = (&case["inputs"], &case["expected"]);
+        let joints = case["joints"].as_u64().unwrap() as usize;
+        let config = DdpgConfig {
+            joints,
+            policy: crate::train::config::PolicyConfig::mlp(
+                &widths(&case["actor_hidden"]),
+                crate::policy::Activation::Relu,
+            ),
+            critic_hidden: widths(&case["critic_hidden"]),
+            batch_size: inp["rewards"].as_array().unwrap().len(),
+            target_coeff: case["tau"].as_f64().unwrap(),
+            actor_lr: case["lr"].as_f64().unwrap(),
+            critic_lr: case["lr"].as_f64().unwrap(),
+            ..DdpgConfig::default()
+        };
+        let (nets, actor, critic) = Networks::new(&config).unwrap();
+        assert_eq!(nets.dim, case["dim"].as_u64().unwrap() as usize);
+        let (actor0, critic0) = (f32s(&inp["actor"]), f32s(&inp["critic"]));
+        assert_eq!((actor0.len(), critic0.len()), (actor.len(), critic.len()));
+        let mut ckpt = DdpgCheckpoint {
+            format: CHECKPOINT_FORMAT.into(),
+            config: config.clone(),
+            command: String::new(),
+            git_revision: None,
+            env_steps: 0,
+            updates: 0,
+            last_update: 0,
+            episode_starts: vec![0],
+            actor_adam: Adam::new(actor.len(), config.actor_lr, 0.0),
+            critic_adam: Adam::new(critic.len(), config.critic_lr, 0.0),
+            target_actor: f32s(&inp["target_actor"]),
+            target_critic: f32s(&inp["target_critic"]),
+            actor: actor0,
+            critic: critic0,
+            normaliser: MeanStd::new(nets.dim),
+            metrics: Vec::new(),
+            epoch: EpochSums::default(),
+            wall_seconds: 0.0,
+            actions_crc32: None,
+        };
+        let frozen = Normaliser {
+            mean: f32s(&inp["normaliser_mean"]),
+            std: f32s(&inp["normaliser_std"]),
+        };
+        let batch = super::super::replay::Batch {
+            observations: f32s(&inp["observations"]),
+            actions: f32s(&inp["actions"]),
+            rewards: f32s(&inp["rewards"]),
+            next_observations: f32s(&inp["next_observations"]),
+            discounts: f32s(&inp["discounts"]),
+        };
+        let (stats, _, grads) = batch_step(&mut ckpt, &nets, &batch, &frozen).unwrap();
+        // f32 against f64: a relative tolerance on the scale of each vector.
+        let close = |what: &str, got: &[f32], want: &[f64]| {
+            assert_eq!(got.len(), want.len(), "{what}");
+            let scale = want.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-6);
+            for (i, (g, w)) in got.iter().zip(want).enumerate() {
+                let err = (f64::from(*g) - w).abs() / scale;
+                assert!(err < 2e-5, "{what}[{i}]: {g} vs {w} (scale {scale})");
+            }
+        };
+        let scalar = |what: &str, got: f64, want: f64| {
+            assert!(
+                (got - want).abs() <= 1e-5 * want.abs().max(1.0),
+                "{what}: {got} vs {want}"
+            );
+        };
+        scalar(
+            "critic loss",
+            stats.critic_loss,
+            want["critic_loss"].as_f64().unwrap(),
+        );
+        scalar(
+            "actor loss",
+            stats.actor_loss,
+            want["actor_loss"].as_f64().unwrap(),
+        );
+        close(
+            "critic gradient",
+            &grads.critic,
+            &f64s(&want["critic_grad"]),
+        );
+        close("actor gradient", &grads.actor, &f64s(&want["actor_grad"]));
+        close("critic", &ckpt.critic, &f64s(&want["critic"]));
+        close("actor", &ckpt.actor, &f64s(&want["actor"]));
+        close(
+            "target actor",
+            &ckpt.target_actor,
+            &f64s(&want["target_actor"]),
+        );
+        close(
+            "target critic",
+            &ckpt.target_critic,
+            &f64s(&want["target_critic"]),
+        );
+
+        // The normaliser after two updates of a known sequence.
+        let n = &case["normaliser"];
+        let mut ms = MeanStd::new(nets.dim);
+        for block in n["observations"].as_array().unwrap() {
+            for row in block.as_array().unwrap() {
+                ms.record(&f32s(row));
+            }
+            ms.update();
+        }
+        assert_eq!(ms.count, n["count"].as_u64().unwrap());
+        for (what, got, want) in [
+            ("mean", &ms.mean, f64s(&n["mean"])),
+            ("mean_sq", &ms.mean_sq, f64s(&n["mean_sq"])),
+            ("std", &ms.std, f64s(&n["std"])),
+        ] {
+            for (g, w) in got.iter().zip(&want) {
+                assert!(
+                    (g - w).abs() <= 1e-12 * w.abs().max(1.0),
+                    "{what}: {g} vs {w}"
+                );
+            }
+        }
     }
 }
