@@ -26,6 +26,93 @@ pub const MAX_RECORD_STEPS: usize = 100_000;
 /// Most worker threads.
 pub const MAX_THREADS: usize = 1024;
 
+/// Bytes one saved number takes at most in the JSON a trainer writes (an
+/// f32 or f64 written shortest-round-trip, a sign, an exponent, a comma
+/// and the indentation of a pretty-printed file).
+pub const SAVED_NUMBER_BYTES: u64 = 32;
+/// Bytes one metrics row takes at most in a checkpoint.
+pub const METRICS_ROW_BYTES: u64 = 1024;
+/// Most memory a run's parameter- and replay-sized buffers may take (this
+/// machine has 24 GiB; the paper's largest run needs a few hundred MB).
+pub const MAX_TRAINING_MEMORY: u64 = 8 << 30;
+/// Largest DDPG action log read back on resume (4 bytes per joint per step).
+pub const ACTIONS_LIMIT: u64 = 16 << 30;
+
+/// What a run will write and hold, estimated before it starts, so that a
+/// configuration whose outputs the tools could not read back, or whose
+/// buffers would not fit, is refused up front with the estimate.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RunFootprint {
+    /// Numbers in the weights file (the delivered policy's parameters).
+    pub weights_numbers: u64,
+    /// Numbers in the checkpoint (networks, optimiser moments, episode in progress).
+    pub checkpoint_numbers: u64,
+    /// Metrics rows kept in the checkpoint.
+    pub metrics_rows: u64,
+    /// Bytes of parameter- and replay-sized buffers in memory.
+    pub memory_bytes: u64,
+    /// Bytes of DDPG's action log.
+    pub action_log_bytes: u64,
+}
+
+impl RunFootprint {
+    /// `Err((field, message))` naming the first limit the run would pass:
+    /// the limits are the readers' own ([`crate::files`]), so whatever a
+    /// trainer accepts, `eval` and `--resume` read back.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        let mib = |b: u64| b as f64 / (1u64 << 20) as f64;
+        let weights = self.weights_numbers.saturating_mul(SAVED_NUMBER_BYTES);
+        if weights > crate::files::WEIGHTS_LIMIT {
+            return Err((
+                "policy",
+                format!(
+                    "{} parameters write a weights file of about {:.0} MiB, above the {:.0} MiB the weights reader takes",
+                    self.weights_numbers,
+                    mib(weights),
+                    mib(crate::files::WEIGHTS_LIMIT)
+                ),
+            ));
+        }
+        let checkpoint = self
+            .checkpoint_numbers
+            .saturating_mul(SAVED_NUMBER_BYTES)
+            .saturating_add(self.metrics_rows.saturating_mul(METRICS_ROW_BYTES));
+        if checkpoint > crate::files::CHECKPOINT_LIMIT {
+            return Err((
+                "policy",
+                format!(
+                    "the checkpoint would be about {:.0} MiB ({} numbers, {} metrics rows), above the {:.0} MiB that --resume reads",
+                    mib(checkpoint),
+                    self.checkpoint_numbers,
+                    self.metrics_rows,
+                    mib(crate::files::CHECKPOINT_LIMIT)
+                ),
+            ));
+        }
+        if self.memory_bytes > MAX_TRAINING_MEMORY {
+            return Err((
+                "policy",
+                format!(
+                    "the run would hold about {:.0} MiB of buffers, above the limit of {:.0} MiB",
+                    mib(self.memory_bytes),
+                    mib(MAX_TRAINING_MEMORY)
+                ),
+            ));
+        }
+        if self.action_log_bytes > ACTIONS_LIMIT {
+            return Err((
+                "env-steps",
+                format!(
+                    "the action log would be about {:.0} MiB, above the {:.0} MiB a resume reads back",
+                    mib(self.action_log_bytes),
+                    mib(ACTIONS_LIMIT)
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// `value` if it lies in `1..=max`, else the message `= value must lie in
 /// 1..=max` (for the caller to prefix with the field's name).
 pub fn check(value: usize, max: usize) -> Result<usize, String> {

@@ -132,6 +132,25 @@ impl Default for PolicyConfig {
 }
 
 impl PolicyConfig {
+    /// Parameters of this policy at `joints` joints on `task`, reading the
+    /// full observation (with the time feature when `time`): exact for an
+    /// MLP; the circuit's and the dense circuit's are a few hundred at most.
+    pub fn param_estimate(&self, joints: usize, task: crate::swimmer::Task, time: bool) -> u64 {
+        match self {
+            PolicyConfig::Mlp { hidden, .. } => {
+                let inputs = crate::joints::task_observation_len(joints, task) + usize::from(time);
+                let mut sizes = vec![inputs];
+                sizes.extend_from_slice(hidden);
+                sizes.push(joints);
+                sizes
+                    .windows(2)
+                    .map(|w| (w[0] as u64) * (w[1] as u64) + w[1] as u64)
+                    .sum()
+            }
+            PolicyConfig::Ncap { .. } | PolicyConfig::Dense { .. } => 1024,
+        }
+    }
+
     /// An MLP with these widths and activation.
     pub fn mlp(hidden: &[usize], activation: Activation) -> Self {
         PolicyConfig::Mlp {
@@ -234,6 +253,23 @@ pub fn overlay<T: DeserializeOwned>(
             format!("field `{field}`: {}", e.into_inner())
         }
     })
+}
+
+/// Parameters of an MLP critic from `inputs` through `hidden` to one value.
+pub fn critic_params(inputs: usize, hidden: &[usize]) -> u64 {
+    let mut sizes = vec![inputs];
+    sizes.extend_from_slice(hidden);
+    sizes.push(1);
+    sizes
+        .windows(2)
+        .map(|w| (w[0] as u64) * (w[1] as u64) + w[1] as u64)
+        .sum()
+}
+
+/// Check a run's estimated outputs and buffers against the readers' limits
+/// ([`crate::limits::RunFootprint`]).
+pub fn check_footprint(f: &crate::limits::RunFootprint) -> Result<(), ConfigError> {
+    f.check().map_err(|(field, message)| bad(field, message))
 }
 
 /// Check MLP widths: 1..=MAX_DEPTH layers of 1..=MAX_WIDTH units ([`crate::limits`]).

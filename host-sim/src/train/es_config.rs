@@ -119,7 +119,17 @@ impl EsConfig {
             }
             (None, None) => return Err(bad("generations", "or `env-steps` must be given")),
         }
-        self.policy.validate()
+        self.policy.validate()?;
+        let params = self.policy.param_estimate(self.joints, self.task, false);
+        crate::train::config::check_footprint(&crate::limits::RunFootprint {
+            weights_numbers: params,
+            // θ and both Adam moments.
+            checkpoint_numbers: 3 * params,
+            metrics_rows: self.total_generations() as u64 + 1,
+            // The population's candidates and noise, and the moments.
+            memory_bytes: 4 * params * (2 * self.population as u64 + 4),
+            action_log_bytes: 0,
+        })
     }
 
     /// Generations the budget allows.

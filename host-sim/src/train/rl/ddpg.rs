@@ -596,6 +596,7 @@ fn train_batch(
 /// The gradients one batch stepped on (for the checks against an
 /// independent computation).
 #[derive(Debug, Clone)]
+#[cfg_attr(not(test), allow(dead_code))]
 struct BatchGrads {
     critic: Vec<f32>,
     actor: Vec<f32>,

@@ -147,6 +147,22 @@ impl DdpgConfig {
         within("target-coeff", self.target_coeff, 0.0, 1.0)?;
         within("exploration-noise", self.exploration_noise, 0.0, 10.0)?;
         check_budget(self.env_steps, 1, "one step")?;
+        let dim = crate::joints::task_observation_len(self.joints, self.task) + 1;
+        let actor = self.policy.param_estimate(self.joints, self.task, true);
+        let critic = crate::train::config::critic_params(dim + self.joints, &self.critic_hidden);
+        let steps = self.env_steps.max(0.0) as u64;
+        crate::train::config::check_footprint(&crate::limits::RunFootprint {
+            weights_numbers: actor + 2 * dim as u64,
+            // Networks, targets and both Adam moments, the normaliser.
+            checkpoint_numbers: 4 * (actor + critic) + 7 * dim as u64,
+            metrics_rows: steps / self.epoch_steps.max(1) + 2,
+            // The replay (observation, next observation, action, reward,
+            // discount per transition) and the networks' buffers.
+            memory_bytes: 4
+                * ((self.replay_size as u64) * (2 * dim + self.joints + 2) as u64
+                    + 6 * (actor + critic)),
+            action_log_bytes: steps.saturating_mul(4 * self.joints as u64),
+        })?;
         Ok(())
     }
 

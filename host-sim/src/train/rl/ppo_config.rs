@@ -201,7 +201,21 @@ impl PpoConfig {
         within("mlp-scale-init", self.mlp_scale_init, 1e-4, 1.0)?;
         within("mlp-log-scale-init", self.mlp_log_scale_init, -9.0, 0.5)?;
         check_budget(self.env_steps, self.segment as u64, "one segment")?;
-        Ok(())
+        let dim = crate::joints::task_observation_len(self.joints, self.task) + 1;
+        let actor = self.policy.param_estimate(self.joints, self.task, true) + self.joints as u64;
+        let critic = crate::train::config::critic_params(dim, &self.critic_hidden);
+        let segment = self.segment as u64 * (2 * dim + self.joints + 4) as u64;
+        crate::train::config::check_footprint(&crate::limits::RunFootprint {
+            weights_numbers: actor + 2 * dim as u64,
+            // Networks and both Adam moments, the normaliser, the episode in progress.
+            checkpoint_numbers: 3 * (actor + critic)
+                + 7 * dim as u64
+                + (self.episode_steps * self.joints) as u64,
+            metrics_rows: (self.env_steps.max(0.0) as u64) / self.epoch_steps.max(1) + 2,
+            // Networks, moments and gradients, and the segment's arrays.
+            memory_bytes: 4 * (5 * (actor + critic) + segment),
+            action_log_bytes: 0,
+        })
     }
 
     /// The initial raw `log_scale` of an MLP actor's σ head.
@@ -319,5 +333,44 @@ mod tests {
             "hidden"
         );
         assert_eq!(field(PpoConfig { joints: 100, ..d() }), "joints");
+    }
+
+    /// A network whose weights file or checkpoint the readers would refuse
+    /// is refused before training, with the estimate; the paper's largest
+    /// is accepted.
+    #[test]
+    fn outputs_the_readers_refuse_are_refused_up_front() {
+        let mlp = |h: &[usize]| PpoConfig {
+            policy: PolicyConfig::mlp(h, Activation::Tanh),
+            ..PpoConfig::default()
+        };
+        mlp(&[256, 256]).validate().unwrap();
+        let e = mlp(&[2048, 2048]).validate().unwrap_err();
+        assert_eq!(e.field, "policy");
+        assert!(e.to_string().contains("weights file of about"), "{e}");
+        let e = crate::train::rl::DdpgConfig {
+            policy: PolicyConfig::mlp(&[1024, 1024, 1024], Activation::Relu),
+            ..crate::train::rl::DdpgConfig::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert!(e.to_string().contains("MiB"), "{e}");
+        let es = |population: usize, h: &[usize]| crate::train::EsConfig {
+            population,
+            policy: PolicyConfig::mlp(h, Activation::Tanh),
+            ..crate::train::EsConfig::default()
+        };
+        es(256, &[256, 256]).validate().unwrap();
+        let e = es(2048, &[1024, 1024]).validate().unwrap_err();
+        assert!(e.to_string().contains("buffers"), "{e}");
+        // The action log of a DDPG run past what a resume reads back.
+        let e = crate::train::rl::DdpgConfig {
+            env_steps: 5e9,
+            joints: 16,
+            ..crate::train::rl::DdpgConfig::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert_eq!(e.field, "env-steps", "{e}");
     }
 }
