@@ -1462,7 +1462,14 @@ fn experiment_cmd(c: ExperimentCommand, ranks: crate::ranks::Ranks) -> Result<()
                     &seeds,
                     &a.all.results_root.join(&exp.name),
                 )?;
-                reports.insert(exp.name.clone(), r);
+                if reports.insert(exp.name.clone(), r).is_some() {
+                    bail!(
+                        "{}: another grid file in {} is also named {:?}; a claim could read either",
+                        f.display(),
+                        a.all.experiments.display(),
+                        exp.name
+                    );
+                }
             }
             let registered = claims::Registered::read(&a.claims)?;
             if !a.all.results_root.is_dir() {

@@ -498,3 +498,44 @@ fn committed_run_directories_are_finished_runs() {
         "committed run directories without final.json (still training when committed; `git rm -r --cached` them): {unfinished:?}"
     );
 }
+
+/// `claims` refuses a results root that does not exist (it used to report
+/// every claim "not measured" and exit 0) and two grid files of one name
+/// (one of them was silently dropped).
+#[test]
+fn claims_refuse_what_they_cannot_read() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let claims_file = root.join("experiments/claims/paper.json");
+    let scratch = Scratch::dir("claims-bad");
+    let (ok, _, err) = ncap(&[
+        "experiment",
+        "claims",
+        "--claims",
+        claims_file.to_str().unwrap(),
+        "--experiments",
+        root.join("experiments").to_str().unwrap(),
+        "--results-root",
+        "/nonexistent/results",
+        "--out",
+        scratch.join("c.md").to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("not a directory"), "{err}");
+    assert!(!scratch.join("c.md").exists());
+    let grids = scratch.join("grids");
+    std::fs::create_dir_all(&grids).unwrap();
+    std::fs::write(grids.join("a.json"), TINY).unwrap();
+    std::fs::write(grids.join("b.json"), TINY).unwrap();
+    let (ok, _, err) = ncap(&[
+        "experiment",
+        "claims",
+        "--claims",
+        claims_file.to_str().unwrap(),
+        "--experiments",
+        grids.to_str().unwrap(),
+        "--results-root",
+        scratch.to_str().unwrap(),
+        "--out",
+        scratch.join("c.md").to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("also named"), "{err}");
+}
