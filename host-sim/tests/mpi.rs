@@ -334,3 +334,76 @@ fn experiment_cells_are_shared_out_over_ranks_with_the_same_results() {
         }
     }
 }
+
+/// Ranks started with different settings, or one resuming beside one
+/// starting afresh, fail the job at once (no hang, no raw MPI error) with
+/// the first differing field named; the run directory is not trained.
+#[test]
+fn ranks_that_disagree_fail_the_job_naming_what_differs() {
+    let job = |first: &[&str], second: &[&str]| -> (bool, String) {
+        let mut c = Command::new("mpirun");
+        c.process_group(0)
+            .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+            .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+            .args(["--oversubscribe", "-np", "1", NCAP])
+            .args(first)
+            .args([":", "-np", "1", NCAP])
+            .args(second)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        let mut child = c.spawn().unwrap();
+        let status = wait_with_timeout(&mut child, Duration::from_secs(120));
+        let mut err = String::new();
+        use std::io::Read;
+        child
+            .stderr
+            .take()
+            .unwrap()
+            .read_to_string(&mut err)
+            .unwrap();
+        (status.success(), err)
+    };
+    let dir = Scratch::path("disagree");
+    let d = dir.to_str().unwrap();
+    let base = ["train", "es", "--mpi", "--threads", "1", "--out", d];
+    // SMALL with `extra`'s flag set to its value (replaced, or added).
+    let with = |extra: &[&'static str]| -> Vec<&str> {
+        let mut v: Vec<&str> = base.to_vec();
+        v.extend_from_slice(SMALL);
+        if let [flag, value] = extra {
+            match v.iter().position(|a| a == flag) {
+                Some(i) => v[i + 1] = value,
+                None => v.extend_from_slice(extra),
+            }
+        }
+        v
+    };
+    for (field, other) in [
+        ("generations", vec!["--generations", "5"]),
+        ("seed", vec!["--seed", "7"]),
+        ("sigma", vec!["--sigma", "0.05"]),
+        ("population", vec!["--population", "12"]),
+    ] {
+        let _ = std::fs::remove_dir_all(&dir);
+        let (ok, err) = job(&with(&[]), &with(&other));
+        assert!(!ok, "{field}: the job succeeded");
+        assert!(
+            err.contains(field) && err.contains("rank 0's run"),
+            "{field}: {err}"
+        );
+        assert!(
+            !dir.join("weights.json").exists(),
+            "{field}: trained anyway"
+        );
+    }
+    // A fresh run on rank 0, a resume on rank 1.
+    let _ = std::fs::remove_dir_all(&dir);
+    let (ok, err) = job(
+        &with(&[]),
+        &["train", "es", "--mpi", "--threads", "1", "--resume", d],
+    );
+    assert!(
+        !ok && err.contains("resume") && err.contains("fresh"),
+        "{err}"
+    );
+}

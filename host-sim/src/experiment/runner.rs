@@ -368,40 +368,6 @@ fn clear_run_files(dir: &Path) -> Result<(), ExperimentError> {
     Ok(())
 }
 
-/// The first field (a dotted path) where two configurations differ, with
-/// both values.
-fn first_difference(
-    want: &serde_json::Value,
-    found: &serde_json::Value,
-    at: &str,
-) -> Option<(String, String, String)> {
-    use serde_json::Value;
-    match (want, found) {
-        (Value::Object(a), Value::Object(b)) => {
-            let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
-            keys.sort();
-            keys.dedup();
-            keys.into_iter().find_map(|k| {
-                let path = if at.is_empty() {
-                    k.clone()
-                } else {
-                    format!("{at}.{k}")
-                };
-                match (a.get(k), b.get(k)) {
-                    (Some(x), Some(y)) => first_difference(x, y, &path),
-                    (x, y) => Some((
-                        path,
-                        x.map_or("(absent)".into(), Value::to_string),
-                        y.map_or("(absent)".into(), Value::to_string),
-                    )),
-                }
-            })
-        }
-        _ if want == found => None,
-        _ => Some((at.to_owned(), want.to_string(), found.to_string())),
-    }
-}
-
 /// Before resuming an item, check that its checkpoint was started with the
 /// configuration the grid gives this cell and seed now (its budget, the
 /// cell's fields, the seed): a checkpoint from another budget or cell, or
@@ -447,7 +413,7 @@ fn check_resume_config(item: &Item) -> Result<(), ExperimentError> {
         want.map_err(|e| refuse(e.to_string()))?,
         found.map_err(|e| refuse(e.to_string()))?,
     );
-    match first_difference(&want, &found, "") {
+    match train::config::first_difference(&want, &found, "") {
         None => Ok(()),
         Some((field, w, f)) => Err(refuse(format!(
             "was started with {field} = {f}, but the grid's cell {} seed {} has {field} = {w}: \

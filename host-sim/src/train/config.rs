@@ -272,6 +272,40 @@ pub fn check_footprint(f: &crate::limits::RunFootprint) -> Result<(), ConfigErro
     f.check().map_err(|(field, message)| bad(field, message))
 }
 
+/// The first field (a dotted path) where two configurations differ, with
+/// both values.
+pub fn first_difference(
+    want: &serde_json::Value,
+    found: &serde_json::Value,
+    at: &str,
+) -> Option<(String, String, String)> {
+    use serde_json::Value;
+    match (want, found) {
+        (Value::Object(a), Value::Object(b)) => {
+            let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            keys.into_iter().find_map(|k| {
+                let path = if at.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{at}.{k}")
+                };
+                match (a.get(k), b.get(k)) {
+                    (Some(x), Some(y)) => first_difference(x, y, &path),
+                    (x, y) => Some((
+                        path,
+                        x.map_or("(absent)".into(), Value::to_string),
+                        y.map_or("(absent)".into(), Value::to_string),
+                    )),
+                }
+            })
+        }
+        _ if want == found => None,
+        _ => Some((at.to_owned(), want.to_string(), found.to_string())),
+    }
+}
+
 /// Check MLP widths: 1..=MAX_DEPTH layers of 1..=MAX_WIDTH units ([`crate::limits`]).
 pub fn check_widths(field: &'static str, widths: &[usize]) -> Result<(), ConfigError> {
     if widths.is_empty()

@@ -123,6 +123,57 @@ pub fn centred_ranks(fitness: &[f64]) -> Vec<f64> {
     shaped
 }
 
+/// How a rank was started: what every rank must share with rank 0.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct RankStart {
+    /// `fresh` or `resume`.
+    mode: String,
+    /// The validated configuration of a fresh run (a resumed one takes
+    /// rank 0's checkpoint).
+    config: Option<serde_json::Value>,
+}
+
+/// Before any other collective, every rank checks that it runs rank 0's
+/// run: the same kind of start and, for a fresh run, the same validated
+/// configuration. A rank started otherwise (another `--generations`,
+/// `--seed` or `--sigma`, a fresh run beside a resume, another population)
+/// would hang a collective or train weights under another run's label; the
+/// whole job fails instead, the differing rank naming the first field.
+fn agree_with_root(opts: &RunOptions, mine: &RankStart) -> Result<(), TrainError> {
+    let ranks = &opts.ranks;
+    if ranks.size() == 1 {
+        return Ok(());
+    }
+    let text = serde_json::to_vec(mine).map_err(|e| TrainError::Mpi(e.to_string()))?;
+    let root: Option<RankStart> = serde_json::from_slice(&ranks.broadcast(text)).ok();
+    let here = match &root {
+        None => Some("rank 0's start could not be read".to_string()),
+        Some(r) if r.mode != mine.mode => Some(format!(
+            "this rank was started to {} the run, rank 0 to {} it",
+            mine.mode, r.mode
+        )),
+        Some(r) => match (&r.config, &mine.config) {
+            (Some(a), Some(b)) => crate::train::config::first_difference(a, b, "").map(
+                |(field, root_value, mine_value)| {
+                    format!("{field} is {mine_value} here and {root_value} on rank 0")
+                },
+            ),
+            _ => None,
+        },
+    };
+    let flags = ranks.all_gather(&[f64::from(u8::from(here.is_some()))]);
+    match (here, flags.iter().position(|&f| f != 0.0)) {
+        (Some(why), _) => Err(TrainError::Mpi(format!(
+            "MPI rank {} does not run rank 0's run: {why}",
+            ranks.rank()
+        ))),
+        (None, Some(rank)) => Err(TrainError::Mpi(format!(
+            "MPI rank {rank} does not run rank 0's run (its own error names what differs)"
+        ))),
+        (None, None) => Ok(()),
+    }
+}
+
 /// Start a fresh run in `dir` (which must not already hold one).
 pub fn train(
     config: Valid<EsConfig>,
@@ -131,6 +182,15 @@ pub fn train(
     opts: &RunOptions,
 ) -> Result<TrainSummary, TrainError> {
     let config = config.into_inner();
+    agree_with_root(
+        opts,
+        &RankStart {
+            mode: "fresh".into(),
+            config: Some(
+                serde_json::to_value(&config).map_err(|e| TrainError::Mpi(e.to_string()))?,
+            ),
+        },
+    )?;
     // Rank 0 alone owns the run directory; the others hold everything in
     // memory (on a cluster they may not even see the directory).
     let _lock = if opts.ranks.is_root() {
@@ -158,6 +218,13 @@ pub fn train(
 
 /// Continue the run in `dir` from its last checkpoint.
 pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
+    agree_with_root(
+        opts,
+        &RankStart {
+            mode: "resume".into(),
+            config: None,
+        },
+    )?;
     let path = dir.join(run::CHECKPOINT);
     // Rank 0 reads the checkpoint and sends its text to the others, so a
     // resume works with any number of ranks, whatever wrote it.
