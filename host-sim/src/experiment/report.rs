@@ -233,6 +233,37 @@ fn seeds_text(v: &[u64]) -> String {
     }
 }
 
+/// Which test drew each cell's curve, e.g. `NCAP: tonic (PPO samples its
+/// actions)`.
+fn protocols(r: &Report) -> String {
+    use crate::train::rl::TestProtocol;
+    let mut out: Vec<String> = Vec::new();
+    for c in &r.cells {
+        let Some(cell) = r.experiment.cell(&c.name) else {
+            continue;
+        };
+        let what = match r.experiment.run_config(cell, &r.budget, 0) {
+            Ok(super::RunConfig::Es(_)) => {
+                "ES's test of the updated parameters on fixed episodes after each generation"
+                    .to_string()
+            }
+            Ok(super::RunConfig::Ppo(p)) => match p.test_protocol {
+                TestProtocol::Tonic => {
+                    "the tonic test (sampled actions, a continuing test stream)".into()
+                }
+                TestProtocol::Fixed => "the fixed test (the mean action on fixed episodes)".into(),
+            },
+            Ok(super::RunConfig::Ddpg(d)) => match d.test_protocol {
+                TestProtocol::Tonic => "the tonic test (greedy, a continuing test stream)".into(),
+                TestProtocol::Fixed => "the fixed test (greedy on fixed episodes)".into(),
+            },
+            Err(e) => format!("(configuration unreadable: {e})"),
+        };
+        out.push(format!("{} — {what}", c.label));
+    }
+    out.join("; ")
+}
+
 /// The Markdown report.
 pub fn markdown(r: &Report, commands: &[String]) -> String {
     let e = &r.experiment;
@@ -249,12 +280,14 @@ pub fn markdown(r: &Report, commands: &[String]) -> String {
     let _ = writeln!(
         s,
         "Mean over training seeds with its 95 % percentile-bootstrap interval ({RESAMPLES} resamples, seeded). \
-         *Initial*: the first logged test return (the untrained policy for PPO and DDPG, after one generation for ES); \
+         *Initial*: the return at the initial weights, before any update, on the final evaluation's episodes \
+         (results from before stop 19 that lack it: the first logged test return); \
          *final*: the delivered policy's mean return on episodes with seeds 0–{}; \
          *area*: the mean test return over the logged curve. Training seeds {}.\n",
         e.final_episodes.saturating_sub(1),
         seeds_text(&r.seeds)
     );
+    let _ = writeln!(s, "Curves drawn by: {}.\n", protocols(r));
     let _ = writeln!(
         s,
         "| cell | algorithm | params | seeds done | still running | not started | initial | final | area |"
