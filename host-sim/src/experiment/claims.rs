@@ -31,7 +31,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use super::report::{CellReport, Report, SeedData};
+use super::report::{table_text as cell_text, CellReport, Report, SeedData};
 use super::stats::{bootstrap_groups, label_seed, mean, std_dev, Estimate};
 use super::{ExperimentError, RunConfig};
 
@@ -849,11 +849,6 @@ pub fn check(reg: &Registered, r: &Reports) -> Vec<Checked> {
             }
         })
         .collect()
-}
-
-/// Escape a table cell: a `|` or a line break would break the row.
-fn cell_text(s: &str) -> String {
-    s.replace('|', "\\|").replace(['\n', '\r'], " ")
 }
 
 /// The claims table as Markdown.

@@ -255,7 +255,7 @@ impl Experiment {
         let exp: Experiment =
             serde_path_to_error::deserialize(de).map_err(|e| ExperimentError::File {
                 path: label.to_owned(),
-                message: format!("field `{}`: {}", e.path(), e.inner()),
+                message: json_error(&e),
             })?;
         exp.validate(label)?;
         Ok(exp)
@@ -392,6 +392,18 @@ impl Experiment {
     }
 }
 
+/// A JSON error as a reader wants it: the field where one is known, else
+/// (a syntax error, a file that is not an object) where in the text.
+pub fn json_error(e: &serde_path_to_error::Error<serde_json::Error>) -> String {
+    let path = e.path().to_string();
+    if path.is_empty() || path == "?" || path == "." {
+        let inner = e.inner();
+        format!("line {} column {}: {}", inner.line(), inner.column(), inner)
+    } else {
+        format!("field `{path}`: {}", e.inner())
+    }
+}
+
 /// Parse a seed list: `0..10` (exclusive end, as Rust ranges) or `1,4,7`.
 pub fn parse_seeds(s: &str) -> Result<Vec<u64>, String> {
     let s = s.trim();
@@ -413,6 +425,10 @@ pub fn parse_seeds(s: &str) -> Result<Vec<u64>, String> {
     };
     if list.is_empty() {
         return Err(format!("{s:?}: no seeds"));
+    }
+    // A list is held to the range's limit too.
+    if list.len() > 1000 {
+        return Err(format!("{} seeds listed: at most 1000", list.len()));
     }
     Ok(list)
 }
@@ -469,5 +485,16 @@ mod tests {
         assert_eq!(parse_seeds("0..3").unwrap(), vec![0, 1, 2]);
         assert_eq!(parse_seeds("4,1").unwrap(), vec![4, 1]);
         assert!(parse_seeds("3..3").is_err());
+        // A comma list is held to the 1000-seed limit as a range is.
+        let many: Vec<String> = (0..1001).map(|i| i.to_string()).collect();
+        assert!(parse_seeds(&many.join(","))
+            .unwrap_err()
+            .contains("at most 1000"));
+        assert_eq!(parse_seeds(&many[..1000].join(",")).unwrap().len(), 1000);
+        // A broken file names where it breaks, not "field `?`".
+        let e = Experiment::parse("{\"name\": ", "broken.json")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 1 column") && !e.contains('?'), "{e}");
     }
 }

@@ -233,6 +233,13 @@ fn seeds_text(v: &[u64]) -> String {
     }
 }
 
+/// Text made safe for a Markdown table cell: a `|` would split the cell
+/// and a line break end the row, so a label holding either cannot break
+/// the table.
+pub fn table_text(s: &str) -> String {
+    s.replace('|', "\\|").replace(['\n', '\r'], " ")
+}
+
 /// Which test drew each cell's curve, e.g. `NCAP: tonic (PPO samples its
 /// actions)`.
 fn protocols(r: &Report) -> String {
@@ -259,7 +266,7 @@ fn protocols(r: &Report) -> String {
             },
             Err(e) => format!("(configuration unreadable: {e})"),
         };
-        out.push(format!("{} — {what}", c.label));
+        out.push(format!("{} — {what}", table_text(&c.label)));
     }
     out.join("; ")
 }
@@ -297,7 +304,7 @@ pub fn markdown(r: &Report, commands: &[String]) -> String {
         let _ = writeln!(
             s,
             "| {} | {} | {} | {}/{} | {} | {} | {} | {} | {} |",
-            c.label,
+            table_text(&c.label),
             c.algorithm.name().to_uppercase(),
             c.params.map_or("—".into(), |p| p.to_string()),
             c.seeds.len(),
@@ -327,7 +334,7 @@ pub fn markdown(r: &Report, commands: &[String]) -> String {
         let _ = writeln!(s);
         let _ = writeln!(s, "|---|{}", "---|".repeat(joints.len()));
         for c in r.cells.iter().filter(|c| !c.transfer.is_empty()) {
-            let _ = write!(s, "| {} |", c.label);
+            let _ = write!(s, "| {} |", table_text(&c.label));
             for (_, est) in &c.transfer {
                 let _ = write!(s, " {} |", est.show());
             }
@@ -476,4 +483,16 @@ pub fn write(r: &Report, out: &Path, commands: &[String]) -> Result<Vec<PathBuf>
         }
     }
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A label with a `|` or a line break cannot split a cell or end a row.
+    #[test]
+    fn labels_cannot_break_a_table() {
+        assert_eq!(table_text("a | b\nc\r"), "a \\| b c ");
+        assert!(!table_text("x|y").contains(" | "));
+    }
 }

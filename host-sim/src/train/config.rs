@@ -41,7 +41,20 @@ pub fn positive(field: &'static str, v: f64) -> Result<(), ConfigError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(bad(field, format!("= {v} must be a finite number > 0")))
+        Err(bad(
+            field,
+            format!("= {} must be a finite number > 0", number(v)),
+        ))
+    }
+}
+
+/// A number for a message: as written when it is of an ordinary size, in
+/// exponent form when very small or large (`1e-300`, not 300 digits).
+pub fn number(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
     }
 }
 
@@ -50,7 +63,15 @@ pub fn within(field: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), Confi
     if v.is_finite() && (lo..=hi).contains(&v) {
         Ok(())
     } else {
-        Err(bad(field, format!("= {v} must lie in [{lo}, {hi}]")))
+        Err(bad(
+            field,
+            format!(
+                "= {} must lie in [{}, {}]",
+                number(v),
+                number(lo),
+                number(hi)
+            ),
+        ))
     }
 }
 

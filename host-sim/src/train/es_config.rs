@@ -87,7 +87,10 @@ impl EsConfig {
         if !(self.l2.is_finite() && self.l2 >= 0.0) {
             return Err(bad(
                 "l2",
-                format!("= {} must be a finite number >= 0", self.l2),
+                format!(
+                    "= {} must be a finite number >= 0",
+                    crate::train::config::number(self.l2)
+                ),
             ));
         }
         crate::limits::check(self.episode_steps, crate::limits::MAX_EPISODE_STEPS)
@@ -113,7 +116,7 @@ impl EsConfig {
                 if !e.is_finite() || e < per_gen || e > 1e10 {
                     return Err(bad(
                         "env-steps",
-                        format!("= {e} must lie in [one generation ({per_gen} steps = population x episode steps), 1e10]"),
+                        format!("= {} must lie in [one generation ({per_gen} steps = population x episode steps), 1e10]", crate::train::config::number(e)),
                     ));
                 }
             }

@@ -124,7 +124,10 @@ pub fn check_budget(env_steps: f64, min: u64, what: &str) -> Result<u64, ConfigE
     if !(env_steps.is_finite() && env_steps >= min as f64 && env_steps <= 1e10) {
         return Err(bad(
             "env-steps",
-            format!("= {env_steps} must lie in [{min} ({what}), 1e10]"),
+            format!(
+                "= {} must lie in [{min} ({what}), 1e10]",
+                crate::train::config::number(env_steps)
+            ),
         ));
     }
     Ok(env_steps as u64)
@@ -304,6 +307,15 @@ mod tests {
             }),
             "env-steps"
         );
+        // A tiny budget is shown in exponent form, not as 300 digits.
+        let e = PpoConfig {
+            env_steps: 1e-300,
+            ..d()
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("1e-300") && e.len() < 200, "{e}");
         assert_eq!(
             field(PpoConfig {
                 env_steps: f64::INFINITY,
