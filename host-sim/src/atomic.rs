@@ -47,7 +47,10 @@ fn temp_beside(path: &Path, suffix: &str) -> std::io::Result<tempfile::NamedTemp
     let name = path.file_name().ok_or_else(|| {
         std::io::Error::new(std::io::ErrorKind::InvalidInput, "path has no file name")
     })?;
-    let prefix = format!(".{}.", name.to_string_lossy());
+    // The temporary's name must fit wherever the target's does (names are
+    // limited to 255 bytes): a short stem of the target's name, then the
+    // random part.
+    let prefix = format!(".{}.", temp_stem(&name.to_string_lossy()));
     let mut b = tempfile::Builder::new();
     b.prefix(&prefix).suffix(suffix);
     // tempfile creates 0600; an output keeps the mode of the file it
@@ -80,8 +83,15 @@ fn persist(tmp: tempfile::TempPath, path: &Path) -> std::io::Result<()> {
 /// [`write_via`] create for the target file named `target`.
 pub fn is_temporary_of(name: &str, target: &str) -> bool {
     name.strip_prefix('.')
-        .and_then(|rest| rest.strip_prefix(target))
+        .and_then(|rest| rest.strip_prefix(temp_stem(target).as_str()))
         .is_some_and(|rest| rest.starts_with('.') && rest.len() > 1)
+}
+
+/// The part of a target's name its temporaries start with: at most 32
+/// characters, so a temporary's name fits wherever the target's does
+/// (a name is at most 255 bytes; the random part and suffix follow).
+fn temp_stem(target: &str) -> String {
+    target.chars().take(32).collect()
 }
 
 /// Write `bytes` to `path` atomically (see the module's rules).
@@ -209,6 +219,20 @@ mod tests {
         write_via::<std::io::Error>(&png, |t| std::fs::write(t, b"x")).unwrap();
         assert_eq!(mode(&png), 0o644);
         let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_long_target_name_still_gets_a_temporary() {
+        let dir = scratch("long");
+        let name = "n".repeat(250);
+        let path = dir.join(&name);
+        write(&path, b"ok").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"ok");
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        assert!(is_temporary_of(
+            &format!(".{}.Ab12Cd", "n".repeat(32)),
+            &name
+        ));
     }
 
     #[test]

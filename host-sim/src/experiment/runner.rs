@@ -300,14 +300,12 @@ const RUN_FILES: [&str; 6] = [
 ];
 
 /// Whether `name` is one of [`RUN_FILES`] or an atomic write's temporary
-/// of one (`.<name>.<random>`, [`crate::atomic`]).
+/// of one ([`crate::atomic`]).
 fn is_run_file(name: &str) -> bool {
     RUN_FILES.contains(&name)
-        || RUN_FILES.iter().any(|f| {
-            name.strip_prefix('.')
-                .and_then(|rest| rest.strip_prefix(f))
-                .is_some_and(|rest| rest.starts_with('.'))
-        })
+        || RUN_FILES
+            .iter()
+            .any(|f| crate::atomic::is_temporary_of(name, f))
 }
 
 /// Refuse a seed directory the runner must not write into: one that is a
