@@ -5,6 +5,27 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
+
+/// `println!` that returns an error instead of panicking when standard
+/// output cannot be written (`> /dev/full`, a full disk); a closed pipe
+/// still ends the process quietly (SIGPIPE, set in `main`).
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout(), $($arg)*)
+            .map_err(|e| anyhow::anyhow!("writing to standard output: {e}"))?;
+    }};
+}
+
+/// `print!` that returns an error instead of panicking (see [`outln`]).
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        write!(std::io::stdout(), $($arg)*)
+            .and_then(|()| std::io::stdout().flush())
+            .map_err(|e| anyhow::anyhow!("writing to standard output: {e}"))?;
+    }};
+}
 use clap::{Args, Parser, Subcommand};
 use ncap_core::{Init, Sharing, SignConstraint};
 use serde::Serialize;
@@ -963,14 +984,15 @@ fn command_line() -> String {
     std::env::args().collect::<Vec<_>>().join(" ")
 }
 
-fn print_summary(s: &train::TrainSummary) {
-    println!(
+fn print_summary(s: &train::TrainSummary) -> Result<()> {
+    outln!(
         "trained {} ({} env steps): final test return {:.3}; outputs in {}",
         s.progress,
         s.env_steps,
         s.final_return,
         s.dir.display()
     );
+    Ok(())
 }
 
 /// Run a parsed command line.
@@ -1028,7 +1050,7 @@ fn dispatch(cli: Cli, ranks: crate::ranks::Ranks) -> Result<()> {
                 recording::record(&policy, joints, task, start(e.seed, e.zero_state), a.steps)?;
             crate::atomic::write(&a.out, crate::trace::csv(&rec).as_bytes())
                 .with_context(|| format!("--out {}", a.out.display()))?;
-            println!(
+            outln!(
                 "{} steps, return {:.3}: {}",
                 rec.steps.len(),
                 rec.episode_return,
@@ -1075,7 +1097,7 @@ fn dispatch(cli: Cli, ranks: crate::ranks::Ranks) -> Result<()> {
         ),
         Command::Bake(a) => {
             let baked = crate::bake::bake_file(&a.weights, &a.out, a.capacity)?;
-            println!(
+            outln!(
                 "baked {} ({} joints) into {}",
                 a.weights.display(),
                 baked.joints,
@@ -1091,7 +1113,7 @@ fn dispatch(cli: Cli, ranks: crate::ranks::Ranks) -> Result<()> {
                 .map(|d| crate::curves::load(d))
                 .collect::<Result<Vec<_>, _>>()?;
             crate::curves::plot(&runs, &a.title, a.log_x, &a.out)?;
-            println!("{} curves: {}", runs.len(), a.out.display());
+            outln!("{} curves: {}", runs.len(), a.out.display());
             Ok(())
         }
         Command::Experiment(c) => experiment_cmd(c, ranks),
@@ -1104,7 +1126,7 @@ fn dispatch(cli: Cli, ranks: crate::ranks::Ranks) -> Result<()> {
             match &a.out {
                 Some(p) => crate::atomic::write(p, xml.as_bytes())
                     .with_context(|| format!("--out {}", p.display()))?,
-                None => print!("{xml}"),
+                None => out!("{xml}"),
             }
             Ok(())
         }
@@ -1150,7 +1172,7 @@ where
         }
     };
     if ranks.is_root() {
-        print_summary(&summary);
+        print_summary(&summary)?;
     }
     Ok(())
 }
@@ -1182,7 +1204,7 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
     };
     let report = eval::evaluate(&policy, joints, &config)?;
     if a.json {
-        println!("{}", serde_json::to_string(&report)?);
+        outln!("{}", serde_json::to_string(&report)?);
         return Ok(());
     }
     for (k, r) in report.returns.iter().enumerate() {
@@ -1191,11 +1213,13 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
         } else {
             format!("seed {}", a.seed + k as u64)
         };
-        println!("episode {k:>3} ({label}): return {r:.3}");
+        outln!("episode {k:>3} ({label}): return {r:.3}");
     }
-    println!(
+    outln!(
         "N = {joints}, {task}: mean return {:.3} ± {:.3} (std) over {} episodes",
-        report.mean_return, report.std_return, a.episodes
+        report.mean_return,
+        report.std_return,
+        a.episodes
     );
     Ok(())
 }
@@ -1232,22 +1256,24 @@ fn transfer_cmd(a: TransferArgs) -> Result<()> {
             "rows": rows,
             "plot": a.plot,
         });
-        println!("{out}");
+        outln!("{out}");
         return Ok(());
     }
-    println!("{:>6} {:>12} {:>10}", "joints", "mean return", "std");
+    outln!("{:>6} {:>12} {:>10}", "joints", "mean return", "std");
     for r in &rows {
         let mark = match (&a.policy.weights, r.joints == trained) {
             (Some(_), true) => "  (trained on)",
             (None, true) => "  (standard body)",
             _ => "",
         };
-        println!(
+        outln!(
             "{:>6} {:>12.3} {:>10.3}{mark}",
-            r.joints, r.mean_return, r.std_return
+            r.joints,
+            r.mean_return,
+            r.std_return
         );
     }
-    println!("plot: {}", a.plot.display());
+    outln!("plot: {}", a.plot.display());
     Ok(())
 }
 
@@ -1273,7 +1299,7 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| a.out.with_file_name(format!("{stem}-activity.png")));
     render::activity_png(&rec, &activity)?;
-    println!(
+    outln!(
         "{} steps, return {:.3}: {} and {}",
         rec.steps.len(),
         rec.episode_return,
@@ -1283,7 +1309,7 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
     if rec.target.is_some() && rec.steps.iter().any(|s| s.commands.is_some()) {
         let steering = a.out.with_file_name(format!("{stem}-steering.png"));
         render::steering_png(&rec, &steering)?;
-        println!(
+        outln!(
             "steering (bearing, distance, commands): {}",
             steering.display()
         );
@@ -1323,21 +1349,24 @@ fn hil_cmd(a: HilArgs) -> Result<()> {
         }
     })?;
     if a.json {
-        println!("{}", serde_json::to_string(&report)?);
+        outln!("{}", serde_json::to_string(&report)?);
     } else {
-        println!(
+        outln!(
             "firmware in the loop on {} ({}), N = {joints}, {} control steps ({:.2} s)",
-            board.name, board.machine, a.steps, report.seconds
+            board.name,
+            board.machine,
+            a.steps,
+            report.seconds
         );
-        println!(
+        outln!(
             "  return, actions from the firmware in QEMU: {:.6}",
             report.firmware_return
         );
-        println!(
+        outln!(
             "  return, host-only ncap-core:               {:.6}",
             report.host_return
         );
-        println!(
+        outln!(
             "  {}",
             if report.returns_equal && report.actions_identical {
                 "bit-identical: every action and the return"
@@ -1408,7 +1437,7 @@ fn experiment_cmd(c: ExperimentCommand, ranks: crate::ranks::Ranks) -> Result<()
                 cells: a.cells.clone(),
             };
             let s = runner::run(&exp, &grid)?;
-            println!(
+            outln!(
                 "{}: {} runs in this shard: {} were done, {} trained now, {} held by another process; results in {}",
                 exp.name,
                 s.items,
@@ -1432,7 +1461,7 @@ fn experiment_cmd(c: ExperimentCommand, ranks: crate::ranks::Ranks) -> Result<()
             ];
             let written = report::write(&r, &out, &commands)?;
             for c in &r.cells {
-                println!(
+                outln!(
                     "{:<24} {}/{} seeds done; final {}",
                     c.label,
                     c.seeds.len(),
@@ -1440,7 +1469,7 @@ fn experiment_cmd(c: ExperimentCommand, ranks: crate::ranks::Ranks) -> Result<()
                     c.final_return.show()
                 );
             }
-            println!("{} files in {}", written.len(), out.display());
+            outln!("{} files in {}", written.len(), out.display());
         }
         ExperimentCommand::Claims(a) => {
             let mut reports = claims::Reports::new();
@@ -1496,15 +1525,15 @@ fn experiment_cmd(c: ExperimentCommand, ranks: crate::ranks::Ranks) -> Result<()
             )
             .with_context(|| format!("--out {}", out.display()))?;
             for c in &checked {
-                println!("{} {:?}: {}", c.id, c.verdict, c.claim);
+                outln!("{} {:?}: {}", c.id, c.verdict, c.claim);
             }
-            println!("claims: {}", out.display());
+            outln!("claims: {}", out.display());
         }
         ExperimentCommand::NavigateTable(a) => {
             let table =
                 navigate_table::table(&a.all.experiments, &a.all.results_root, &a.all.budget)?;
             if a.write.is_empty() {
-                println!("{table}");
+                outln!("{table}");
             }
             // Every file is checked before any is written, so a file without
             // the markers leaves all of them as they were.
@@ -1525,7 +1554,7 @@ fn experiment_cmd(c: ExperimentCommand, ranks: crate::ranks::Ranks) -> Result<()
             for (doc, new) in updated {
                 crate::atomic::write(doc, new.as_bytes())
                     .with_context(|| format!("--write {}", doc.display()))?;
-                println!("updated {}", doc.display());
+                outln!("updated {}", doc.display());
             }
         }
     }

@@ -434,3 +434,29 @@ fn navigate_table_writes_every_file_or_none() {
         format!("# Results\n<!-- navigate-table -->\n{table}<!-- /navigate-table -->\nafter\n")
     );
 }
+
+/// Standard output that cannot be written (`> /dev/full`) is a clean error,
+/// never a panic (exit 101), for every command that prints.
+#[test]
+fn an_unwritable_stdout_is_an_error_not_a_panic() {
+    for args in [
+        &["eval", "--episodes", "1", "--steps", "10"][..],
+        &["mjcf", "--joints", "3"][..],
+    ] {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_ncap"))
+            .args(args)
+            .stdout(full)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains("standard output") && !err.contains("panicked"),
+            "{err}"
+        );
+    }
+}

@@ -69,7 +69,7 @@ impl TestProtocol {
     }
 }
 
-/// One test of a run: what [`test`] needs besides the policy.
+/// One test of a run: what [`test()`] needs besides the policy.
 #[derive(Debug, Clone, Copy)]
 pub struct TestSpec<'a> {
     /// The protocol.
