@@ -463,19 +463,9 @@ fn run_item(
         seed: item.seed,
         source,
     };
-    let config = EvalConfig {
-        episodes: exp.final_episodes,
-        seed: 0,
-        zero_state: false,
-        steps: EPISODE_STEPS,
-        threads,
-        task: exp.task,
-    };
+    let config = final_eval_config(exp, threads);
     let report = eval::evaluate(&policy, exp.joints, &config).map_err(eval_err)?;
-    let initial = initial_evaluation(item, &config).map_err(|e| match e {
-        Initial::Train(source) => train_err(source),
-        Initial::Eval(source) => eval_err(source),
-    })?;
+    let initial = initial_evaluation(item, &config)?;
     let transfer = match (exp.transfer, &policy) {
         (Some([a, b]), AnyPolicy::Ncap(_)) => eval::transfer(&policy, a..=b, &config)
             .map_err(eval_err)?
@@ -514,16 +504,37 @@ fn run_item(
     Ok(result)
 }
 
-/// Why the initial evaluation failed.
-enum Initial {
-    Train(TrainError),
-    Eval(crate::episode::EpisodeError),
+/// The final evaluation's episodes (seeds 0, 1, …, the grid's count and
+/// task), for the trained and the initial weights alike.
+fn final_eval_config(exp: &Experiment, threads: usize) -> EvalConfig {
+    EvalConfig {
+        episodes: exp.final_episodes,
+        seed: 0,
+        zero_state: false,
+        steps: EPISODE_STEPS,
+        threads,
+        task: exp.task,
+    }
 }
 
 /// The run's initial policy on the final evaluation's episodes.
-fn initial_evaluation(item: &Item, config: &EvalConfig) -> Result<eval::EvalReport, Initial> {
-    let policy = item.config.initial_policy().map_err(Initial::Train)?;
-    eval::evaluate(&policy, policy.joints(), config).map_err(Initial::Eval)
+fn initial_evaluation(
+    item: &Item,
+    config: &EvalConfig,
+) -> Result<eval::EvalReport, ExperimentError> {
+    let policy = item
+        .config
+        .initial_policy()
+        .map_err(|source| ExperimentError::Train {
+            cell: item.cell.clone(),
+            seed: item.seed,
+            source,
+        })?;
+    eval::evaluate(&policy, policy.joints(), config).map_err(|source| ExperimentError::Eval {
+        cell: item.cell.clone(),
+        seed: item.seed,
+        source,
+    })
 }
 
 /// Write `final.json` atomically.
@@ -553,26 +564,8 @@ fn add_initial(exp: &Experiment, item: &Item, threads: usize) -> Result<bool, Ex
     if result.initial_returns.is_some() {
         return Ok(false);
     }
-    let config = EvalConfig {
-        episodes: exp.final_episodes,
-        seed: 0,
-        zero_state: false,
-        steps: EPISODE_STEPS,
-        threads,
-        task: exp.task,
-    };
-    let initial = initial_evaluation(item, &config).map_err(|e| match e {
-        Initial::Train(source) => ExperimentError::Train {
-            cell: item.cell.clone(),
-            seed: item.seed,
-            source,
-        },
-        Initial::Eval(source) => ExperimentError::Eval {
-            cell: item.cell.clone(),
-            seed: item.seed,
-            source,
-        },
-    })?;
+    let config = final_eval_config(exp, threads);
+    let initial = initial_evaluation(item, &config)?;
     result.initial_mean_return = Some(initial.mean_return);
     result.initial_returns = Some(initial.returns);
     write_final(&item.dir, &result)?;
