@@ -1397,6 +1397,9 @@ fn experiment_selection(
             exp.budgets.keys().collect::<Vec<_>>()
         );
     }
+    // A cell whose runs are another grid's is read only if that grid,
+    // beside this file, configures it identically.
+    exp.check_shared(s.file.parent().unwrap_or(Path::new("")), &s.budget)?;
     let seeds = match &s.seeds {
         Some(t) => crate::experiment::parse_seeds(t).map_err(|e| anyhow::anyhow!("--seeds {e}"))?,
         None => exp.seed_list(None),
@@ -1484,6 +1487,7 @@ fn experiment_cmd(c: ExperimentCommand, ranks: crate::ranks::Ranks) -> Result<()
                 if !exp.budgets.contains_key(&a.all.budget) {
                     continue;
                 }
+                exp.check_shared(&a.all.experiments, &a.all.budget)?;
                 let seeds = exp.seed_list(None);
                 let r = report::gather(
                     &exp,

@@ -319,12 +319,16 @@ fn committed_experiment_files_are_valid() {
             Some(e.name.as_str()),
             path.file_stem().and_then(|s| s.to_str())
         );
-        for budget in ["quick", "paper"] {
+        for budget in e.budgets.keys() {
             for cell in &e.cells {
                 e.run_config(cell, budget, 0)
                     .unwrap_or_else(|err| panic!("{} {budget} {}: {err}", e.name, cell.name));
             }
+            // A shared cell's grid configures it identically at every budget.
+            e.check_shared(&dir, budget)
+                .unwrap_or_else(|err| panic!("{} {budget}: {err}", e.name));
         }
+        assert!(e.budgets.contains_key("quick") && e.budgets.contains_key("paper"));
         seen += 1;
     }
     assert!(seen >= 5, "found {seen} experiment files");
@@ -458,6 +462,99 @@ fn cells_can_be_selected_and_unknown_ones_are_named() {
     assert!(out.contains("1 runs in this shard"), "{out}");
     assert!(results.join("quick/es-ncap/seed-1/final.json").exists());
     assert!(!results.join("quick/ppo-mlp").exists());
+}
+
+/// A cell whose runs are another grid's: its runner leaves them to that
+/// grid, its report reads them from beside it, and a configuration that
+/// differs in anything is refused by `run` and `report` alike.
+#[test]
+fn a_shared_cell_reads_the_other_grids_runs() {
+    let (root, file, _) = tiny_grid("shared");
+    let results = root.join("results");
+    let shared_text = TINY
+        .replace("\"name\": \"tiny\"", "\"name\": \"tiny-shared\"")
+        .replace(
+            "\"label\": \"PPO MLP\", \"algorithm\": \"ppo\",",
+            "\"label\": \"PPO MLP\", \"algorithm\": \"ppo\", \"runs_of\": \"tiny\",",
+        );
+    assert!(shared_text.contains("runs_of"));
+    let shared = root.join("tiny-shared.json");
+    std::fs::write(&shared, &shared_text).unwrap();
+    let (f, s) = (file.to_str().unwrap(), shared.to_str().unwrap());
+    let (r_tiny, r_shared) = (results.join("tiny"), results.join("tiny-shared"));
+    let (ok, _, err) = ncap(&[
+        "experiment",
+        "run",
+        f,
+        "--results",
+        r_tiny.to_str().unwrap(),
+        "--cells",
+        "ppo-mlp",
+        "--seeds",
+        "0..1",
+        "--quiet",
+    ]);
+    assert!(ok, "{err}");
+
+    // The shared grid trains only its own cell, and refuses to be asked
+    // for the other's.
+    let rs = r_shared.to_str().unwrap();
+    let (ok, out, err) = ncap(&[
+        "experiment",
+        "run",
+        s,
+        "--results",
+        rs,
+        "--seeds",
+        "0..1",
+        "--quiet",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("1 runs in this shard"), "{out}");
+    assert!(!r_shared.join("quick/ppo-mlp").exists());
+    let (ok, _, err) = ncap(&[
+        "experiment",
+        "run",
+        s,
+        "--results",
+        rs,
+        "--cells",
+        "ppo-mlp",
+    ]);
+    assert!(!ok && err.contains("its runs are grid tiny's"), "{err}");
+
+    // Its report reads the other grid's run: both cells have seed 0.
+    let (ok, out, err) = ncap(&[
+        "experiment",
+        "report",
+        s,
+        "--results",
+        rs,
+        "--seeds",
+        "0..1",
+    ]);
+    assert!(ok, "{err}");
+    assert_eq!(out.matches("1/1 seeds done").count(), 2, "{out}");
+
+    // One field different (the PPO budget's steps, in the sharing grid
+    // only) and both commands refuse, naming the seed and the other grid.
+    std::fs::write(
+        &shared,
+        shared_text.replace("\"env_steps\": 2048", "\"env_steps\": 4096"),
+    )
+    .unwrap();
+    for cmd in ["run", "report"] {
+        let (ok, _, err) = ncap(&["experiment", cmd, s, "--results", rs]);
+        assert!(
+            !ok && err.contains("seed 0 its configuration differs from tiny's"),
+            "{cmd}: {err}"
+        );
+    }
+    // A grid file that names no such grid beside it is refused too.
+    std::fs::remove_file(&file).unwrap();
+    std::fs::write(&shared, &shared_text).unwrap();
+    let (ok, _, err) = ncap(&["experiment", "report", s, "--results", rs]);
+    assert!(!ok && err.contains("tiny.json"), "{err}");
 }
 
 /// Committed results are finished runs only: every run directory under

@@ -14,6 +14,10 @@
 //!                "config": { "policy": { "kind": "mlp", "hidden": [64, 64], "activation": "tanh" } } } ] }
 //! ```
 //!
+//! A cell with `"runs_of": "<grid>"` reads its runs from that grid's
+//! same-named cell, which must be configured identically
+//! ([`Experiment::check_shared`]); only that grid's runner trains them.
+//!
 //! A cell's configuration is its trainer's defaults (the paper's), then the
 //! budget's fields for that trainer, then the cell's own, then the seed.
 //! Each (cell, seed) is an ordinary run directory
@@ -101,6 +105,14 @@ pub struct Cell {
     /// Config fields of this cell (`policy` replaces the whole policy).
     #[serde(default)]
     pub config: Option<Value>,
+    /// The grid whose same-named cell trains this cell's runs: its runs are
+    /// read from `<results>/../<grid>/<budget>/<cell>/`, and this grid's
+    /// runner leaves them to that grid's. The two cells must have identical
+    /// configurations under the budget used ([`Experiment::check_shared`]):
+    /// the runs are deterministic, so training them twice would only repeat
+    /// the same bits at the cost of a second run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub runs_of: Option<String>,
 }
 
 /// An experiment file.
@@ -303,6 +315,14 @@ impl Experiment {
             if !seen.insert(&c.name) {
                 return Err(bad(format!("cell {:?} appears twice", c.name)));
             }
+            if let Some(g) = &c.runs_of {
+                if !valid_name(g) || *g == self.name {
+                    return Err(bad(format!(
+                        "cell {}: runs_of {g:?} must name another grid (a-z, 0-9 and -)",
+                        c.name
+                    )));
+                }
+            }
         }
         for b in self.budgets.keys() {
             if !valid_name(b) {
@@ -381,9 +401,73 @@ impl Experiment {
         typed(v)
     }
 
-    /// The run directory of `cell`, `seed` under `budget` in `results`.
+    /// The run directory of `cell`, `seed` under `budget` in `results`
+    /// (for a cell whose runs are another grid's, in that grid's results
+    /// beside `results`).
     pub fn run_dir(&self, results: &Path, budget: &str, cell: &str, seed: u64) -> PathBuf {
-        results.join(budget).join(cell).join(format!("seed-{seed}"))
+        let grid = match self.cell(cell).and_then(|c| c.runs_of.as_deref()) {
+            Some(other) => results.parent().unwrap_or(Path::new("")).join(other),
+            None => results.to_path_buf(),
+        };
+        grid.join(budget).join(cell).join(format!("seed-{seed}"))
+    }
+
+    /// Check each cell whose runs are another grid's against that grid,
+    /// read from `dir/<grid>.json`: it must exist, be named so, and hold a
+    /// cell of the same name, trained by itself, whose configuration under
+    /// `budget` equals this cell's for every seed of this grid. A cell that
+    /// differs in anything (a budget's step count, a test protocol) would
+    /// read runs that are not its own, so it is refused, naming the first
+    /// seed whose configuration differs.
+    pub fn check_shared(&self, dir: &Path, budget: &str) -> Result<(), ExperimentError> {
+        for cell in &self.cells {
+            let Some(other_name) = &cell.runs_of else {
+                continue;
+            };
+            let bad = |message: String| ExperimentError::Invalid {
+                experiment: self.name.clone(),
+                message: format!("cell {} (runs_of {other_name}): {message}", cell.name),
+            };
+            let other = Experiment::read(&dir.join(format!("{other_name}.json")))?;
+            if other.name != *other_name {
+                return Err(bad(format!(
+                    "{other_name}.json names grid {:?}",
+                    other.name
+                )));
+            }
+            let theirs = other
+                .cell(&cell.name)
+                .ok_or_else(|| bad(format!("{other_name} has no cell {:?}", cell.name)))?;
+            if theirs.runs_of.is_some() {
+                return Err(bad(format!(
+                    "{other_name}'s cell {} is itself another grid's: name the grid that trains it",
+                    cell.name
+                )));
+            }
+            if (other.joints, other.task, other.final_episodes)
+                != (self.joints, self.task, self.final_episodes)
+            {
+                return Err(bad(format!(
+                    "{other_name} trains on {} joints ({:?}) and evaluates {} episodes, this grid {} ({:?}) and {}",
+                    other.joints,
+                    other.task,
+                    other.final_episodes,
+                    self.joints,
+                    self.task,
+                    self.final_episodes
+                )));
+            }
+            for seed in self.seed_list(None) {
+                let mine = self.run_config(cell, budget, seed).map_err(&bad)?;
+                let their = other.run_config(theirs, budget, seed).map_err(&bad)?;
+                if mine != their {
+                    return Err(bad(format!(
+                        "under budget {budget} seed {seed} its configuration differs from {other_name}'s: give the cell its own runs (drop runs_of) or the same configuration"
+                    )));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// The seeds to use: `requested` or `0..seeds`.
@@ -491,6 +575,24 @@ mod tests {
             .unwrap_err()
             .contains("at most 1000"));
         assert_eq!(parse_seeds(&many[..1000].join(",")).unwrap().len(), 1000);
+        // A cell's runs are another grid's, never its own grid's.
+        let mut e = exp();
+        e.cells[0].runs_of = Some("demo".into());
+        assert!(e
+            .validate("x")
+            .unwrap_err()
+            .to_string()
+            .contains("another grid"));
+        e.cells[0].runs_of = Some("other".into());
+        e.validate("x").unwrap();
+        assert_eq!(
+            e.run_dir(Path::new("r/demo"), "quick", "ncap", 2),
+            Path::new("r/other/quick/ncap/seed-2")
+        );
+        assert_eq!(
+            e.run_dir(Path::new("r/demo"), "quick", "mlp", 2),
+            Path::new("r/demo/quick/mlp/seed-2")
+        );
         // A broken file names where it breaks, not "field `?`".
         let e = Experiment::parse("{\"name\": ", "broken.json")
             .unwrap_err()

@@ -118,6 +118,7 @@ pub fn table(
     for length in &LENGTHS {
         rows.push(fixed_law(length)?);
         let exp = Experiment::read(&experiments.join(format!("{}.json", length.experiment)))?;
+        exp.check_shared(experiments, budget)?;
         let seeds = exp.seed_list(None);
         let r = report::gather(&exp, budget, &seeds, &results_root.join(&exp.name))?;
         for cell in r.cells.iter().filter(|c| !c.seeds.is_empty()) {

@@ -253,7 +253,20 @@ fn items(exp: &Experiment, grid: &RunGrid) -> Result<Vec<Item>, ExperimentError>
             });
         }
     }
+    let shared = grid.cells.iter().flatten().find_map(|name| {
+        exp.cell(name)
+            .and_then(|c| c.runs_of.as_ref().map(|other| (name, other)))
+    });
+    if let Some((name, other)) = shared {
+        return Err(ExperimentError::Invalid {
+            experiment: exp.name.clone(),
+            message: format!("--cells {name}: its runs are grid {other}'s; run them there"),
+        });
+    }
     let mut all = Vec::new();
+    // A cell whose runs are another grid's is that grid's runner's work;
+    // it keeps its place in the index order, so shards split the rest as
+    // before the cell was shared.
     for cell in &exp.cells {
         for &seed in &grid.seeds {
             let config = exp
@@ -275,6 +288,7 @@ fn items(exp: &Experiment, grid: &RunGrid) -> Result<Vec<Item>, ExperimentError>
         .enumerate()
         .filter(|(i, _)| i % grid.shard.count == grid.shard.index)
         .map(|(_, it)| it)
+        .filter(|it| exp.cell(&it.cell).is_some_and(|c| c.runs_of.is_none()))
         .filter(|it| {
             grid.cells
                 .as_ref()
