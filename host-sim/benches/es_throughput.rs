@@ -49,6 +49,7 @@ fn main() {
                 threads: cores,
                 progress: false,
                 ranks: host_sim::ranks::Ranks::LOCAL,
+                curve: None,
             },
         )
         .expect("training");

@@ -33,6 +33,7 @@ fn opts(threads: usize) -> RunOptions {
         threads,
         progress: false,
         ranks: host_sim::ranks::Ranks::LOCAL,
+        curve: None,
     }
 }
 

@@ -661,6 +661,7 @@ fn run_options(run: &RunFlags) -> Result<RunOptions> {
         threads: threads(run.threads)?,
         progress: !run.quiet,
         ranks: crate::ranks::Ranks::LOCAL,
+        curve: Some(crate::plot::learning_curve),
     })
 }
 
@@ -1158,6 +1159,7 @@ where
 {
     let opts = RunOptions {
         ranks,
+        curve: Some(crate::plot::learning_curve),
         ..run_options(run)?
     };
     let summary = match &run.resume {

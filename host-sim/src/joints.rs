@@ -2,21 +2,16 @@
 //! project can have, checked once where a count enters (a flag, a config,
 //! a weights file), and the sizes that follow from it.
 
-use crate::policy::HOST_CAPACITY;
+//! It sits below everything that takes a count: the swimmer generator
+//! (`swimmer::mjcf`) takes its range from here, and the host controller's
+//! capacity (`policy::HOST_CAPACITY`) is [`MAX`], so neither can disagree
+//! with this type.
 
 /// Fewest joints.
 pub const MIN: usize = 1;
 /// Most joints: the swimmer generator writes bodies up to here, and the
 /// host controller (`Controller<HOST_CAPACITY>`) holds that many modules.
 pub const MAX: usize = 64;
-
-// The generator's range and the host controller's capacity must cover
-// every count this type admits.
-const _: () = assert!(MAX <= HOST_CAPACITY, "raise HOST_CAPACITY to MAX joints");
-const _: () = assert!(
-    MIN == crate::swimmer::mjcf::MIN_JOINTS && MAX == crate::swimmer::mjcf::MAX_JOINTS,
-    "the swimmer generator's range is this type's"
-);
 
 /// A joint count in `MIN..=MAX`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -56,16 +51,6 @@ pub fn body_velocities_len(joints: usize) -> usize {
 /// that learned policies read, before any time feature.
 pub fn full_observation_len(joints: usize) -> usize {
     joints + body_velocities_len(joints)
-}
-
-/// Length of the full observation of `task`: [`full_observation_len`],
-/// plus the two components of `to_target` in the navigate task.
-pub fn task_observation_len(joints: usize, task: crate::swimmer::Task) -> usize {
-    full_observation_len(joints)
-        + match task {
-            crate::swimmer::Task::Swim => 0,
-            crate::swimmer::Task::Navigate => 2,
-        }
 }
 
 #[cfg(test)]

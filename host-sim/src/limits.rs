@@ -38,6 +38,20 @@ pub const MAX_TRAINING_MEMORY: u64 = 8 << 30;
 /// Largest DDPG action log read back on resume (4 bytes per joint per step).
 pub const ACTIONS_LIMIT: u64 = 16 << 30;
 
+/// Check MLP hidden widths: 1..=[`MAX_DEPTH`] layers of 1..=[`MAX_WIDTH`]
+/// units. The message follows the field's name (`= [0] needs …`).
+pub fn check_widths(widths: &[usize]) -> Result<(), String> {
+    if widths.is_empty()
+        || widths.len() > MAX_DEPTH
+        || widths.iter().any(|&w| w == 0 || w > MAX_WIDTH)
+    {
+        return Err(format!(
+            "= {widths:?} needs 1..={MAX_DEPTH} widths in 1..={MAX_WIDTH}"
+        ));
+    }
+    Ok(())
+}
+
 /// What a run will write and hold, estimated before it starts, so that a
 /// configuration whose outputs the tools could not read back, or whose
 /// buffers would not fit, is refused up front with the estimate.

@@ -9,6 +9,18 @@ use plotters::style::FontStyle;
 
 use crate::eval::TransferRow;
 
+/// Draw a trainer's learning curve to `path` (the
+/// [`crate::train::run::CurvePlot`] that the CLI and the experiment runner
+/// give the trainers): return against environment steps.
+pub fn learning_curve(
+    path: &std::path::Path,
+    title: &str,
+    series: &[(&str, Vec<(f64, f64)>)],
+) -> Result<(), String> {
+    curve_plot(series, title, "environment steps", "episode return", path)
+        .map_err(|e| e.to_string())
+}
+
 /// DejaVu Sans (free licence, see `assets/DejaVuSans.LICENSE`).
 static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 

@@ -551,8 +551,7 @@ impl WeightsFile {
                 // Check the count the shape implies against the values the
                 // file holds before allocating the network: a short file
                 // must not make us reserve memory for a huge one.
-                crate::train::config::check_widths("policy.hidden", hidden)
-                    .map_err(|e| bad("policy.hidden", e.message))?;
+                crate::limits::check_widths(hidden).map_err(|m| bad("policy.hidden", m))?;
                 let mut sizes = vec![*inputs];
                 sizes.extend_from_slice(hidden);
                 sizes.push(self.joints);

@@ -183,6 +183,7 @@ fn a_tiny_grid_runs_resumes_and_reports() {
             threads: 1,
             progress: false,
             ranks: host_sim::ranks::Ranks::LOCAL,
+            curve: None,
         },
     )
     .unwrap();

@@ -44,6 +44,7 @@ fn quiet(threads: usize) -> RunOptions {
         threads,
         progress: false,
         ranks: host_sim::ranks::Ranks::LOCAL,
+        curve: Some(host_sim::plot::learning_curve),
     }
 }
 

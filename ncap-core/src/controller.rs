@@ -2,35 +2,13 @@
 //! per control step (paper §3.3, SWIMMER.md §1).
 
 use crate::activity::{Activity, ModuleActivity};
+pub use crate::commands::Commands;
 use crate::error::{CommandInput, Error};
 use crate::observation::{joint_limit, proprioception};
 use crate::oscillator::Oscillator;
 use crate::steering::Steering;
 use crate::synapse::activation as f;
 use crate::weights::{Sharing, SignConstraint, Weights};
-
-/// The turn and speed command signals, each in `[0, 1]`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct Commands {
-    /// Right turn `r` (excites the dorsal head B-neuron).
-    pub turn_right: f32,
-    /// Left turn `l` (excites the ventral head B-neuron).
-    pub turn_left: f32,
-    /// Speed `s`: 1 full speed, 0 stop (`1 − s` inhibits every B-neuron).
-    pub speed: f32,
-}
-
-impl Default for Commands {
-    /// No turning, full speed.
-    fn default() -> Self {
-        Commands {
-            turn_right: 0.0,
-            turn_left: 0.0,
-            speed: 1.0,
-        }
-    }
-}
 
 /// An NCAP controller for up to `CAP` modules (joints).
 ///

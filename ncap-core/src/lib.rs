@@ -65,6 +65,7 @@
 #![forbid(unsafe_code)]
 
 pub mod activity;
+pub mod commands;
 pub mod controller;
 pub mod embedding;
 pub mod error;
@@ -77,7 +78,8 @@ pub mod synapse;
 pub mod weights;
 
 pub use activity::{Activity, ModuleActivity};
-pub use controller::{Commands, Controller};
+pub use commands::Commands;
+pub use controller::Controller;
 pub use embedding::{MlpEmbedding, SwimMlp5};
 pub use error::{CommandInput, Error};
 pub use names::{Named, UnknownName};

@@ -30,7 +30,7 @@
 //! that far, so ±∞ saturates; a NaN coordinate (a failed sensor) gives no
 //! turn and speed 0, the body stops.
 
-use crate::controller::Commands;
+use crate::commands::Commands;
 use crate::error::Error;
 use crate::synapse::activation as f;
 

@@ -446,6 +446,7 @@ fn run_item(
         threads,
         progress: false,
         ranks: crate::ranks::Ranks::LOCAL,
+        curve: Some(crate::plot::learning_curve),
     };
     let resuming = item.dir.join(train::run::CHECKPOINT).exists();
     if resuming {

@@ -70,7 +70,7 @@ impl std::str::FromStr for Activation {
 
 /// Tonic's `MeanStd` observation normaliser as the policy applies it:
 /// `(x − mean) / std` per component, in f32. The statistics are learnt
-/// during training ([`crate::train::rl::normaliser`]) and frozen here.
+/// during training (the trainers' observation normaliser) and frozen here.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Normaliser {

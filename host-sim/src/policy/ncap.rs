@@ -5,8 +5,9 @@ use ncap_core::{Controller, Oscillator, Steering, Weights};
 
 use super::{ObservationKind, Parametric, Policy, PolicyError};
 
-/// Module capacity of host-side controllers: every body the MJCF generator makes.
-pub const HOST_CAPACITY: usize = 64;
+/// Module capacity of host-side controllers: every joint count there is
+/// ([`crate::joints::MAX`], which is also the MJCF generator's range).
+pub const HOST_CAPACITY: usize = crate::joints::MAX;
 
 /// The NCAP controller from ncap-core, as a [`Policy`].
 #[derive(Debug, Clone)]

@@ -57,9 +57,7 @@ impl ObservationKind {
         match self {
             ObservationKind::JointAngles => joints,
             ObservationKind::JointsToTarget => joints + 2,
-            ObservationKind::Full { time } => {
-                crate::joints::task_observation_len(joints, task) + time.map_or(0, |_| 1)
-            }
+            ObservationKind::Full { time } => task.observation_len(joints) + time.map_or(0, |_| 1),
         }
     }
 }

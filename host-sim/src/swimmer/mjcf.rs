@@ -9,11 +9,11 @@
 
 use std::fmt::Write as _;
 
-/// Fewest and most joints we generate (the issue asks for 2..=32 at least).
-pub const MIN_JOINTS: usize = 1;
-/// Upper bound: beyond this the generated body is still valid, but nothing
-/// in the project needs it and ncap-core's host capacity is 64.
-pub const MAX_JOINTS: usize = 64;
+/// Fewest joints we generate: the project's range ([`crate::joints::MIN`]).
+pub const MIN_JOINTS: usize = crate::joints::MIN;
+/// Most joints we generate ([`crate::joints::MAX`]): beyond this the body
+/// would still be valid, but the host controller holds no more modules.
+pub const MAX_JOINTS: usize = crate::joints::MAX;
 
 /// The joint limit in degrees, `360 / n_bodies`, as MJCF writes it.
 pub fn joint_limit_degrees(joints: usize) -> f64 {

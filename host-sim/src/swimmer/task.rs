@@ -90,6 +90,17 @@ impl Task {
     /// Both tasks, in the order the CLI lists them.
     pub const ALL: [Task; 2] = [Task::Swim, Task::Navigate];
 
+    /// Length of this task's full observation at `joints` joints:
+    /// [`crate::joints::full_observation_len`], plus the two components of
+    /// `to_target` in the navigate task.
+    pub fn observation_len(self, joints: usize) -> usize {
+        crate::joints::full_observation_len(joints)
+            + match self {
+                Task::Swim => 0,
+                Task::Navigate => 2,
+            }
+    }
+
     /// The name used on the command line and in files.
     pub fn name(self) -> &'static str {
         match self {
@@ -440,7 +451,7 @@ impl SwimTask {
     /// for `to_target` in the navigate task
     /// ([`crate::joints::full_observation_len`]).
     pub fn full_observation_len(&self) -> usize {
-        crate::joints::task_observation_len(self.joints, self.task)
+        self.task.observation_len(self.joints)
     }
 
     /// The MLP observation in the Control Suite's order: joint angles, then

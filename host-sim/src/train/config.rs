@@ -159,7 +159,7 @@ impl PolicyConfig {
     pub fn param_estimate(&self, joints: usize, task: crate::swimmer::Task, time: bool) -> u64 {
         match self {
             PolicyConfig::Mlp { hidden, .. } => {
-                let inputs = crate::joints::task_observation_len(joints, task) + usize::from(time);
+                let inputs = task.observation_len(joints) + usize::from(time);
                 let mut sizes = vec![inputs];
                 sizes.extend_from_slice(hidden);
                 sizes.push(joints);
@@ -327,24 +327,9 @@ pub fn first_difference(
     }
 }
 
-/// Check MLP widths: 1..=MAX_DEPTH layers of 1..=MAX_WIDTH units ([`crate::limits`]).
+/// Check MLP widths ([`crate::limits::check_widths`]) as config field `field`.
 pub fn check_widths(field: &'static str, widths: &[usize]) -> Result<(), ConfigError> {
-    if widths.is_empty()
-        || widths.len() > crate::limits::MAX_DEPTH
-        || widths
-            .iter()
-            .any(|&w| w == 0 || w > crate::limits::MAX_WIDTH)
-    {
-        return Err(bad(
-            field,
-            format!(
-                "= {widths:?} needs 1..={} widths in 1..={}",
-                crate::limits::MAX_DEPTH,
-                crate::limits::MAX_WIDTH
-            ),
-        ));
-    }
-    Ok(())
+    crate::limits::check_widths(widths).map_err(|m| bad(field, m))
 }
 
 #[cfg(test)]

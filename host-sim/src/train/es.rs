@@ -324,6 +324,7 @@ fn write_outputs(
     ckpt: &Checkpoint,
     base: &AnyPolicy,
     final_run: bool,
+    curve_plot: Option<run::CurvePlot>,
 ) -> Result<(), TrainError> {
     let policy = policy_with(base, &ckpt.theta)?;
     let provenance = run::provenance(
@@ -335,7 +336,7 @@ fn write_outputs(
     );
     run::write_weights(dir, &policy, ckpt.config.task, provenance)?;
     run::write_metrics(dir, &METRICS_HEADER, &metrics_rows(&ckpt.metrics))?;
-    if final_run || ckpt.generation % 10 == 0 {
+    if let Some(plot) = curve_plot.filter(|_| final_run || ckpt.generation % 10 == 0) {
         let curve: Vec<(f64, f64)> = ckpt
             .metrics
             .iter()
@@ -351,6 +352,7 @@ fn write_outputs(
             ckpt.config.joints, ckpt.config.population, ckpt.config.sigma
         );
         run::write_curve(
+            Some(plot),
             dir,
             &title,
             &[("mean policy (eval)", curve), ("population mean", pop)],
@@ -510,7 +512,7 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
         if opts.ranks.is_root() {
             run::write_checkpoint(dir, &ckpt)?;
             if ckpt.generation < total {
-                write_outputs(dir, &ckpt, &base, false)?;
+                write_outputs(dir, &ckpt, &base, false, opts.curve)?;
             }
         }
         let m = &ckpt.metrics[ckpt.metrics.len() - 1];
@@ -524,7 +526,7 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
     // Once, after the last generation, and also when resuming a run whose
     // final checkpoint was written but whose outputs may not have been.
     if opts.ranks.is_root() {
-        write_outputs(dir, &ckpt, &base, true)?;
+        write_outputs(dir, &ckpt, &base, true, opts.curve)?;
     }
     progress.finish();
     // Under an MPI launcher (any number of ranks, one included), for

@@ -165,7 +165,15 @@ pub struct RunOptions {
     /// The processes the run is spread over (ES only;
     /// [`Ranks::LOCAL`](crate::ranks::Ranks::LOCAL) for one process). Rank 0 alone writes the run directory.
     pub ranks: crate::ranks::Ranks,
+    /// What draws `learning_curve.png` as the run goes (none: no plot).
+    /// Training does not draw: the caller, which has a plotting layer,
+    /// passes one in (the CLI and the experiment runner pass
+    /// `plot::learning_curve`).
+    pub curve: Option<CurvePlot>,
 }
+
+/// Draws a learning curve to a file: `(path, title, [(label, [(steps, return)])])`.
+pub type CurvePlot = fn(&Path, &str, &[(&str, Vec<(f64, f64)>)]) -> Result<(), String>;
 
 /// A finished run.
 #[derive(Debug, Clone)]
@@ -378,15 +386,16 @@ pub fn write_metrics(dir: &Path, header: &[&str], rows: &[Vec<String>]) -> Resul
     crate::atomic::write(&path, s.as_bytes()).map_err(|e| io(&path, e))
 }
 
-/// Draw `learning_curve.png`.
+/// Draw `learning_curve.png` with `plot`, if the caller gave one.
 pub fn write_curve(
+    plot: Option<CurvePlot>,
     dir: &Path,
     title: &str,
     series: &[(&str, Vec<(f64, f64)>)],
 ) -> Result<(), TrainError> {
+    let Some(plot) = plot else { return Ok(()) };
     let path = dir.join(CURVE);
-    crate::plot::curve_plot(series, title, "environment steps", "episode return", &path)
-        .map_err(|e| io(&path, e))
+    plot(&path, title, series).map_err(|e| io(&path, e))
 }
 
 /// Serde for an `f64` that may be NaN (a metric with nothing to average):

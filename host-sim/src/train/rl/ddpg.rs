@@ -505,7 +505,7 @@ fn run_ddpg(
             log.get_ref().sync_data().map_err(|e| io(&log_path, e))?;
             ckpt.actions_crc32 = Some(log_crc.clone().finalize());
             run::write_checkpoint(dir, &ckpt)?;
-            write_outputs(dir, &ckpt, &nets, true)?;
+            write_outputs(dir, &ckpt, &nets, opts.curve)?;
             let m = &ckpt.metrics[ckpt.metrics.len() - 1];
             progress.update(
                 ckpt.env_steps,
@@ -515,7 +515,7 @@ fn run_ddpg(
             );
         }
     }
-    write_outputs(dir, &ckpt, &nets, true)?;
+    write_outputs(dir, &ckpt, &nets, opts.curve)?;
     progress.finish();
     Ok(TrainSummary {
         dir: dir.to_path_buf(),
@@ -820,7 +820,7 @@ fn write_outputs(
     dir: &Path,
     ckpt: &DdpgCheckpoint,
     nets: &Networks,
-    plot: bool,
+    plot: Option<run::CurvePlot>,
 ) -> Result<(), TrainError> {
     let policy = nets.policy(&ckpt.actor, &ckpt.normaliser.frozen())?;
     let provenance = run::provenance(
@@ -852,7 +852,7 @@ fn write_outputs(
         })
         .collect();
     run::write_metrics(dir, &METRICS_HEADER, &rows)?;
-    if plot {
+    if let Some(plot) = plot {
         let test: Vec<(f64, f64)> = ckpt
             .metrics
             .iter()
@@ -870,6 +870,7 @@ fn write_outputs(
             policy.label()
         );
         run::write_curve(
+            Some(plot),
             dir,
             &title,
             &[("test (deterministic)", test), ("training episodes", train)],

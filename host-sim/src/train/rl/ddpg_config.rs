@@ -147,7 +147,7 @@ impl DdpgConfig {
         within("target-coeff", self.target_coeff, 0.0, 1.0)?;
         within("exploration-noise", self.exploration_noise, 0.0, 10.0)?;
         check_budget(self.env_steps, 1, "one step")?;
-        let dim = crate::joints::task_observation_len(self.joints, self.task) + 1;
+        let dim = self.task.observation_len(self.joints) + 1;
         let actor = self.policy.param_estimate(self.joints, self.task, true);
         let critic = crate::train::config::critic_params(dim + self.joints, &self.critic_hidden);
         let steps = self.env_steps.max(0.0) as u64;

@@ -371,7 +371,7 @@ fn run_ppo(
             s.critic.clone_from(&ckpt.critic);
             s.critic_adam = ckpt.critic_adam.clone();
             s.pending_critic_loss = ckpt.last_critic_loss;
-            checkpoint(dir, &mut s, &nets, total, wall0, &session)?;
+            checkpoint(dir, &mut s, &nets, total, wall0, &session, opts.curve)?;
         }
         let prepared = prepare(&ckpt, &nets, &segment, &config)?;
         // Critic phase: on another thread when there is one; either way its
@@ -421,10 +421,10 @@ fn run_ppo(
         let row = metrics_row(&ckpt, &nets, &model, &config, opts, wall)?;
         ckpt.metrics.push(row);
         ckpt.epoch = EpochSums::default();
-        checkpoint(dir, &mut ckpt, &nets, total, wall0, &session)?;
+        checkpoint(dir, &mut ckpt, &nets, total, wall0, &session, opts.curve)?;
     }
     ckpt.last_critic_loss = None;
-    write_outputs(dir, &ckpt, &nets, true)?;
+    write_outputs(dir, &ckpt, &nets, opts.curve)?;
     progress.finish();
     Ok(TrainSummary {
         dir: dir.to_path_buf(),
@@ -838,12 +838,14 @@ fn checkpoint(
     total: u64,
     wall0: f64,
     session: &Instant,
+    curve: Option<run::CurvePlot>,
 ) -> Result<(), TrainError> {
     s.wall_seconds = wall0 + session.elapsed().as_secs_f64();
     s.last_critic_loss = None;
     // Checkpoint first: if we die after it, the outputs are rewritten on resume.
     run::write_checkpoint(dir, s)?;
-    write_outputs(dir, s, nets, s.updates == total || s.updates % 10 == 0)
+    let plot = curve.filter(|_| s.updates == total || s.updates % 10 == 0);
+    write_outputs(dir, s, nets, plot)
 }
 
 const METRICS_HEADER: [&str; 16] = [
@@ -894,7 +896,7 @@ fn write_outputs(
     dir: &Path,
     ckpt: &PpoCheckpoint,
     nets: &Networks,
-    plot: bool,
+    plot: Option<run::CurvePlot>,
 ) -> Result<(), TrainError> {
     let policy = nets.policy(&ckpt.actor, &ckpt.normaliser.frozen())?;
     let provenance = run::provenance(
@@ -906,7 +908,7 @@ fn write_outputs(
     );
     run::write_weights(dir, &policy, ckpt.config.task, provenance)?;
     run::write_metrics(dir, &METRICS_HEADER, &metrics_rows(&ckpt.metrics))?;
-    if plot {
+    if let Some(plot) = plot {
         let test: Vec<(f64, f64)> = ckpt
             .metrics
             .iter()
@@ -920,6 +922,7 @@ fn write_outputs(
             .collect();
         let title = format!("PPO, N = {} joints, {}", ckpt.config.joints, policy.label());
         run::write_curve(
+            Some(plot),
             dir,
             &title,
             &[("test (deterministic)", test), ("training episodes", train)],
@@ -977,6 +980,7 @@ mod tests {
             threads: 1,
             progress: false,
             ranks: crate::ranks::Ranks::LOCAL,
+            curve: None,
         };
         let seg = collect(
             &mut ckpt,

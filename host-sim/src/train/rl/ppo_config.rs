@@ -204,7 +204,7 @@ impl PpoConfig {
         within("mlp-scale-init", self.mlp_scale_init, 1e-4, 1.0)?;
         within("mlp-log-scale-init", self.mlp_log_scale_init, -9.0, 0.5)?;
         check_budget(self.env_steps, self.segment as u64, "one segment")?;
-        let dim = crate::joints::task_observation_len(self.joints, self.task) + 1;
+        let dim = self.task.observation_len(self.joints) + 1;
         let actor = self.policy.param_estimate(self.joints, self.task, true) + self.joints as u64;
         let critic = crate::train::config::critic_params(dim, &self.critic_hidden);
         let segment = self.segment as u64 * (2 * dim + self.joints + 4) as u64;
