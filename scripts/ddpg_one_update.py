@@ -8,7 +8,7 @@ with the backward passes by hand, on a hand-built batch and fixed initial
 weights. The Rust test `train::rl::ddpg::tests::one_update_matches_numpy`
 runs our trainer's batch step on the same inputs and compares.
 
-    python3 scripts/ddpg_one_update.py   # rewrites host-sim/tests/data/ddpg-one-update/case.json
+    python3 scripts/ddpg_one_update.py   # rewrites host-sim/crates/ncap-train/tests/data/ddpg-one-update/case.json
 
 Inputs are drawn once from a seeded NumPy stream and rounded to float32,
 which is what the Rust side reads; the expected outputs are float64.
@@ -203,7 +203,7 @@ def main():
         "normaliser": normaliser_case(),
     }
     here = os.path.dirname(os.path.abspath(__file__))
-    out = os.path.join(here, "..", "host-sim", "tests", "data", "ddpg-one-update", "case.json")
+    out = os.path.join(here, "..", "host-sim", "crates", "ncap-train", "tests", "data", "ddpg-one-update", "case.json")
     with open(out, "w") as f:
         json.dump(case, f, indent=1)
         f.write("\n")

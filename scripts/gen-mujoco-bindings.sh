@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerate host-sim/src/mujoco/ffi.rs from Debian's MuJoCo 2.2.2 headers.
+# Regenerate host-sim/crates/ncap-mujoco/src/ffi.rs from Debian's MuJoCo 2.2.2 headers.
 #
 # The bindings are committed rather than generated at build time: bindgen
 # needs libclang and ~20 s of CPU plus its own compile in every clean build
@@ -12,7 +12,7 @@
 # Needs: apt-get install libmujoco-dev libclang-dev; cargo install bindgen-cli
 set -euo pipefail
 cd "$(dirname "$0")/.."
-out=host-sim/src/mujoco/ffi.rs
+out=host-sim/crates/ncap-mujoco/src/ffi.rs
 header=/usr/include/mujoco/mujoco.h
 [ -f "$header" ] || { echo "missing $header: apt-get install libmujoco-dev" >&2; exit 1; }
 

@@ -1,11 +1,17 @@
 //! # host-sim — the std side of the NCAP swimmer
 //!
-//! MuJoCo 2.2.2 through our own FFI ([`mujoco`]), the Control Suite swimmer
-//! and swim task ([`swimmer`]), policies ([`policy`]), the one episode loop
-//! ([`episode`]), evaluation and transfer ([`eval`]), ES, PPO and DDPG training
-//! ([`train`]), baking weights into firmware constants ([`bake`]), the
-//! firmware in the loop ([`hil`]), grids of runs over seeds with
-//! confidence intervals ([`experiment`]), and the `ncap` command ([`cli`]).
+//! One crate that names the host crates' modules as the `ncap` command and
+//! the tests use them, and the command itself ([`cli`]). The crates, in
+//! their layers (each depends only on those below it; `cargo tree` shows
+//! it):
+//!
+//! | crate | modules here |
+//! |---|---|
+//! | `ncap-lab` | [`experiment`], [`curves`], [`plot`], [`render`], [`trace`] |
+//! | `ncap-hil` | [`board`], [`bake`], [`hil`] |
+//! | `ncap-train` | [`train`], [`ranks`] |
+//! | `ncap-sim` | [`swimmer`], [`joints`], [`policy`], [`episode`], [`eval`], [`recording`], [`weights_file`], [`atomic`], [`files`], [`limits`], [`parallel`], [`random`] |
+//! | `ncap-mujoco` | [`mujoco`] |
 //!
 //! Data flows one way: ncap-core (the circuit) → [`swimmer`] → [`policy`]
 //! → [`episode`] → [`eval`] / [`train`] → [`weights_file`] → [`bake`] →
@@ -13,27 +19,13 @@
 
 #![deny(missing_docs)]
 
-pub mod atomic;
-pub mod bake;
-pub mod board;
+pub use ncap_hil::{bake, board, hil};
+pub use ncap_lab::{curves, experiment, plot, render, trace};
+pub use ncap_sim::{
+    atomic, episode, eval, files, joints, limits, mujoco, parallel, policy, random, recording,
+    swimmer, weights_file,
+};
+pub use ncap_train as train;
+pub use ncap_train::ranks;
+
 pub mod cli;
-pub mod curves;
-pub mod episode;
-pub mod eval;
-pub mod experiment;
-pub mod files;
-pub mod hil;
-pub mod joints;
-pub mod limits;
-pub mod mujoco;
-pub mod parallel;
-pub mod plot;
-pub mod policy;
-pub mod random;
-pub mod ranks;
-pub mod recording;
-pub mod render;
-pub mod swimmer;
-pub mod trace;
-pub mod train;
-pub mod weights_file;

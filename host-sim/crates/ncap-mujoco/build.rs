@@ -1,0 +1,39 @@
+//! Link Debian's MuJoCo 2.2.2, or fail with the command that installs it.
+//!
+//! The bindings are committed (scripts/gen-mujoco-bindings.sh), so this only
+//! has to find the library. `MUJOCO_LIB_DIR` overrides the search. The link
+//! directives reach every binary that uses this crate.
+use std::path::Path;
+
+fn main() {
+    println!("cargo:rerun-if-env-changed=MUJOCO_LIB_DIR");
+    let dirs: Vec<String> = match std::env::var("MUJOCO_LIB_DIR") {
+        Ok(d) => vec![d],
+        Err(_) => [
+            "/usr/lib/x86_64-linux-gnu",
+            "/usr/lib/aarch64-linux-gnu",
+            "/usr/lib",
+            "/usr/local/lib",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect(),
+    };
+    let found = dirs
+        .iter()
+        .find(|d| Path::new(d).join("libmujoco.so").exists());
+    match found {
+        Some(dir) => {
+            println!("cargo:rustc-link-search=native={dir}");
+            println!("cargo:rustc-link-lib=dylib=mujoco");
+        }
+        None => {
+            eprintln!(
+                "\nerror: libmujoco.so (MuJoCo 2.2.2) not found in {dirs:?}.\n\
+                 Install it with:  sudo apt-get install libmujoco-dev\n\
+                 (or `make deps`), or set MUJOCO_LIB_DIR to the folder holding libmujoco.so.\n"
+            );
+            std::process::exit(1);
+        }
+    }
+}

@@ -1,0 +1,34 @@
+//! # ncap-train — offline training
+//!
+//! OpenAI-ES ([`es`]), PPO and DDPG ([`rl`]), with checkpoints that make
+//! interruption harmless and results independent of the thread count, over
+//! threads or MPI ranks ([`ranks`]). What the run directories share is in
+//! [`run`].
+//!
+//! Above `ncap-sim` (the swimmer, the policies, the episode loop), whose
+//! modules it names at its root as they were named when it was one crate
+//! with them; below the lab and the `ncap` command. Training draws
+//! nothing: a caller that wants `learning_curve.png` passes a plotter in
+//! [`RunOptions::curve`].
+
+#![deny(missing_docs)]
+
+// The simulation layer's modules, as this crate's code names them.
+use ncap_sim::{
+    atomic, episode, eval, files, joints, limits, mujoco, parallel, policy, random, swimmer,
+    weights_file,
+};
+
+pub mod adam;
+pub mod config;
+pub mod es;
+pub mod es_config;
+pub mod lock;
+pub mod ranks;
+pub mod rl;
+pub mod run;
+
+pub use config::{ConfigError, PolicyConfig};
+pub use es::{resume, train, Checkpoint, MetricsRow};
+pub use es_config::EsConfig;
+pub use run::{RunOptions, TrainError, TrainSummary};

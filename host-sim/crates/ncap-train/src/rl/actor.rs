@@ -1,0 +1,171 @@
+//! The actor network PPO and DDPG differentiate: the NCAP circuit or an
+//! MLP, as a function of one flat raw-parameter vector, plus the rollout
+//! policy ([`AnyPolicy`]) with the same parameters.
+//!
+//! As in the reference (SWIMMER.md §7): the NCAP actor reads the raw joint
+//! angles (and its step, from the time feature); an MLP actor reads the
+//! normalised observation. Both end in actions in [−1, 1].
+
+use candle_core::backprop::GradStore;
+use candle_core::{Tensor, Var};
+
+use super::ncap_actor::{NcapActor, NcapInputs};
+use super::nn::{matrix, MlpLayout, MlpTensors, Output};
+use crate::config::PolicyConfig;
+use crate::policy::{AnyPolicy, MlpPolicy, Normaliser, ObservationKind, TimeFeature};
+use crate::run::TrainError;
+
+/// The differentiable actor.
+// Built once per run; the NCAP variant's size (its fixed-capacity template
+// controller) costs nothing there.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone)]
+pub enum ActorNet {
+    /// The NCAP circuit.
+    Ncap(NcapActor),
+    /// An MLP with a tanh output.
+    Mlp {
+        /// Its layout.
+        layout: MlpLayout,
+        /// The time feature it reads last.
+        time: TimeFeature,
+    },
+}
+
+/// A batch prepared for the actor.
+#[derive(Debug, Clone)]
+pub enum ActorInput {
+    /// NCAP's gradient-free inputs.
+    Ncap(NcapInputs),
+    /// The normalised observations `(B, D)`.
+    Mlp(Tensor),
+}
+
+/// The trainable parameters of one forward pass, to read the gradient from.
+#[derive(Debug)]
+pub enum Trainable {
+    /// NCAP's raw weights.
+    Ncap(Var),
+    /// An MLP's layers.
+    Mlp(MlpTensors),
+}
+
+impl Trainable {
+    /// The flat gradient.
+    pub fn flat_grad(&self, grads: &GradStore) -> candle_core::Result<Vec<f32>> {
+        match self {
+            Trainable::Ncap(v) => match grads.get(v.as_tensor()) {
+                Some(g) => g.to_vec1::<f32>(),
+                None => Ok(vec![0.0; v.as_tensor().elem_count()]),
+            },
+            Trainable::Mlp(t) => t.flat_grad(grads),
+        }
+    }
+}
+
+impl ActorNet {
+    /// The actor for `config` at `joints` joints reading the time feature
+    /// `time`, and its initial raw parameters from `seed` (an MLP actor is
+    /// initialised like PyTorch's `nn.Linear` and ends in tanh).
+    pub fn new(
+        config: &PolicyConfig,
+        joints: usize,
+        task: crate::swimmer::Task,
+        time: TimeFeature,
+        seed: u64,
+    ) -> Result<(ActorNet, Vec<f32>), TrainError> {
+        let observation = ObservationKind::Full { time: Some(time) };
+        match config.initial_policy(joints, task, observation, seed)? {
+            AnyPolicy::Ncap(p) => {
+                let params = crate::policy::Parametric::params(&p);
+                Ok((ActorNet::Ncap(NcapActor::new(&p, time)?), params))
+            }
+            AnyPolicy::Dense(_) => Err(TrainError::Config(crate::config::bad(
+                "policy",
+                "the dense circuit trains with ES only (it has no differentiable form here)",
+            ))),
+            AnyPolicy::Mlp(p) => {
+                let params = crate::policy::Parametric::params(&p);
+                let layout = MlpLayout::new(p.sizes().to_vec(), p.activation(), Output::Tanh);
+                Ok((ActorNet::Mlp { layout, time }, params))
+            }
+        }
+    }
+
+    /// Number of raw parameters.
+    pub fn param_count(&self) -> usize {
+        match self {
+            ActorNet::Ncap(a) => a.param_count(),
+            ActorNet::Mlp { layout, .. } => layout.param_count(),
+        }
+    }
+
+    /// Prepare a row-major batch: `raw` observations (NCAP) or their
+    /// `normalised` form (MLP), `dim` values each.
+    pub fn prepare(
+        &self,
+        raw: &[f32],
+        normalised: &[f32],
+        dim: usize,
+    ) -> candle_core::Result<ActorInput> {
+        Ok(match self {
+            ActorNet::Ncap(a) => ActorInput::Ncap(a.inputs(raw, dim)),
+            ActorNet::Mlp { .. } => {
+                ActorInput::Mlp(matrix(normalised, normalised.len() / dim, dim)?)
+            }
+        })
+    }
+
+    /// Actions `(B, N)` with constant parameters.
+    pub fn forward(&self, params: &[f32], input: &ActorInput) -> candle_core::Result<Tensor> {
+        match (self, input) {
+            (ActorNet::Ncap(a), ActorInput::Ncap(x)) => a.forward_constant(params, x),
+            (ActorNet::Mlp { layout, .. }, ActorInput::Mlp(x)) => {
+                layout.forward(&layout.tensors(params, false)?, x)
+            }
+            _ => candle_core::bail!("actor and batch disagree"),
+        }
+    }
+
+    /// Actions `(B, N)` with trainable parameters.
+    pub fn forward_trainable(
+        &self,
+        params: &[f32],
+        input: &ActorInput,
+    ) -> candle_core::Result<(Tensor, Trainable)> {
+        match (self, input) {
+            (ActorNet::Ncap(a), ActorInput::Ncap(x)) => {
+                let (y, v) = a.forward_trainable(params, x)?;
+                Ok((y, Trainable::Ncap(v)))
+            }
+            (ActorNet::Mlp { layout, .. }, ActorInput::Mlp(x)) => {
+                let t = layout.tensors(params, true)?;
+                Ok((layout.forward(&t, x)?, Trainable::Mlp(t)))
+            }
+            _ => candle_core::bail!("actor and batch disagree"),
+        }
+    }
+
+    /// The rollout policy with these parameters: ncap-core for NCAP (its
+    /// own step counter), the hand-written MLP with the frozen normaliser
+    /// and the time feature otherwise.
+    pub fn policy(&self, params: &[f32], normaliser: &Normaliser) -> Result<AnyPolicy, TrainError> {
+        Ok(match self {
+            ActorNet::Ncap(a) => AnyPolicy::Ncap(a.policy(params)?),
+            ActorNet::Mlp { layout, time } => {
+                let s = &layout.sizes;
+                let mut p = MlpPolicy::new(
+                    s[0],
+                    &s[1..s.len() - 1],
+                    s[s.len() - 1],
+                    layout.activation,
+                    0,
+                )?
+                .with_time_feature(Some(*time))
+                .with_normaliser(Some(normaliser.clone()))?;
+                crate::policy::Parametric::set_params(&mut p, params)?;
+                AnyPolicy::Mlp(p)
+            }
+        })
+    }
+}
