@@ -22,8 +22,11 @@ lint:
 	# Docs on public items are part of the product: no broken links.
 	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --workspace --no-deps
 
+# In the release profile, whose build `hil` and `mpi` reuse: a second,
+# dev-profile build of every dependency (candle, plotters) cost minutes of
+# the 2-core budget and tested the same optimised code (dev is opt-level 2).
 unit:
-	$(CARGO) test --workspace
+	$(CARGO) test --workspace --release
 
 # ncap-core must build for the smallest targets, with and without defmt.
 core-targets:

@@ -224,6 +224,24 @@ fn curves_plot_training_runs() {
         png.to_str().unwrap(),
     ]);
     assert!(!o.status.success() && stderr(&o).contains("metrics.csv"));
+    // An output without an extension is refused naming it, not the
+    // temporary whose random suffix the image library took for a format.
+    let noext = dir.join("noext");
+    let o = ncap(&[
+        "curves",
+        run.to_str().unwrap(),
+        "--out",
+        noext.to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert!(
+        !o.status.success() && e.contains("no file extension"),
+        "{e}"
+    );
+    assert!(
+        e.contains(noext.to_str().unwrap()) && !noext.exists(),
+        "{e}"
+    );
 }
 
 #[test]

@@ -473,6 +473,27 @@ fn ddpg_resume_after_kill_9_gives_exactly_the_uninterrupted_run() {
     );
 }
 
+/// A DDPG run killed before its first checkpoint leaves its empty action
+/// log (and the dead process's lock): a fresh run into that directory goes
+/// ahead, where it used to be refused as "not empty" with nothing to
+/// resume. A log that holds anything is still refused, as is any other file.
+#[test]
+fn ddpg_restarts_a_run_killed_before_its_first_checkpoint() {
+    let dir = Scratch::path("ddpg-before-first-checkpoint");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("actions.bin"), b"").unwrap();
+    let config = || small_ddpg(PolicyConfig::default()).validated().unwrap();
+    ddpg::train(config(), &dir, "t".into(), &quiet(1)).unwrap();
+    assert!(dir.join("weights.json").exists());
+
+    let dir = Scratch::path("ddpg-before-first-checkpoint-full");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("actions.bin"), [0u8; 8]).unwrap();
+    let err = ddpg::train(config(), &dir, "t".into(), &quiet(1)).unwrap_err();
+    assert!(err.to_string().contains("actions.bin"), "{err}");
+    assert_eq!(std::fs::read(dir.join("actions.bin")).unwrap(), [0u8; 8]);
+}
+
 #[test]
 fn ddpg_resume_refuses_a_foreign_action_log() {
     let dir = Scratch::path("ddpg-foreign");

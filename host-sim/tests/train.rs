@@ -335,6 +335,11 @@ fn a_fresh_run_refuses_a_directory_holding_anything() {
     assert!(matches!(e, train::TrainError::NotEmpty { .. }), "{e}");
     assert!(e.to_string().contains("notes.txt"), "{e}");
     assert_eq!(snapshot(&dir), before, "nothing written, nothing removed");
+    // --out naming a regular file says so, not only "File exists".
+    let file = dir.join("notes.txt");
+    let e = train::train(small().validated().unwrap(), &file, "t".into(), &quiet(1)).unwrap_err();
+    assert!(e.to_string().contains("is not a directory"), "{e}");
+    assert_eq!(std::fs::read(&file).unwrap(), b"my notes");
 }
 
 #[test]

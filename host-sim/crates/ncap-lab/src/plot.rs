@@ -54,13 +54,33 @@ pub(crate) fn atomically(
     path: &Path,
     draw: impl FnOnce(&Path) -> Result<(), PlotError>,
 ) -> Result<(), PlotError> {
-    crate::atomic::write_via(path, |tmp| draw(tmp).map_err(DrawFailure::Plot)).map_err(|f| {
+    // The temporary keeps the extension, which names the format; without
+    // one the drawing library would read the temporary's random suffix as
+    // an unknown format.
+    if path.extension().is_none() {
+        return Err(err(
+            path,
+            "no file extension: name the image's format (.png, or .svg or .gif where drawn)",
+        ));
+    }
+    let temporary = std::cell::RefCell::new(None);
+    crate::atomic::write_via(path, |tmp| {
+        *temporary.borrow_mut() = Some(tmp.display().to_string());
+        draw(tmp).map_err(DrawFailure::Plot)
+    })
+    .map_err(|f| {
+        let mut message = match f {
+            DrawFailure::Plot(e) => e.message,
+            DrawFailure::Io(e) => e.to_string(),
+        };
+        // The drawing library names the file it was given, which is the
+        // temporary: the reader knows only `path`.
+        if let Some(tmp) = temporary.borrow().as_deref() {
+            message = message.replace(tmp, &path.display().to_string());
+        }
         PlotError {
             path: path.display().to_string(),
-            message: match f {
-                DrawFailure::Plot(e) => e.message,
-                DrawFailure::Io(e) => e.to_string(),
-            },
+            message,
         }
     })
 }

@@ -194,7 +194,7 @@ pub fn train(
     // Rank 0 alone owns the run directory; the others hold everything in
     // memory (on a cluster they may not even see the directory).
     let _lock = if opts.ranks.is_root() {
-        Some(run::create_fresh(dir)?)
+        Some(run::create_fresh(dir, &[])?)
     } else {
         None
     };

@@ -246,11 +246,34 @@ fn remove_stale_temporaries(dir: &Path) {
 
 /// Create and lock `dir` for a fresh run; refuse one that already holds a
 /// run or anything else, so a fresh run never overwrites files.
-pub fn create_fresh(dir: &Path) -> Result<RunLock, TrainError> {
+///
+/// `before_first_checkpoint` names the files the trainer creates before
+/// its first checkpoint (DDPG's empty action log). A run killed in that
+/// window left a directory that no command accepted (no checkpoint to
+/// resume, and not empty); such a file, when it is an empty regular file
+/// (not a link), is removed and the fresh run goes ahead. Anything else
+/// is still refused by name.
+pub fn create_fresh(dir: &Path, before_first_checkpoint: &[&str]) -> Result<RunLock, TrainError> {
+    // A regular file (or anything but a directory) there would only get
+    // the OS's "File exists" from create_dir_all.
+    if std::fs::metadata(dir).is_ok_and(|m| !m.is_dir()) {
+        return Err(io(
+            dir,
+            "exists and is not a directory: --out names the directory a run writes into",
+        ));
+    }
     std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
     let held = lock(dir)?;
     if dir.join(CHECKPOINT).exists() {
         return Err(TrainError::Exists(dir.display().to_string()));
+    }
+    for name in before_first_checkpoint {
+        let path = dir.join(name);
+        let empty_file =
+            std::fs::symlink_metadata(&path).is_ok_and(|m| m.file_type().is_file() && m.len() == 0);
+        if empty_file {
+            std::fs::remove_file(&path).map_err(|e| io(&path, e))?;
+        }
     }
     let entries = std::fs::read_dir(dir).map_err(|e| io(dir, e))?;
     for entry in entries {

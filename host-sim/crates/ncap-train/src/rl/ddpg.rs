@@ -205,7 +205,7 @@ pub fn train(
 ) -> Result<TrainSummary, TrainError> {
     let config = config.into_inner();
     single_threaded();
-    let _lock = run::create_fresh(dir)?;
+    let _lock = run::create_fresh(dir, &[ACTIONS])?;
     let (nets, actor, critic) = Networks::new(&config)?;
     // A fresh, empty action log.
     crate::files::open_run_file(&dir.join(ACTIONS), RunFileMode::CreateNew)

@@ -252,7 +252,7 @@ pub fn train(
 ) -> Result<TrainSummary, TrainError> {
     let config = config.into_inner();
     single_threaded();
-    let _lock = run::create_fresh(dir)?;
+    let _lock = run::create_fresh(dir, &[])?;
     let (nets, actor, critic) = Networks::new(&config)?;
     let ckpt = PpoCheckpoint {
         format: CHECKPOINT_FORMAT.into(),
