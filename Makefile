@@ -67,9 +67,12 @@ hil: firmware
 ## make mpi: host-sim with the `mpi` feature (Open MPI): lints, and ES on
 ## 1, 2 and 3 ranks giving one process's weights to the bit, resume across
 ## a change of K, a rank killed mid-run (host-sim/tests/mpi.rs).
+## Over the whole workspace, so features unify as in `lint` and `unit` and
+## only the crates that take `mpi` (ncap-train and above) are rebuilt:
+## `-p host-sim` alone resolved other features and rebuilt every dependency.
 mpi:
-	$(CARGO) clippy -p host-sim --all-targets --features mpi -- -D warnings
-	$(CARGO) test --release -p host-sim --features mpi --test mpi
+	$(CARGO) clippy --workspace --all-targets --features host-sim/mpi -- -D warnings
+	$(CARGO) test --release --workspace --features host-sim/mpi --test mpi
 
 ## make fuzz: every fuzz target for 10 s (skipped, saying so, without a
 ## nightly toolchain); longer: scripts/fuzz.sh 3600 [TARGET].

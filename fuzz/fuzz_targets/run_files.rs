@@ -18,6 +18,7 @@ fn quiet() -> RunOptions {
         threads: 1,
         progress: false,
         ranks: host_sim::ranks::Ranks::LOCAL,
+        curve: None,
     }
 }
 
