@@ -67,9 +67,9 @@ hil: firmware
 ## make mpi: host-sim with the `mpi` feature (Open MPI): lints, and ES on
 ## 1, 2 and 3 ranks giving one process's weights to the bit, resume across
 ## a change of K, a rank killed mid-run (host-sim/tests/mpi.rs).
-## Over the whole workspace, so features unify as in `lint` and `unit` and
-## only the crates that take `mpi` (ncap-train and above) are rebuilt:
-## `-p host-sim` alone resolved other features and rebuilt every dependency.
+## Over the whole workspace, so features unify as in `lint` and `unit`.
+## The mpi crate still turns on features of dependencies candle shares, so
+## this step rebuilds candle and above (6.9 min in a fresh clone, as before).
 mpi:
 	$(CARGO) clippy --workspace --all-targets --features host-sim/mpi -- -D warnings
 	$(CARGO) test --release --workspace --features host-sim/mpi --test mpi
