@@ -352,7 +352,7 @@ fn write_outputs(
             ckpt.config.joints, ckpt.config.population, ckpt.config.sigma
         );
         run::write_curve(
-            Some(plot),
+            plot,
             dir,
             &title,
             &[("mean policy (eval)", curve), ("population mean", pop)],

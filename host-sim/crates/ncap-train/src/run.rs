@@ -409,14 +409,14 @@ pub fn write_metrics(dir: &Path, header: &[&str], rows: &[Vec<String>]) -> Resul
     crate::atomic::write(&path, s.as_bytes()).map_err(|e| io(&path, e))
 }
 
-/// Draw `learning_curve.png` with `plot`, if the caller gave one.
+/// Draw `learning_curve.png` with `plot` (a trainer calls this only when
+/// its caller gave one, so it builds the series only then).
 pub fn write_curve(
-    plot: Option<CurvePlot>,
+    plot: CurvePlot,
     dir: &Path,
     title: &str,
     series: &[(&str, Vec<(f64, f64)>)],
 ) -> Result<(), TrainError> {
-    let Some(plot) = plot else { return Ok(()) };
     let path = dir.join(CURVE);
     plot(&path, title, series).map_err(|e| io(&path, e))
 }

@@ -870,7 +870,7 @@ fn write_outputs(
             policy.label()
         );
         run::write_curve(
-            Some(plot),
+            plot,
             dir,
             &title,
             &[("test (deterministic)", test), ("training episodes", train)],

@@ -920,7 +920,7 @@ fn write_outputs(
             .collect();
         let title = format!("PPO, N = {} joints, {}", ckpt.config.joints, policy.label());
         run::write_curve(
-            Some(plot),
+            plot,
             dir,
             &title,
             &[("test (deterministic)", test), ("training episodes", train)],
