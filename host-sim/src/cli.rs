@@ -1541,25 +1541,27 @@ fn experiment_cmd(c: ExperimentCommand, ranks: crate::ranks::Ranks) -> Result<()
             if a.write.is_empty() {
                 outln!("{table}");
             }
-            // Every file is checked before any is written, so a file without
-            // the markers leaves all of them as they were.
+            // Every file is checked before any is written, and all are
+            // written as one change, so a file without the markers (or one
+            // that cannot be written) leaves all of them as they were.
             let mut updated = Vec::new();
             for doc in &a.write {
                 let text = crate::files::read_text(doc, crate::files::RESULT_LIMIT)
                     .with_context(|| format!("--write {}", doc.display()))?;
                 let new = navigate_table::replace(&text, &table).with_context(|| {
                     format!(
-                        "--write {}: no `{}` … `{}` markers",
+                        "--write {}: no `{}` … `{}` markers, each on a line of its own",
                         doc.display(),
-                        navigate_table::START.trim_end(),
+                        navigate_table::START,
                         navigate_table::END
                     )
                 })?;
-                updated.push((doc, new));
+                updated.push((doc.as_path(), new));
             }
-            for (doc, new) in updated {
-                crate::atomic::write(doc, new.as_bytes())
-                    .with_context(|| format!("--write {}", doc.display()))?;
+            let files: Vec<(&std::path::Path, &[u8])> =
+                updated.iter().map(|(d, t)| (*d, t.as_bytes())).collect();
+            crate::atomic::write_all(&files).context("--write")?;
+            for (doc, _) in &updated {
                 outln!("updated {}", doc.display());
             }
         }

@@ -451,6 +451,29 @@ fn navigate_table_writes_every_file_or_none() {
         std::fs::read_to_string(&marked).unwrap(),
         format!("# Results\n<!-- navigate-table -->\n{table}<!-- /navigate-table -->\nafter\n")
     );
+
+    // A document saved with CRLF line endings has markers too, and keeps
+    // its line endings; a link to a document updates the document and
+    // stays a link.
+    let crlf = dir.join("crlf.md");
+    std::fs::write(&crlf, doc.replace('\n', "\r\n")).unwrap();
+    let link = dir.join("link.md");
+    std::os::unix::fs::symlink(&marked, &link).unwrap();
+    std::fs::write(&marked, doc).unwrap();
+    let both = format!("{},{}", crlf.display(), link.display());
+    let o = from(&["--write", &both]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let expected =
+        format!("# Results\n<!-- navigate-table -->\n{table}<!-- /navigate-table -->\nafter\n");
+    assert_eq!(
+        std::fs::read_to_string(&crlf).unwrap(),
+        expected.replace('\n', "\r\n")
+    );
+    assert_eq!(std::fs::read_to_string(&marked).unwrap(), expected);
+    assert!(std::fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
 }
 
 /// Standard output that cannot be written (`> /dev/full`) is a clean error,

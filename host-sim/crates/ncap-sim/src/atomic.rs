@@ -143,6 +143,54 @@ pub fn write_via<E: From<std::io::Error>>(
     }
 }
 
+/// Write several regular files as one change: every file's bytes go to a
+/// temporary beside it and are flushed before any target is replaced, so an
+/// error while writing (a full disk, a directory without write permission)
+/// leaves every target as it was. Only the renames that follow can fail
+/// part-way, which needs the file system to fail between two renames.
+///
+/// A path that is a link is written at the file it names, so the link
+/// stays a link. A target that is not a regular file, or is named twice, is
+/// refused before anything is written.
+pub fn write_all(files: &[(&Path, &[u8])]) -> std::io::Result<()> {
+    let mut staged = Vec::with_capacity(files.len());
+    let mut seen = Vec::with_capacity(files.len());
+    for (path, bytes) in files {
+        let target = match std::fs::canonicalize(path) {
+            Ok(resolved) => resolved,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => path.to_path_buf(),
+            Err(e) => return Err(e),
+        };
+        if let Ok(m) = std::fs::metadata(&target) {
+            if !m.is_file() {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::InvalidInput,
+                    format!("{} is not a regular file", path.display()),
+                ));
+            }
+        }
+        if seen.contains(&target) {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                format!("{} is named twice", target.display()),
+            ));
+        }
+        seen.push(target.clone());
+        let named =
+            |e: std::io::Error| std::io::Error::new(e.kind(), format!("{}: {e}", target.display()));
+        let mut tmp = temp_beside(&target, ".tmp").map_err(named)?;
+        tmp.write_all(bytes).map_err(named)?;
+        tmp.as_file().sync_all().map_err(named)?;
+        // Dropped on an error above or below: the temporaries go with it.
+        staged.push((tmp.into_temp_path(), target));
+    }
+    for (tmp, target) in staged {
+        persist(tmp, &target)
+            .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", target.display())))?;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -274,6 +322,39 @@ mod tests {
         write_via::<std::io::Error>(&p, |tmp| std::fs::write(tmp, b"complete")).unwrap();
         assert_eq!(std::fs::read(&p).unwrap(), b"complete");
         assert_eq!(entries(&d), ["plot.png"]);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+    #[test]
+    fn write_all_changes_every_file_or_none() {
+        let d = scratch("all");
+        let a = d.join("a.md");
+        let b = d.join("b.md");
+        write(&a, b"old a").unwrap();
+        write(&b, b"old b").unwrap();
+        write_all(&[(&a, b"new a"), (&b, b"new b")]).unwrap();
+        assert_eq!(std::fs::read(&a).unwrap(), b"new a");
+        assert_eq!(std::fs::read(&b).unwrap(), b"new b");
+        // The second target is a directory: the first is left as it was.
+        let sub = d.join("sub");
+        std::fs::create_dir(&sub).unwrap();
+        assert!(write_all(&[(&a, b"newer a"), (&sub, b"x")]).is_err());
+        assert_eq!(std::fs::read(&a).unwrap(), b"new a");
+        // The same file twice, once through a link.
+        #[cfg(unix)]
+        {
+            let link = d.join("link.md");
+            std::os::unix::fs::symlink(&a, &link).unwrap();
+            assert!(write_all(&[(&a, b"1"), (&link, b"2")]).is_err());
+            assert_eq!(std::fs::read(&a).unwrap(), b"new a");
+            // Through a link, the link's target changes and the link stays.
+            write_all(&[(&link, b"via link")]).unwrap();
+            assert_eq!(std::fs::read(&a).unwrap(), b"via link");
+            assert!(std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink());
+        }
+        assert_eq!(entries(&d), ["a.md", "b.md", "link.md", "sub"]);
         let _ = std::fs::remove_dir_all(&d);
     }
 }

@@ -23,7 +23,7 @@ use crate::policy::{AnyPolicy, NcapPolicy};
 use crate::swimmer::Task;
 
 /// The line before the table in a document.
-pub const START: &str = "<!-- navigate-table -->\n";
+pub const START: &str = "<!-- navigate-table -->";
 /// The line after it.
 pub const END: &str = "<!-- /navigate-table -->";
 
@@ -144,19 +144,37 @@ pub fn table(
     Ok(rows.join("\n"))
 }
 
-/// What `text` shows between the markers, without the trailing newline;
-/// `None` without both markers.
-pub fn shown(text: &str) -> Option<&str> {
-    let (_, rest) = text.split_once(START)?;
-    let (shown, _) = rest.split_once(END)?;
-    Some(shown.trim_end())
+/// `text` cut at its markers: everything up to and including the start
+/// marker's line, what lies between, the rest from the end marker on, and
+/// the line ending the start marker's line uses (a document saved with
+/// CRLF line endings keeps them). `None` without both markers.
+fn cut(text: &str) -> Option<(&str, &str, &str, &'static str)> {
+    let at = text.find(START)? + START.len();
+    let eol = if text[at..].starts_with("\r\n") {
+        "\r\n"
+    } else if text[at..].starts_with('\n') {
+        "\n"
+    } else {
+        return None;
+    };
+    let (head, rest) = text.split_at(at + eol.len());
+    let end = rest.find(END)?;
+    Some((head, &rest[..end], &rest[end..], eol))
 }
 
-/// `text` with `table` between the markers; `None` without both markers.
+/// What `text` shows between the markers, without the trailing line
+/// ending and with `\n` line endings; `None` without both markers.
+pub fn shown(text: &str) -> Option<String> {
+    let (_, shown, _, _) = cut(text)?;
+    Some(shown.trim_end().replace("\r\n", "\n"))
+}
+
+/// `text` with `table` between the markers, in the line endings of the
+/// start marker's line; `None` without both markers.
 pub fn replace(text: &str, table: &str) -> Option<String> {
-    let (head, rest) = text.split_once(START)?;
-    let (_, tail) = rest.split_once(END)?;
-    Some(format!("{head}{START}{table}\n{END}{tail}"))
+    let (head, _, tail, eol) = cut(text)?;
+    let table = table.replace('\n', eol);
+    Some(format!("{head}{table}{eol}{tail}"))
 }
 
 #[cfg(test)]
@@ -187,8 +205,25 @@ mod tests {
             new,
             "intro\n<!-- navigate-table -->\n| a |\n| b |\n<!-- /navigate-table -->\nafter\n"
         );
-        assert_eq!(shown(&new), Some("| a |\n| b |"));
+        assert_eq!(shown(&new).as_deref(), Some("| a |\n| b |"));
         assert_eq!(replace("no markers", "x"), None);
         assert_eq!(shown("<!-- navigate-table -->\nunclosed"), None);
+        // A marker that is not on a line of its own is not a marker.
+        assert_eq!(
+            replace("<!-- navigate-table --> x <!-- /navigate-table -->", "t"),
+            None
+        );
+    }
+
+    #[test]
+    fn a_crlf_document_keeps_its_line_endings() {
+        let doc =
+            "intro\r\n<!-- navigate-table -->\r\nold\r\n<!-- /navigate-table -->\r\nafter\r\n";
+        let new = replace(doc, "| a |\n| b |").unwrap();
+        assert_eq!(
+            new,
+            "intro\r\n<!-- navigate-table -->\r\n| a |\r\n| b |\r\n<!-- /navigate-table -->\r\nafter\r\n"
+        );
+        assert_eq!(shown(&new).as_deref(), Some("| a |\n| b |"));
     }
 }
