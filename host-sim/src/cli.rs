@@ -780,8 +780,8 @@ pub struct PolicyArgs {
     #[arg(long, value_name = "FILE")]
     pub weights: Option<PathBuf>,
     /// The task: `swim` (the paper's) or `navigate` (the Control Suite's
-    /// target reaching; `swimmer6`, `swimmer15` accepted). Default: the
-    /// weights file's, or swim.
+    /// target reaching: `swimmer6` is `--task navigate --joints 5`,
+    /// `swimmer15` is `--joints 14`). Default: the weights file's, or swim.
     #[arg(long, value_name = "swim|navigate")]
     pub task: Option<Task>,
 }
@@ -1340,14 +1340,18 @@ fn hil_cmd(a: HilArgs) -> Result<()> {
         start(a.seed, a.zero_state),
         a.steps,
     )
-    .with_context(|| {
-        if task == Task::Navigate {
-            format!(
+    .map_err(|e| {
+        // A firmware without a steering law starts and then fails the first
+        // navigate step: only that failure gets the hint, not a missing
+        // file or a refused weights file.
+        let stepping = matches!(e, crate::hil::HilRunError::Episode(_));
+        if task == Task::Navigate && stepping {
+            anyhow::Error::new(e).context(format!(
                 "{}: navigating needs a firmware with a steering law (server_nav, baked from the navigator's weights)",
                 elf.display()
-            )
+            ))
         } else {
-            elf.display().to_string()
+            anyhow::Error::new(e).context(elf.display().to_string())
         }
     })?;
     if a.json {

@@ -83,6 +83,14 @@ fn errors_name_the_argument_and_exit_non_zero() {
     assert!(!o.status.success() && stderr(&o).contains("three"));
     let o = ncap(&["eval", "--bogus"]);
     assert!(!o.status.success());
+    // The Control Suite's benchmark names fix a body length that a task
+    // alone cannot: refused, with the flags that say both.
+    let o = ncap(&["eval", "--task", "swimmer15", "--joints", "5"]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("--joints 14"),
+        "{}",
+        stderr(&o)
+    );
     // An unknown board names the ones there are; a board's missing ELF
     // says how to build it.
     let o = ncap(&["hil", "--board", "m85"]);
@@ -102,6 +110,47 @@ fn errors_name_the_argument_and_exit_non_zero() {
         weights,
     ]);
     assert!(!o.status.success() && stderr(&o).contains("scripts/firmware.sh BOARD build"));
+    // Navigating with a missing firmware is a missing firmware, not a
+    // firmware without a steering law.
+    let o = ncap(&[
+        "hil",
+        "--board",
+        "m7",
+        "--firmware",
+        "/nonexistent/server_nav",
+        "--weights",
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../docs/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json"
+        ),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("scripts/firmware.sh BOARD build") && !stderr(&o).contains("steering"),
+        "{}",
+        stderr(&o)
+    );
+    // An MLP is refused before any firmware is looked for: no firmware
+    // runs one.
+    let mlp = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../docs/runs/ppo-mlp-n5/weights.json"
+    );
+    let o = ncap(&[
+        "hil",
+        "--board",
+        "m7",
+        "--firmware",
+        "/nonexistent/server",
+        "--weights",
+        mlp,
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("an MLP") && !stderr(&o).contains("not found"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -499,5 +548,44 @@ fn an_unwritable_stdout_is_an_error_not_a_panic() {
             err.contains("standard output") && !err.contains("panicked"),
             "{err}"
         );
+    }
+}
+
+/// An interrupted `render` (SIGINT, SIGTERM) still ends by the signal, and
+/// leaves neither its output nor the temporary it was writing.
+#[test]
+fn an_interrupted_render_leaves_no_temporary() {
+    use std::os::unix::process::ExitStatusExt;
+    for signal in [libc::SIGINT, libc::SIGTERM] {
+        let dir = Scratch::dir(&format!("render-interrupted-{signal}"));
+        let out = dir.join("x.gif");
+        let mut child = Command::new(env!("CARGO_BIN_EXE_ncap"))
+            .args(["render", "--steps", "20000", "--out", out.to_str().unwrap()])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let temporaries = || {
+            std::fs::read_dir(&dir)
+                .unwrap()
+                .filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(".x.gif"))
+                .count()
+        };
+        // Wait until the GIF is being written (the episode is simulated
+        // first), then interrupt.
+        let t = std::time::Instant::now();
+        while temporaries() == 0 {
+            assert!(t.elapsed().as_secs() < 120, "render never started its GIF");
+            assert!(child.try_wait().unwrap().is_none(), "render ended early");
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        // SAFETY: signals our own child, which has not been waited on.
+        assert_eq!(unsafe { libc::kill(child.id() as i32, signal) }, 0);
+        let status = child.wait().unwrap();
+        assert_eq!(status.signal(), Some(signal), "{status:?}");
+        assert_eq!(temporaries(), 0, "signal {signal}: a temporary is left");
+        assert!(!out.exists());
     }
 }

@@ -424,6 +424,21 @@ fn the_firmware_navigates_in_the_loop_with_exactly_the_host_return() {
         .unwrap();
     assert_eq!(reply, "ERR no-steering");
     assert!(fw.quit().unwrap());
+    // Through `compare`, that refusal fails the episode's first step (the
+    // case `ncap hil` adds its steering-law hint to), not the start.
+    let r = host_sim::hil::compare(
+        board,
+        firmware(),
+        &policy,
+        5,
+        host_sim::swimmer::Task::Navigate,
+        Start::Seed(0),
+        10,
+    );
+    assert!(
+        matches!(r, Err(host_sim::hil::HilRunError::Episode(_))),
+        "{r:?}"
+    );
 }
 
 const NAV_WEIGHTS: &str = "docs/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json";

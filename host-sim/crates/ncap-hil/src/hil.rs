@@ -593,6 +593,10 @@ pub enum HilRunError {
     /// The simulation or a policy.
     #[error(transparent)]
     Episode(#[from] crate::episode::EpisodeError),
+    /// The firmware runs ncap-core's circuit: only an NCAP weights file can
+    /// be compared with it.
+    #[error("the firmware runs the NCAP circuit; the weights hold {0}, which no firmware here runs (train or load an NCAP policy)")]
+    NotNcap(&'static str),
 }
 
 /// Run one episode with the firmware `elf` computing every action, and the
@@ -606,6 +610,15 @@ pub fn compare(
     start: crate::swimmer::Start,
     steps: usize,
 ) -> Result<HilReport, HilRunError> {
+    // Refused before QEMU starts: an MLP would only show up later as a
+    // disagreement of every action.
+    match policy {
+        crate::policy::AnyPolicy::Ncap(_) => {}
+        crate::policy::AnyPolicy::Mlp(_) => return Err(HilRunError::NotNcap("an MLP")),
+        crate::policy::AnyPolicy::Dense(_) => {
+            return Err(HilRunError::NotNcap("a densely connected circuit"))
+        }
+    }
     let host = crate::recording::record(policy, joints, task, start, steps)?;
     let firmware = Firmware::start_on(board, elf, Timeouts::default())?;
     let capacity = firmware.capacity();

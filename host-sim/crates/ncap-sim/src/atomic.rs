@@ -12,9 +12,14 @@
 //! * A target that exists and is not a regular file is never replaced by
 //!   one: a character device or FIFO (`--out /dev/stdout`, a pipe) is
 //!   written into, as a user expects; a directory is an error.
+//! * Every temporary is on a list of the process's live temporaries while
+//!   it exists, so that the `ncap` binary's interrupt handler can remove
+//!   them ([`remove_live_temporaries`]) before the process dies of SIGINT
+//!   or SIGTERM: an interrupted `render` or training leaves nothing behind.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard};
 
 /// What is at the target path, following links.
 enum Target {
@@ -42,8 +47,103 @@ fn parent(path: &Path) -> &Path {
     }
 }
 
+/// The temporaries this process has created and not yet renamed or
+/// removed.
+struct Live {
+    /// Set once the process is being interrupted: no new temporary may
+    /// then be created, as nothing would remove it.
+    closing: bool,
+    paths: Vec<PathBuf>,
+}
+
+static LIVE: Mutex<Live> = Mutex::new(Live {
+    closing: false,
+    paths: Vec::new(),
+});
+
+fn live() -> MutexGuard<'static, Live> {
+    // A panic while the list was held leaves it as consistent as ever: a
+    // path is pushed or removed whole.
+    LIVE.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Remove every temporary this process has not yet renamed over its
+/// target, and refuse to create any more. For an interrupt handler that
+/// then ends the process: targets keep their previous contents, and no
+/// half-written temporary is left beside them. Returns how many were
+/// removed.
+pub fn remove_live_temporaries() -> usize {
+    let mut live = live();
+    live.closing = true;
+    let paths = std::mem::take(&mut live.paths);
+    paths
+        .iter()
+        .filter(|p| std::fs::remove_file(p).is_ok())
+        .count()
+}
+
+/// A temporary output file: on the list of live temporaries from its
+/// creation until it is renamed over its target or removed on drop.
+struct Temporary(Option<tempfile::TempPath>);
+
+impl Temporary {
+    /// Create the file `builder` describes in `dir`, opened for writing.
+    fn create(builder: &tempfile::Builder, dir: &Path) -> std::io::Result<(Self, std::fs::File)> {
+        let (file, path) = builder.tempfile_in(dir)?.into_parts();
+        let mut live = live();
+        if live.closing {
+            drop(path);
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::Interrupted,
+                "interrupted: no new output is written",
+            ));
+        }
+        live.paths.push(path.to_path_buf());
+        Ok((Temporary(Some(path)), file))
+    }
+
+    fn path(&self) -> &Path {
+        self.0.as_deref().unwrap_or(Path::new(""))
+    }
+
+    /// Rename the finished temporary over `path` and make the rename
+    /// durable. The rename happens while the list is held, so an interrupt
+    /// either finds the temporary listed and removes it, or finds it
+    /// already renamed.
+    fn persist(mut self, path: &Path) -> std::io::Result<()> {
+        let Some(tmp) = self.0.take() else {
+            return Err(std::io::Error::other("temporary already renamed"));
+        };
+        let name = tmp.to_path_buf();
+        {
+            let mut live = live();
+            if let Err(e) = tmp.persist(path) {
+                // Listed still: dropping `self` removes it.
+                self.0 = Some(e.path);
+                return Err(e.error);
+            }
+            live.paths.retain(|p| *p != name);
+        }
+        if let Ok(d) = std::fs::File::open(parent(path)) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Temporary {
+    fn drop(&mut self) {
+        if let Some(tmp) = self.0.take() {
+            let mut live = live();
+            live.paths.retain(|p| p.as_path() != &*tmp);
+            // Removes the file (if an interrupt has not already).
+            drop(tmp);
+        }
+    }
+}
+
 /// A temporary file beside `path`, named `.<name>.<random><suffix>`.
-fn temp_beside(path: &Path, suffix: &str) -> std::io::Result<tempfile::NamedTempFile> {
+fn temp_beside(path: &Path, suffix: &str) -> std::io::Result<(Temporary, std::fs::File)> {
     let name = path.file_name().ok_or_else(|| {
         std::io::Error::new(std::io::ErrorKind::InvalidInput, "path has no file name")
     })?;
@@ -66,17 +166,7 @@ fn temp_beside(path: &Path, suffix: &str) -> std::io::Result<tempfile::NamedTemp
     };
     #[cfg(unix)]
     b.permissions(mode);
-    b.tempfile_in(parent(path))
-}
-
-/// Rename the finished temporary file over `path` and make the rename
-/// durable.
-fn persist(tmp: tempfile::TempPath, path: &Path) -> std::io::Result<()> {
-    tmp.persist(path).map_err(|e| e.error)?;
-    if let Ok(d) = std::fs::File::open(parent(path)) {
-        let _ = d.sync_all();
-    }
-    Ok(())
+    Temporary::create(&b, parent(path))
 }
 
 /// Whether `name` is one of the temporary files [`write()`] or
@@ -100,11 +190,11 @@ pub fn write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let mut f = std::fs::OpenOptions::new().write(true).open(path)?;
         return f.write_all(bytes).and_then(|()| f.flush());
     }
-    let mut tmp = temp_beside(path, ".tmp")?;
-    tmp.write_all(bytes)?;
-    tmp.as_file().sync_all()?;
+    let (tmp, mut file) = temp_beside(path, ".tmp")?;
+    file.write_all(bytes)?;
+    file.sync_all()?;
     // On error the temporary file is removed when `tmp` drops.
-    persist(tmp.into_temp_path(), path)
+    tmp.persist(path)
 }
 
 /// Produce `path` atomically with a writer that only takes a path (the
@@ -123,21 +213,20 @@ pub fn write_via<E: From<std::io::Error>>(
     match target(path)? {
         Target::Stream => {
             // The device's directory (e.g. /dev) is not ours to write in.
-            let tmp = tempfile::Builder::new()
-                .prefix(".ncap-")
-                .suffix(&suffix)
-                .tempfile()?
-                .into_temp_path();
-            produce(&tmp)?;
-            let bytes = std::fs::read(&tmp)?;
+            let (tmp, _) = Temporary::create(
+                tempfile::Builder::new().prefix(".ncap-").suffix(&suffix),
+                &std::env::temp_dir(),
+            )?;
+            produce(tmp.path())?;
+            let bytes = std::fs::read(tmp.path())?;
             write(path, &bytes)?;
             Ok(())
         }
         Target::Replace => {
-            let tmp = temp_beside(path, &suffix)?.into_temp_path();
-            produce(&tmp)?;
-            std::fs::File::open(&tmp)?.sync_all()?;
-            persist(tmp, path)?;
+            let (tmp, _) = temp_beside(path, &suffix)?;
+            produce(tmp.path())?;
+            std::fs::File::open(tmp.path())?.sync_all()?;
+            tmp.persist(path)?;
             Ok(())
         }
     }
@@ -178,14 +267,14 @@ pub fn write_all(files: &[(&Path, &[u8])]) -> std::io::Result<()> {
         seen.push(target.clone());
         let named =
             |e: std::io::Error| std::io::Error::new(e.kind(), format!("{}: {e}", target.display()));
-        let mut tmp = temp_beside(&target, ".tmp").map_err(named)?;
-        tmp.write_all(bytes).map_err(named)?;
-        tmp.as_file().sync_all().map_err(named)?;
+        let (tmp, mut file) = temp_beside(&target, ".tmp").map_err(named)?;
+        file.write_all(bytes).map_err(named)?;
+        file.sync_all().map_err(named)?;
         // Dropped on an error above or below: the temporaries go with it.
-        staged.push((tmp.into_temp_path(), target));
+        staged.push((tmp, target));
     }
     for (tmp, target) in staged {
-        persist(tmp, &target)
+        tmp.persist(&target)
             .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", target.display())))?;
     }
     Ok(())

@@ -118,12 +118,15 @@ impl std::fmt::Display for Task {
 
 impl std::str::FromStr for Task {
     type Err = String;
-    /// `swim` or `navigate`; the Control Suite's names `swimmer6` and
-    /// `swimmer15` are accepted for `navigate` (the joint count is its own flag).
+    /// `swim` or `navigate`. The Control Suite's names `swimmer6` and
+    /// `swimmer15` name a body length as well as the task; a task alone
+    /// cannot hold it, so they are refused with the flags that say both.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "swim" => Ok(Task::Swim),
-            "navigate" | "swimmer6" | "swimmer15" => Ok(Task::Navigate),
+            "navigate" => Ok(Task::Navigate),
+            "swimmer6" => Err("swimmer6 is the navigate task with 5 joints: give `navigate` and 5 joints (--task navigate --joints 5)".into()),
+            "swimmer15" => Err("swimmer15 is the navigate task with 14 joints: give `navigate` and 14 joints (--task navigate --joints 14)".into()),
             _ => Err(format!("unknown task {s:?} (expected swim or navigate)")),
         }
     }
