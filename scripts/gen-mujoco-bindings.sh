@@ -6,8 +6,8 @@
 # (CI included), while the headers of a pinned Debian package never change.
 # The safe layer checks mj_version() against MJ_VERSION_HEADER at run time,
 # so a library that drifts from these headers is caught, not silently used.
-# The mj_ functions get the "C-unwind" ABI: our fatal-error handler unwinds
-# back to the Rust caller (see mujoco/mod.rs), which must be allowed to pass.
+# Nothing unwinds through these functions: MuJoCo's fatal errors are caught
+# in C (host-sim/crates/ncap-mujoco/src/guard.c), so they keep the "C" ABI.
 #
 # Needs: apt-get install libmujoco-dev libclang-dev; cargo install bindgen-cli
 set -euo pipefail
@@ -31,7 +31,6 @@ header=/usr/include/mujoco/mujoco.h
         --allowlist-var 'mju_user_(error|warning)' \
         --allowlist-var 'mjVERSION_HEADER' \
         --allowlist-type 'mjtWarning|mjtObj|mjtJoint|mjVFS|mjModel|mjData|mjOption' \
-        --override-abi 'mju?_.*=C-unwind' \
         -- -I/usr/include
 } > "$out.tmp"
 mv "$out.tmp" "$out"

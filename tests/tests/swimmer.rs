@@ -225,6 +225,49 @@ fn fatal_mujoco_errors_become_rust_errors() {
     // And MuJoCo keeps working afterwards.
     assert!(ncap_return(3, Start::Zero) > 0.0);
     assert!(!std::path::Path::new("MUJOCO_LOG.TXT").exists());
+
+    // A real one, raised deep inside `mj_step`: twenty spheres, apart when
+    // the model compiles (its stack suffices then), piled up before the
+    // step, whose contacts need more scratch than the stack holds. Each
+    // thread gets its own error, the data is poisoned until reset, and
+    // the process goes on.
+    let spheres: String = (0..20)
+        .map(|i| format!("<body pos=\"{i} 0 0\"><freejoint/><geom size=\".1\"/></body>"))
+        .collect();
+    let tiny = Model::from_xml(&format!(
+        "<mujoco><size nstack=\"2000\"/><worldbody>{spheres}</worldbody></mujoco>"
+    ))
+    .unwrap();
+    let pile = |d: &mut mujoco::Data| {
+        let q = d.qpos_mut();
+        for i in 0..20 {
+            q[7 * i] = 0.01 * i as f64;
+        }
+    };
+    let results: Vec<_> = (0..4)
+        .map(|_| {
+            let tiny = std::sync::Arc::clone(&tiny);
+            std::thread::spawn(move || {
+                let mut d = mujoco::Data::new(&tiny).unwrap();
+                pile(&mut d);
+                let first = d.step();
+                let again = d.step();
+                d.reset().unwrap();
+                pile(&mut d);
+                (first, again, d.step())
+            })
+        })
+        .map(|t| t.join().unwrap())
+        .collect();
+    for (first, again, after_reset) in results {
+        match first {
+            Err(MjError::Fatal(m)) => assert_eq!(m, "Stack overflow"),
+            other => panic!("expected a fatal stack error, got {other:?}"),
+        }
+        assert_eq!(again, Err(MjError::Poisoned));
+        assert!(matches!(after_reset, Err(MjError::Fatal(_))));
+    }
+    assert!(ncap_return(3, Start::Zero) > 0.0);
 }
 
 #[test]

@@ -1849,38 +1849,38 @@ const _: () = {
 pub type mjData = mjData_;
 unsafe extern "C" {
     pub static mut mju_user_error:
-        ::core::option::Option<unsafe extern "C-unwind" fn(arg1: *const ::core::ffi::c_char)>;
+        ::core::option::Option<unsafe extern "C" fn(arg1: *const ::core::ffi::c_char)>;
 }
 unsafe extern "C" {
     pub static mut mju_user_warning:
-        ::core::option::Option<unsafe extern "C-unwind" fn(arg1: *const ::core::ffi::c_char)>;
+        ::core::option::Option<unsafe extern "C" fn(arg1: *const ::core::ffi::c_char)>;
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mj_defaultVFS(vfs: *mut mjVFS);
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mj_makeEmptyFileVFS(
         vfs: *mut mjVFS,
         filename: *const ::core::ffi::c_char,
         filesize: ::core::ffi::c_int,
     ) -> ::core::ffi::c_int;
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mj_findFileVFS(
         vfs: *const mjVFS,
         filename: *const ::core::ffi::c_char,
     ) -> ::core::ffi::c_int;
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mj_deleteFileVFS(
         vfs: *mut mjVFS,
         filename: *const ::core::ffi::c_char,
     ) -> ::core::ffi::c_int;
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mj_deleteVFS(vfs: *mut mjVFS);
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mj_loadXML(
         filename: *const ::core::ffi::c_char,
         vfs: *const mjVFS,
@@ -1888,43 +1888,43 @@ unsafe extern "C-unwind" {
         error_sz: ::core::ffi::c_int,
     ) -> *mut mjModel;
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mj_step(m: *const mjModel, d: *mut mjData);
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mj_step1(m: *const mjModel, d: *mut mjData);
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mj_step2(m: *const mjModel, d: *mut mjData);
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mj_forward(m: *const mjModel, d: *mut mjData);
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mj_deleteModel(m: *mut mjModel);
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mj_makeData(m: *const mjModel) -> *mut mjData;
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mj_copyData(dest: *mut mjData, m: *const mjModel, src: *const mjData) -> *mut mjData;
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mj_resetData(m: *const mjModel, d: *mut mjData);
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mj_deleteData(d: *mut mjData);
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mj_name2id(
         m: *const mjModel,
         type_: ::core::ffi::c_int,
         name: *const ::core::ffi::c_char,
     ) -> ::core::ffi::c_int;
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mj_version() -> ::core::ffi::c_int;
 }
-unsafe extern "C-unwind" {
+unsafe extern "C" {
     pub fn mju_error(msg: *const ::core::ffi::c_char);
 }

@@ -16,18 +16,53 @@
 //!   checks the library version against the header. Every constructor here
 //!   calls it, so no code path can reach MuJoCo without it.
 //!
-//! A fatal MuJoCo error (`mju_error`) becomes [`MjError::Fatal`]: our handler
-//! unwinds (the bindings declare MuJoCo's functions `"C-unwind"`) back to the
-//! `catch_unwind` around the call, and the [`Data`] involved is marked
-//! poisoned until it is reset, since MuJoCo was interrupted mid-computation.
+//! A fatal MuJoCo error (`mju_error`) becomes [`MjError::Fatal`]. It is
+//! caught in C (`src/guard.c`): every MuJoCo call that can raise one goes
+//! through a wrapper there that sets a per-thread `setjmp` guard, and our
+//! error handler jumps back to it, over C frames only. No Rust frame is
+//! unwound through MuJoCo's. The [`Data`] involved is then marked poisoned
+//! until it is reset, since MuJoCo was interrupted mid-computation.
 
 #![deny(missing_docs)]
 
 mod ffi;
 
 use std::ffi::{c_char, c_int, CStr, CString};
-use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::{Arc, Mutex, Once, OnceLock};
+
+/// The wrappers of `src/guard.c`: each returns 0 when the MuJoCo call
+/// completed and 1 when it raised a fatal error (then
+/// `ncap_fatal_message`). They take the same pointers as the MuJoCo call
+/// they wrap.
+mod guard {
+    use super::ffi::{mjData, mjModel};
+    use std::ffi::{c_char, c_int};
+
+    extern "C" {
+        pub fn ncap_install_handlers(warning: extern "C" fn(*const c_char));
+        pub fn ncap_fatal_message() -> *const c_char;
+        pub fn ncap_step(m: *const mjModel, d: *mut mjData) -> c_int;
+        pub fn ncap_step1(m: *const mjModel, d: *mut mjData) -> c_int;
+        pub fn ncap_step2(m: *const mjModel, d: *mut mjData) -> c_int;
+        pub fn ncap_forward(m: *const mjModel, d: *mut mjData) -> c_int;
+        pub fn ncap_reset_data(m: *const mjModel, d: *mut mjData) -> c_int;
+        pub fn ncap_make_data(m: *const mjModel, out: *mut *mut mjData) -> c_int;
+        pub fn ncap_name2id(
+            m: *const mjModel,
+            kind: c_int,
+            name: *const c_char,
+            out: *mut c_int,
+        ) -> c_int;
+        pub fn ncap_raise(msg: *const c_char) -> c_int;
+        pub fn ncap_load_xml(
+            xml: *const c_char,
+            size: c_int,
+            error: *mut c_char,
+            error_len: c_int,
+            out: *mut *mut mjModel,
+        ) -> c_int;
+    }
+}
 
 /// Errors from the MuJoCo layer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -63,32 +98,15 @@ pub enum MjError {
     Vfs(&'static str),
 }
 
-/// Panic payload our error handler unwinds with.
-struct FatalPayload(String);
-
 /// The last warning text MuJoCo reported (it reports each kind once per data).
 static LAST_WARNING: Mutex<Option<String>> = Mutex::new(None);
 
-extern "C-unwind" fn on_error(msg: *const c_char) {
-    let text = if msg.is_null() {
-        String::from("(no message)")
-    } else {
-        // SAFETY: MuJoCo passes a NUL-terminated message buffer that lives
-        // for the duration of this call; we copy it out immediately.
-        unsafe { CStr::from_ptr(msg) }
-            .to_string_lossy()
-            .into_owned()
-    };
-    // Unwind to the catch_unwind in `guarded`; returning would let MuJoCo
-    // continue in an invalid state.
-    std::panic::resume_unwind(Box::new(FatalPayload(text)));
-}
-
-extern "C-unwind" fn on_warning(msg: *const c_char) {
+extern "C" fn on_warning(msg: *const c_char) {
     if msg.is_null() {
         return;
     }
-    // SAFETY: as in `on_error`, a NUL-terminated buffer valid for this call.
+    // SAFETY: MuJoCo passes a NUL-terminated message buffer that lives for
+    // the duration of this call; we copy it out immediately.
     let text = unsafe { CStr::from_ptr(msg) }
         .to_string_lossy()
         .into_owned();
@@ -108,14 +126,10 @@ pub fn init() -> Result<(), MjError> {
     static HANDLERS: Once = Once::new();
     static VERSION: OnceLock<Result<(), MjError>> = OnceLock::new();
     HANDLERS.call_once(|| {
-        // SAFETY: these are process-wide C globals; `Once` makes this the
-        // only write, and it happens before any other MuJoCo call of ours.
-        // The slots are typed "C-unwind" in the bindings, so the error
-        // handler may unwind through MuJoCo back to `guarded`.
-        unsafe {
-            ffi::mju_user_error = Some(on_error);
-            ffi::mju_user_warning = Some(on_warning);
-        }
+        // SAFETY: sets MuJoCo's process-wide handler globals; `Once`
+        // makes this the only write, and it happens before any other
+        // MuJoCo call of ours. `on_warning` never unwinds.
+        unsafe { guard::ncap_install_handlers(on_warning) }
     });
     VERSION
         .get_or_init(|| {
@@ -139,21 +153,23 @@ pub fn raise_fatal(message: &str) -> Result<(), MjError> {
     init()?;
     let msg =
         CString::new(message.replace('\0', " ")).map_err(|_| MjError::Vfs("NUL in message"))?;
-    // SAFETY: a valid NUL-terminated string; our handler never returns into
-    // MuJoCo, it unwinds to `guarded`.
-    guarded(|| unsafe { ffi::mju_error(msg.as_ptr()) })
+    // SAFETY: a valid NUL-terminated string; the wrapper's guard catches
+    // the error it raises.
+    fatal(unsafe { guard::ncap_raise(msg.as_ptr()) })
 }
 
-/// Run `f` (which calls into MuJoCo), turning a fatal MuJoCo error into `Err`.
-fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, MjError> {
-    match catch_unwind(AssertUnwindSafe(f)) {
-        Ok(v) => Ok(v),
-        Err(payload) => match payload.downcast::<FatalPayload>() {
-            Ok(fatal) => Err(MjError::Fatal(fatal.0)),
-            // Not ours: a genuine Rust panic, keep unwinding.
-            Err(other) => std::panic::resume_unwind(other),
-        },
+/// A wrapper's return code as a result: 1 is a fatal error, whose message
+/// the guard kept for this thread.
+fn fatal(code: c_int) -> Result<(), MjError> {
+    if code == 0 {
+        return Ok(());
     }
+    // SAFETY: a NUL-terminated per-thread buffer that only the next fatal
+    // error on this thread overwrites; copied out at once.
+    let text = unsafe { CStr::from_ptr(guard::ncap_fatal_message()) }
+        .to_string_lossy()
+        .into_owned();
+    Err(MjError::Fatal(text))
 }
 
 /// The object kinds we look up by name.
@@ -255,50 +271,27 @@ impl Model {
     /// since 2.2.2 has no load-from-string call).
     pub fn from_xml(xml: &str) -> Result<Arc<Model>, MjError> {
         init()?;
-        const NAME: &str = "model.xml";
         let size = c_int::try_from(xml.len()).map_err(|_| MjError::Vfs("model too large"))?;
-        let cname = CString::new(NAME).map_err(|_| MjError::Vfs("bad file name"))?;
-        // The VFS is about 2 MB: keep it on the heap. Zeroed, then initialised
-        // by mj_defaultVFS.
-        let mut vfs: Box<std::mem::MaybeUninit<ffi::mjVFS>> = Box::new_uninit();
-        let vfs_ptr = vfs.as_mut_ptr();
         let mut error = vec![0 as c_char; 1024];
-        let ptr = guarded(|| {
-            // SAFETY: `vfs_ptr` points to writable memory of mjVFS size;
-            // mj_defaultVFS initialises every field before any read.
-            unsafe { ffi::mj_defaultVFS(vfs_ptr) };
-            // SAFETY: vfs initialised; cname is NUL-terminated.
-            let rc = unsafe { ffi::mj_makeEmptyFileVFS(vfs_ptr, cname.as_ptr(), size) };
-            if rc != 0 {
-                return Err(MjError::Vfs(if rc == 1 {
-                    "VFS full"
-                } else {
-                    "duplicate file name"
-                }));
-            }
-            // SAFETY: the file was just created, so the index is valid and
-            // filedata points to `size` writable bytes owned by the VFS.
-            unsafe {
-                let i = ffi::mj_findFileVFS(vfs_ptr, cname.as_ptr());
-                if i < 0 {
-                    return Err(MjError::Vfs("file vanished from VFS"));
-                }
-                let dst = (*vfs_ptr).filedata[i as usize] as *mut u8;
-                std::ptr::copy_nonoverlapping(xml.as_ptr(), dst, xml.len());
-            }
-            // SAFETY: valid VFS and name; `error` has the length we pass.
-            let m = unsafe {
-                ffi::mj_loadXML(
-                    cname.as_ptr(),
-                    vfs_ptr,
-                    error.as_mut_ptr(),
-                    error.len() as c_int,
-                )
-            };
-            // SAFETY: the VFS was initialised above; this frees its files.
-            unsafe { ffi::mj_deleteVFS(vfs_ptr) };
-            Ok(m)
-        })??;
+        let mut ptr = std::ptr::null_mut();
+        // SAFETY: `xml` holds `size` readable bytes (copied, not read as a C
+        // string), `error` has the length we pass, and `ptr` is a valid out
+        // pointer. The wrapper frees its file system on every path.
+        let code = unsafe {
+            guard::ncap_load_xml(
+                xml.as_ptr() as *const c_char,
+                size,
+                error.as_mut_ptr(),
+                error.len() as c_int,
+                &mut ptr,
+            )
+        };
+        match code {
+            0 | 1 => fatal(code)?,
+            2 => return Err(MjError::Vfs("out of memory for the file system")),
+            3 => return Err(MjError::Vfs("VFS full")),
+            _ => return Err(MjError::Vfs("duplicate file name")),
+        }
         if ptr.is_null() {
             // SAFETY: MuJoCo NUL-terminates the message within the buffer.
             let msg = unsafe { CStr::from_ptr(error.as_ptr()) }
@@ -414,8 +407,10 @@ impl Model {
             name: name.to_owned(),
         };
         let cname = CString::new(name).map_err(|_| unknown())?;
-        // SAFETY: valid model, valid object code, NUL-terminated name.
-        let id = guarded(|| unsafe { ffi::mj_name2id(self.ptr, kind.code(), cname.as_ptr()) })?;
+        let mut id = -1;
+        // SAFETY: valid model, valid object code, NUL-terminated name, and
+        // `id` a valid out pointer.
+        fatal(unsafe { guard::ncap_name2id(self.ptr, kind.code(), cname.as_ptr(), &mut id) })?;
         usize::try_from(id).map_err(|_| unknown())
     }
 }
@@ -453,8 +448,10 @@ impl Data {
     /// Fresh data for `model`, at the model's default state.
     pub fn new(model: &Arc<Model>) -> Result<Data, MjError> {
         init()?;
-        // SAFETY: model.ptr is a valid compiled model.
-        let ptr = guarded(|| unsafe { ffi::mj_makeData(model.ptr) })?;
+        let mut ptr = std::ptr::null_mut();
+        // SAFETY: model.ptr is a valid compiled model and `ptr` a valid out
+        // pointer.
+        fatal(unsafe { guard::ncap_make_data(model.ptr, &mut ptr) })?;
         if ptr.is_null() {
             return Err(MjError::Fatal("mj_makeData returned NULL".into()));
         }
@@ -485,12 +482,12 @@ impl Data {
 
     fn run(
         &mut self,
-        f: unsafe extern "C-unwind" fn(*const ffi::mjModel, *mut ffi::mjData),
+        f: unsafe extern "C" fn(*const ffi::mjModel, *mut ffi::mjData) -> c_int,
     ) -> Result<(), MjError> {
         self.check()?;
         let (m, d) = (self.model.ptr as *const ffi::mjModel, self.ptr);
         // SAFETY: m and d are valid and d was made for m (we hold m's Arc).
-        let r = guarded(|| unsafe { f(m, d) });
+        let r = fatal(unsafe { f(m, d) });
         if r.is_err() {
             self.poisoned = true;
         }
@@ -502,26 +499,26 @@ impl Data {
     pub fn reset(&mut self) -> Result<(), MjError> {
         let (m, d) = (self.model.ptr as *const ffi::mjModel, self.ptr);
         // SAFETY: valid pair, see `run`.
-        guarded(|| unsafe { ffi::mj_resetData(m, d) })?;
+        fatal(unsafe { guard::ncap_reset_data(m, d) })?;
         self.poisoned = false;
         Ok(())
     }
 
     /// `mj_step`: one full physics step.
     pub fn step(&mut self) -> Result<(), MjError> {
-        self.run(ffi::mj_step)
+        self.run(guard::ncap_step)
     }
     /// `mj_step1`: position and velocity stages (sensors included), no integration.
     pub fn step1(&mut self) -> Result<(), MjError> {
-        self.run(ffi::mj_step1)
+        self.run(guard::ncap_step1)
     }
     /// `mj_step2`: actuation, acceleration and integration, after `step1`.
     pub fn step2(&mut self) -> Result<(), MjError> {
-        self.run(ffi::mj_step2)
+        self.run(guard::ncap_step2)
     }
     /// `mj_forward`: all stages, no integration.
     pub fn forward(&mut self) -> Result<(), MjError> {
-        self.run(ffi::mj_forward)
+        self.run(guard::ncap_forward)
     }
 
     /// Simulation time in seconds.
