@@ -12,6 +12,10 @@
 # copying it to fuzz/regressions/<target>/ (replayed on every run).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# cargo-fuzz runs the targets itself, not through cargo, so the workspace's
+# .cargo/config.toml does not reach them: the trainers (the run_files
+# target trains and resumes DDPG) need candle on one thread.
+export RAYON_NUM_THREADS=1 CANDLE_NUM_THREADS=1
 secs="${1:-10}"
 shift || true
 

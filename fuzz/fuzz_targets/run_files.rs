@@ -42,6 +42,8 @@ fn ddpg_run() -> &'static (PathBuf, Vec<u8>) {
             test_episodes: 1,
             ..DdpgConfig::default()
         };
+        // Needs RAYON_NUM_THREADS=1 and CANDLE_NUM_THREADS=1 (scripts/fuzz.sh
+        // sets them), as every trainer does.
         ddpg::train(config.validated().unwrap(), &dir, "fuzz".into(), &quiet()).unwrap();
         let log = std::fs::read(dir.join(ddpg::ACTIONS)).unwrap();
         (dir, log)

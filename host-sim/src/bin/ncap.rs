@@ -5,6 +5,8 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    // Process-wide settings, before any thread exists.
+    host_sim::train::process::configure();
     restore_sigpipe();
     remove_temporaries_on_interrupt();
     let cli = host_sim::cli::Cli::parse();

@@ -24,6 +24,7 @@ pub mod config;
 pub mod es;
 pub mod es_config;
 pub mod lock;
+pub mod process;
 pub mod ranks;
 pub mod rl;
 pub mod run;

@@ -42,6 +42,9 @@ pub enum TrainError {
     /// Invalid configuration (nothing was run).
     #[error(transparent)]
     Config(#[from] ConfigError),
+    /// The process is not set up for training ([`crate::process`]).
+    #[error("{0}")]
+    Process(String),
     /// The simulation failed outside a training episode.
     #[error(transparent)]
     Episode(#[from] EpisodeError),

@@ -35,7 +35,7 @@ use serde::{Deserialize, Serialize};
 use super::actor::ActorNet;
 use super::ddpg_config::DdpgConfig;
 use super::env::{TrainEnv, Transition};
-use super::nn::{matrix, scalar, single_threaded, MlpLayout, Output, DEVICE};
+use super::nn::{matrix, scalar, MlpLayout, Output, DEVICE};
 use super::normaliser::{normalise_batch, MeanStd};
 use super::replay::{Replay, TransitionRef};
 use super::test_protocol::{test, TestSpec};
@@ -204,7 +204,7 @@ pub fn train(
     opts: &RunOptions,
 ) -> Result<TrainSummary, TrainError> {
     let config = config.into_inner();
-    single_threaded();
+    crate::process::check()?;
     let _lock = run::create_fresh(dir, &[ACTIONS])?;
     let (nets, actor, critic) = Networks::new(&config)?;
     // A fresh, empty action log.
@@ -249,7 +249,7 @@ pub fn train(
 
 /// Continue the run in `dir` from its last checkpoint.
 pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
-    single_threaded();
+    crate::process::check()?;
     let _lock = run::lock(dir)?;
     let mut ckpt: DdpgCheckpoint =
         run::read_checkpoint(dir, CHECKPOINT_FORMAT, |c: &DdpgCheckpoint| &c.format)?;
@@ -686,7 +686,7 @@ fn batch_step(
 /// each part. The run directory is not touched.
 pub fn profile_batches(config: &DdpgConfig, batches: usize) -> Result<BatchTimes, TrainError> {
     config.validate()?;
-    single_threaded();
+    crate::process::check()?;
     let (nets, actor, critic) = Networks::new(config)?;
     let model = SwimTask::model(config.joints)?;
     let time = TimeFeature {
@@ -888,7 +888,7 @@ mod tests {
     /// f32 as torch's `mul_(1 − τ)` then `add_(τ·o)`.
     #[test]
     fn polyak_targets_follow_the_updated_networks() {
-        single_threaded();
+        crate::process::check().unwrap();
         let config = DdpgConfig {
             policy: crate::config::PolicyConfig::mlp(&[8], crate::policy::Activation::Relu),
             critic_hidden: vec![16],
@@ -962,7 +962,7 @@ mod tests {
     /// instead of target networks), of the normalisation or of Adam fails it.
     #[test]
     fn one_update_matches_numpy() {
-        single_threaded();
+        crate::process::check().unwrap();
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/tests/data/ddpg-one-update/case.json"

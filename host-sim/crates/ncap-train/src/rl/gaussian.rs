@@ -233,11 +233,11 @@ mod tests {
     use super::*;
     use crate::config::PolicyConfig;
     use crate::policy::{Activation, TimeFeature};
-    use crate::rl::nn::{matrix, single_threaded};
+    use crate::rl::nn::matrix;
 
     /// A one-hidden-layer MLP actor on 2 joints with a learned scale.
     fn actor(head: ScaleHead) -> (GaussianActor, Vec<f32>) {
-        single_threaded();
+        crate::process::check().unwrap();
         let (net, p0) = ActorNet::new(
             &PolicyConfig::mlp(&[4], Activation::Tanh),
             2,

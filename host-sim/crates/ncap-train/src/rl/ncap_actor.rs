@@ -323,7 +323,6 @@ impl NcapActor {
 mod tests {
     use super::*;
     use crate::policy::Policy;
-    use crate::rl::nn::single_threaded;
     use ncap_core::{Architecture, Init, Sharing, Weights};
 
     fn policy(sharing: Sharing, signs: SignConstraint, joints: usize, seed: u64) -> NcapPolicy {
@@ -362,7 +361,7 @@ mod tests {
     /// ncap-core's from its own counter), for every layout and sign switch.
     #[test]
     fn forward_equals_ncap_core_bit_for_bit() {
-        single_threaded();
+        crate::process::check().unwrap();
         for (sharing, signs, joints, seed) in [
             (Sharing::Shared, SignConstraint::Constrained, 5, 0),
             (Sharing::Unshared, SignConstraint::Constrained, 5, 3),
@@ -391,7 +390,7 @@ mod tests {
     /// is smooth (no pre-activation within `h` of a kink).
     #[test]
     fn gradient_matches_finite_differences() {
-        single_threaded();
+        crate::process::check().unwrap();
         for (sharing, signs) in [
             (Sharing::Shared, SignConstraint::Constrained),
             (Sharing::Unshared, SignConstraint::Unconstrained),
@@ -501,7 +500,7 @@ mod tests {
     /// `∂a0/∂osc = ipsi·1·1 = 1` through both clamps at their upper bound.
     #[test]
     fn gradient_passes_at_the_clamp_bounds() {
-        single_threaded();
+        crate::process::check().unwrap();
         let p = policy(Sharing::Shared, SignConstraint::Constrained, 5, 0);
         let actor = NcapActor::new(&p, TimeFeature::SWIM).unwrap();
         let mut obs = vec![0.0f32; 5 + 18];
@@ -588,7 +587,7 @@ mod tests {
     /// switches.
     #[test]
     fn navigating_forward_equals_ncap_core_bit_for_bit() {
-        single_threaded();
+        crate::process::check().unwrap();
         for (sharing, signs, joints) in [
             (Sharing::Shared, SignConstraint::Constrained, 5),
             (Sharing::Unshared, SignConstraint::Constrained, 4),
@@ -616,7 +615,7 @@ mod tests {
     /// the function is smooth.
     #[test]
     fn navigating_gradient_matches_finite_differences_and_reaches_the_law() {
-        single_threaded();
+        crate::process::check().unwrap();
         let p = navigator(Sharing::Shared, SignConstraint::Constrained, 4);
         let actor = NcapActor::new(&p, TimeFeature::SWIM).unwrap();
         // Moderate weights (the right signs) and a law that keeps the

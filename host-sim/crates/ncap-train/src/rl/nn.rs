@@ -12,8 +12,6 @@
 //! gradient at exactly 0 (PyTorch's does not); that point has measure zero
 //! for a hidden pre-activation and is left as candle has it.
 
-use std::sync::Once;
-
 use candle_core::backprop::GradStore;
 use candle_core::{DType, Device, Tensor, Var};
 
@@ -23,60 +21,6 @@ use crate::policy::{Activation, MlpPolicy};
 
 /// The device every network runs on.
 pub const DEVICE: Device = Device::Cpu;
-
-/// candle runs every operation on one thread, always.
-///
-/// Its CPU kernels split matrix products over a thread pool sized from
-/// `RAYON_NUM_THREADS` / `CANDLE_NUM_THREADS` (default: every core). On this
-/// project's 2-core machines that is slower than one thread, would compete
-/// with the rollout threads, and could change the bits of a product with the
-/// core count. Trainers parallelise across whole computations themselves,
-/// so results do not depend on the number of threads. Called before the
-/// first candle operation (the pools are created on first use).
-pub fn single_threaded() {
-    static ONCE: Once = Once::new();
-    ONCE.call_once(|| {
-        for var in ["RAYON_NUM_THREADS", "CANDLE_NUM_THREADS"] {
-            if std::env::var(var).as_deref() != Ok("1") {
-                // Set once, before candle reads it; std serialises env access.
-                std::env::set_var(var, "1");
-            }
-        }
-        keep_freed_memory();
-    });
-}
-
-/// Every candle operation allocates its result. A PPO update's tensors are
-/// ~1 MB (4096 × 64 f32), above glibc's threshold for serving an allocation
-/// with its own `mmap`, so each one was mapped, page-faulted in and
-/// unmapped again: 40 % of a PPO run's wall time went to the kernel
-/// (measured: 8.4 s of system time in a 21.6 s run; 0.3 s with this). Keep
-/// such blocks in the heap, and freed memory there, so they are reused.
-#[cfg(all(target_os = "linux", target_env = "gnu"))]
-fn keep_freed_memory() {
-    // glibc's `mallopt` parameters (malloc.h).
-    const M_TRIM_THRESHOLD: std::os::raw::c_int = -1;
-    const M_TOP_PAD: std::os::raw::c_int = -2;
-    const M_MMAP_THRESHOLD: std::os::raw::c_int = -3;
-    extern "C" {
-        fn mallopt(param: std::os::raw::c_int, value: std::os::raw::c_int) -> std::os::raw::c_int;
-    }
-    for (param, value) in [
-        (M_MMAP_THRESHOLD, 256 << 20),
-        (M_TRIM_THRESHOLD, 1 << 30),
-        (M_TOP_PAD, 64 << 20),
-    ] {
-        // SAFETY: `mallopt` only changes allocator tuning parameters; glibc
-        // serialises it against concurrent allocations. A refusal (return 0)
-        // leaves the defaults, which are correct, only slower.
-        unsafe {
-            mallopt(param, value);
-        }
-    }
-}
-
-#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
-fn keep_freed_memory() {}
 
 pub use super::ops::clamp;
 
@@ -232,7 +176,7 @@ mod tests {
     /// is not libm's.
     #[test]
     fn forward_matches_the_rollout_policy() {
-        single_threaded();
+        crate::process::check().unwrap();
         for (activation, output) in [
             (Activation::Tanh, Output::Tanh),
             (Activation::Relu, Output::Tanh),
@@ -269,7 +213,7 @@ mod tests {
     /// Gradients of the library's MLP against central finite differences in f64.
     #[test]
     fn gradient_matches_finite_differences() {
-        single_threaded();
+        crate::process::check().unwrap();
         let layout = MlpLayout::new(vec![3, 5, 2], Activation::Tanh, Output::Linear);
         let flat = layout.init(9);
         let x = [0.2f32, -0.4, 0.9, 1.1, 0.0, -0.3];
@@ -299,7 +243,7 @@ mod tests {
 
     #[test]
     fn clamp_passes_the_gradient_at_its_bounds() {
-        single_threaded();
+        crate::process::check().unwrap();
         let x = Var::from_slice(&[-0.5f32, 0.0, 0.5, 1.0, 1.5], 5, &DEVICE).unwrap();
         let y = clamp(x.as_tensor(), 0.0, 1.0).unwrap();
         assert_eq!(y.to_vec1::<f32>().unwrap(), vec![0.0, 0.0, 0.5, 1.0, 1.0]);
@@ -316,7 +260,7 @@ mod tests {
 
     #[test]
     fn minimum_sends_ties_to_the_first_argument() {
-        single_threaded();
+        crate::process::check().unwrap();
         let a = Var::from_slice(&[1.0f32, 2.0, 3.0], 3, &DEVICE).unwrap();
         let b = Var::from_slice(&[1.0f32, 1.0, 4.0], 3, &DEVICE).unwrap();
         let m = minimum(a.as_tensor(), b.as_tensor()).unwrap();

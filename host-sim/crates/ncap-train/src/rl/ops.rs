@@ -290,7 +290,7 @@ mod tests {
 
     #[test]
     fn gradient_is_one_minus_tanh_squared() {
-        super::super::nn::single_threaded();
+        crate::process::check().unwrap();
         let x = candle_core::Var::from_slice(
             &[-2.0f32, -0.1, 0.0, 0.3, 1.5],
             5,

@@ -36,7 +36,7 @@ use serde::{Deserialize, Serialize};
 use super::actor::ActorNet;
 use super::env::{EpisodeCursor, TrainEnv};
 use super::gaussian::{GaussianActor, Scale};
-use super::nn::{matrix, minimum, scalar, single_threaded, MlpLayout, Output};
+use super::nn::{matrix, minimum, scalar, MlpLayout, Output};
 use super::normaliser::{normalise_batch, MeanStd};
 use super::ppo_config::PpoConfig;
 use super::returns::{lambda_returns, normalised_advantages};
@@ -251,7 +251,7 @@ pub fn train(
     opts: &RunOptions,
 ) -> Result<TrainSummary, TrainError> {
     let config = config.into_inner();
-    single_threaded();
+    crate::process::check()?;
     let _lock = run::create_fresh(dir, &[])?;
     let (nets, actor, critic) = Networks::new(&config)?;
     let ckpt = PpoCheckpoint {
@@ -283,7 +283,7 @@ pub fn train(
 
 /// Continue the run in `dir` from its last checkpoint.
 pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
-    single_threaded();
+    crate::process::check()?;
     let _lock = run::lock(dir)?;
     let ckpt: PpoCheckpoint =
         run::read_checkpoint(dir, CHECKPOINT_FORMAT, |c: &PpoCheckpoint| &c.format)?;
@@ -935,7 +935,7 @@ mod tests {
 
     /// A PPO run's networks and a prepared batch from real episodes.
     fn setup() -> (Networks, PpoCheckpoint, Prepared, PpoConfig) {
-        single_threaded();
+        crate::process::check().unwrap();
         let config = PpoConfig {
             segment: 64,
             episode_steps: 50,
