@@ -240,17 +240,11 @@ pub enum PolicyKind {
     Dense,
 }
 
-impl std::str::FromStr for PolicyKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "ncap" => Ok(PolicyKind::Ncap),
-            "mlp" => Ok(PolicyKind::Mlp),
-            "dense" => Ok(PolicyKind::Dense),
-            _ => Err(format!("unknown policy {s:?}: expected ncap, mlp or dense")),
-        }
-    }
-}
+ncap_core::named!(PolicyKind, "policy", {
+    Ncap => "ncap",
+    Mlp => "mlp",
+    Dense => "dense",
+});
 
 /// A finite number (NaN and infinities are refused at the flag, with its name).
 fn finite(s: &str) -> Result<f64, String> {
@@ -383,7 +377,7 @@ pub struct EsFlags {
     pub joints: Option<usize>,
     /// The task: `swim` (default) or `navigate` (NCAP then trains its
     /// steering law with the circuit).
-    #[arg(long, value_name = "swim|navigate")]
+    #[arg(long, value_name = "swim|navigate", value_parser = crate::swimmer::parse_task_flag)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub task: Option<Task>,
     /// Candidates per generation (even).
@@ -447,7 +441,7 @@ pub struct RlFlags {
     pub joints: Option<usize>,
     /// The task: `swim` (default) or `navigate` (NCAP then trains its
     /// steering law with the circuit).
-    #[arg(long, value_name = "swim|navigate")]
+    #[arg(long, value_name = "swim|navigate", value_parser = crate::swimmer::parse_task_flag)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub task: Option<Task>,
     /// Budget in environment steps (default 5e6, the paper's).
@@ -732,7 +726,7 @@ pub struct HilArgs {
     pub joints: Option<usize>,
     /// The task (default: the weights file's); `navigate` sends `to_target`
     /// to the firmware every step.
-    #[arg(long, value_name = "swim|navigate")]
+    #[arg(long, value_name = "swim|navigate", value_parser = crate::swimmer::parse_task_flag)]
     pub task: Option<Task>,
     /// Reset seed.
     #[arg(long, value_name = "S", default_value_t = 0)]
@@ -782,7 +776,7 @@ pub struct PolicyArgs {
     /// The task: `swim` (the paper's) or `navigate` (the Control Suite's
     /// target reaching: `swimmer6` is `--task navigate --joints 5`,
     /// `swimmer15` is `--joints 14`). Default: the weights file's, or swim.
-    #[arg(long, value_name = "swim|navigate")]
+    #[arg(long, value_name = "swim|navigate", value_parser = crate::swimmer::parse_task_flag)]
     pub task: Option<Task>,
 }
 

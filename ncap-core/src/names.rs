@@ -78,20 +78,25 @@ impl fmt::Display for UnknownName {
 
 impl core::error::Error for UnknownName {}
 
-/// Implement [`Named`], `Display`, `FromStr` and (feature `serde`) serde
-/// for a fieldless enum from its variant → name table.
+/// Implement [`Named`], `Display` and `FromStr` for a fieldless enum from
+/// its variant → name table: `named!(Type, "what it configures", { A =>
+/// "a", B => "b" })`. The one naming mechanism of the workspace: the host
+/// crates' enums (task, activation, algorithm, policy family) use it too,
+/// with [`named_serde!`](crate::named_serde) for their serde form.
+#[macro_export]
 macro_rules! named {
-    ($ty:ty, $what:literal, $joined:literal, { $($variant:ident => $name:literal),+ $(,)? }) => {
+    ($ty:ty, $what:literal, { $first:ident => $first_name:literal $(, $variant:ident => $name:literal)* $(,)? }) => {
         impl $crate::names::Named for $ty {
             const WHAT: &'static str = $what;
-            const ALL: &'static [Self] = &[$(<$ty>::$variant),+];
+            const ALL: &'static [Self] = &[<$ty>::$first $(, <$ty>::$variant)*];
             fn name(self) -> &'static str {
                 match self {
-                    $(<$ty>::$variant => $name),+
+                    <$ty>::$first => $first_name,
+                    $(<$ty>::$variant => $name),*
                 }
             }
             fn names_str() -> &'static str {
-                $joined
+                concat!($first_name $(, "|", $name)*)
             }
         }
 
@@ -107,15 +112,21 @@ macro_rules! named {
                 <$ty as $crate::names::Named>::from_name(s)
             }
         }
+    };
+}
 
-        #[cfg(feature = "serde")]
+/// serde for a [`Named`] enum: serialised as its name, deserialised from
+/// exactly one of its names. Needs this crate's `serde` feature, and
+/// `serde` as a dependency of the crate that expands it.
+#[macro_export]
+macro_rules! named_serde {
+    ($ty:ty) => {
         impl serde::Serialize for $ty {
             fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
                 s.serialize_str($crate::names::Named::name(*self))
             }
         }
 
-        #[cfg(feature = "serde")]
         impl<'de> serde::Deserialize<'de> for $ty {
             fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
                 d.deserialize_str($crate::names::NameVisitor::<$ty>::new())
@@ -123,7 +134,6 @@ macro_rules! named {
         }
     };
 }
-pub(crate) use named;
 
 /// serde visitor that accepts exactly the names of `T`.
 #[cfg(feature = "serde")]
@@ -150,7 +160,7 @@ impl<T: Named> serde::de::Visitor<'_> for NameVisitor<T> {
     type Value = T;
 
     fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "a {} name ({})", T::WHAT, T::names())
+        write!(f, "one of the {} names ({})", T::WHAT, T::names())
     }
 
     fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<T, E> {

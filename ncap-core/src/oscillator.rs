@@ -24,10 +24,12 @@ pub enum Waveform {
     Sine,
 }
 
-crate::names::named!(Waveform, "waveform", "square|sine", {
+crate::named!(Waveform, "waveform", {
     Square => "square",
     Sine => "sine",
 });
+#[cfg(feature = "serde")]
+crate::named_serde!(Waveform);
 
 /// The oscillator unit: phase state plus its configuration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

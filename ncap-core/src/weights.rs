@@ -43,10 +43,12 @@ pub enum Sharing {
     Unshared,
 }
 
-crate::names::named!(Sharing, "sharing", "shared|unshared", {
+crate::named!(Sharing, "sharing", {
     Shared => "shared",
     Unshared => "unshared",
 });
+#[cfg(feature = "serde")]
+crate::named_serde!(Sharing);
 
 /// Whether effective weights are sign-constrained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -58,10 +60,12 @@ pub enum SignConstraint {
     Unconstrained,
 }
 
-crate::names::named!(SignConstraint, "sign constraint", "constrained|unconstrained", {
+crate::named!(SignConstraint, "sign constraint", {
     Constrained => "constrained",
     Unconstrained => "unconstrained",
 });
+#[cfg(feature = "serde")]
+crate::named_serde!(SignConstraint);
 
 /// The architecture switches of the circuit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -190,10 +194,12 @@ pub enum Init {
     Uniform,
 }
 
-crate::names::named!(Init, "initialisation", "constant|uniform", {
+crate::named!(Init, "initialisation", {
     Constant => "constant",
     Uniform => "uniform",
 });
+#[cfg(feature = "serde")]
+crate::named_serde!(Init);
 
 /// Magnitude-1 values with the correct sign, in [`Synapse::ALL`] order.
 const DEFAULT_UNITS: [f32; 6] = [1.0, 1.0, 1.0, -1.0, 1.0, -1.0];

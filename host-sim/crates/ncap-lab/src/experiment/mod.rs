@@ -52,8 +52,7 @@ use crate::train::EsConfig;
 const EXPERIMENT_LIMIT: u64 = 1 << 20;
 
 /// A training algorithm.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Algorithm {
     /// OpenAI-ES.
     Es,
@@ -63,16 +62,12 @@ pub enum Algorithm {
     Ddpg,
 }
 
-impl Algorithm {
-    /// Lower-case name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Algorithm::Es => "es",
-            Algorithm::Ppo => "ppo",
-            Algorithm::Ddpg => "ddpg",
-        }
-    }
-}
+ncap_core::named!(Algorithm, "algorithm", {
+    Es => "es",
+    Ppo => "ppo",
+    Ddpg => "ddpg",
+});
+ncap_core::named_serde!(Algorithm);
 
 /// One budget: per-trainer config fields laid over the defaults.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -520,6 +515,41 @@ pub fn parse_seeds(s: &str) -> Result<Vec<u64>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The host's enums are named by ncap-core's one mechanism: the name is
+    /// the file spelling and the flag spelling, and serde reads back only
+    /// those names.
+    #[test]
+    fn host_enums_use_the_one_naming_mechanism() {
+        use crate::policy::Activation;
+        use crate::swimmer::Task;
+        use ncap_core::Named;
+        fn check<T>()
+        where
+            T: Named + PartialEq + std::fmt::Debug + std::str::FromStr + Serialize,
+            T: for<'de> Deserialize<'de>,
+        {
+            for &v in T::ALL {
+                assert_eq!(v.name().parse::<T>().ok(), Some(v));
+                let json = serde_json::to_string(&v).unwrap();
+                assert_eq!(json, format!("\"{}\"", v.name()));
+                assert_eq!(serde_json::from_str::<T>(&json).unwrap(), v);
+            }
+            let err = serde_json::from_str::<T>("\"nonsense\"").unwrap_err();
+            assert!(err.to_string().contains(T::WHAT), "{err}");
+        }
+        check::<Algorithm>();
+        check::<Task>();
+        check::<Activation>();
+        assert_eq!(
+            Algorithm::ALL,
+            [Algorithm::Es, Algorithm::Ppo, Algorithm::Ddpg]
+        );
+        assert_eq!(
+            crate::swimmer::parse_task_flag("swimmer15").unwrap_err(),
+            "swimmer15 is the navigate task with 14 joints: give `navigate` and 14 joints (--task navigate --joints 14)"
+        );
+    }
 
     fn exp() -> Experiment {
         serde_json::from_value(serde_json::json!({

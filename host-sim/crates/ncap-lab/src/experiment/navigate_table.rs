@@ -14,6 +14,7 @@
 //! intervals, this table gives the spread the published figure is quoted
 //! with, so the two can be read side by side.
 
+use ncap_core::Named;
 use std::path::Path;
 
 use super::report;

@@ -8,6 +8,7 @@
 //! or never started are listed by number in every table, never averaged
 //! over silently.
 
+use ncap_core::Named;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 

@@ -16,8 +16,7 @@ use serde::{Deserialize, Serialize};
 use super::{ObservationKind, Parametric, Policy, PolicyError, TimeFeature};
 
 /// Hidden-layer nonlinearity.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Activation {
     /// `tanh` (the PPO baseline's choice).
     Tanh,
@@ -25,18 +24,13 @@ pub enum Activation {
     Relu,
 }
 
+ncap_core::named!(Activation, "activation", {
+    Tanh => "tanh",
+    Relu => "relu",
+});
+ncap_core::named_serde!(Activation);
+
 impl Activation {
-    /// Every activation, for help texts.
-    pub const ALL: [Activation; 2] = [Activation::Tanh, Activation::Relu];
-
-    /// The name used in files and on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            Activation::Tanh => "tanh",
-            Activation::Relu => "relu",
-        }
-    }
-
     /// The activation applied in f32 (`libm::tanhf`, so host and MCU agree).
     pub fn apply(self, x: f32) -> f32 {
         match self {
@@ -49,22 +43,6 @@ impl Activation {
                 }
             }
         }
-    }
-}
-
-impl std::fmt::Display for Activation {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for Activation {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        Activation::ALL
-            .into_iter()
-            .find(|a| a.name() == s)
-            .ok_or_else(|| format!("unknown activation {s:?}: expected tanh or relu"))
     }
 }
 

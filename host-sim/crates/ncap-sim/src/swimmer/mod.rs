@@ -6,5 +6,6 @@ pub mod navigate;
 pub mod task;
 
 pub use task::{
-    Start, SwimTask, Task, TaskError, DESIRED_SPEED, EPISODE_STEPS, PHYSICS_STEPS_PER_CONTROL,
+    parse_task_flag, Start, SwimTask, Task, TaskError, DESIRED_SPEED, EPISODE_STEPS,
+    PHYSICS_STEPS_PER_CONTROL,
 };

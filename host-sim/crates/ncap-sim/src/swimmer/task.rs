@@ -74,8 +74,7 @@ pub enum TaskError {
 }
 
 /// Which task the swimmer is set: the paper's or the Control Suite's own.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Task {
     /// Swim forward: reward `clamp(v / 0.1, 0, 1)` of the head's forward
     /// speed (the paper's task, SWIMMER.md §3).
@@ -86,10 +85,13 @@ pub enum Task {
     Navigate,
 }
 
-impl Task {
-    /// Both tasks, in the order the CLI lists them.
-    pub const ALL: [Task; 2] = [Task::Swim, Task::Navigate];
+ncap_core::named!(Task, "task", {
+    Swim => "swim",
+    Navigate => "navigate",
+});
+ncap_core::named_serde!(Task);
 
+impl Task {
     /// Length of this task's full observation at `joints` joints:
     /// [`crate::joints::full_observation_len`], plus the two components of
     /// `to_target` in the navigate task.
@@ -100,35 +102,17 @@ impl Task {
                 Task::Navigate => 2,
             }
     }
-
-    /// The name used on the command line and in files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Task::Swim => "swim",
-            Task::Navigate => "navigate",
-        }
-    }
 }
 
-impl std::fmt::Display for Task {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for Task {
-    type Err = String;
-    /// `swim` or `navigate`. The Control Suite's names `swimmer6` and
-    /// `swimmer15` name a body length as well as the task; a task alone
-    /// cannot hold it, so they are refused with the flags that say both.
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "swim" => Ok(Task::Swim),
-            "navigate" => Ok(Task::Navigate),
-            "swimmer6" => Err("swimmer6 is the navigate task with 5 joints: give `navigate` and 5 joints (--task navigate --joints 5)".into()),
-            "swimmer15" => Err("swimmer15 is the navigate task with 14 joints: give `navigate` and 14 joints (--task navigate --joints 14)".into()),
-            _ => Err(format!("unknown task {s:?} (expected swim or navigate)")),
-        }
+/// `--task`: a task's name, with a hint for the Control Suite's names
+/// `swimmer6` and `swimmer15`, which fix a body length as well as the task
+/// (a task alone cannot hold it, so they are refused with the flags that
+/// say both).
+pub fn parse_task_flag(s: &str) -> Result<Task, String> {
+    match s {
+        "swimmer6" => Err("swimmer6 is the navigate task with 5 joints: give `navigate` and 5 joints (--task navigate --joints 5)".into()),
+        "swimmer15" => Err("swimmer15 is the navigate task with 14 joints: give `navigate` and 14 joints (--task navigate --joints 14)".into()),
+        _ => s.parse().map_err(|e: ncap_core::UnknownName| e.to_string()),
     }
 }
 
