@@ -12,7 +12,11 @@
 //!   updates start after 2000 steps (not 10 000), so the steady state is
 //!   reached quickly; the rate is measured from the metrics between steps
 //!   4000 and 10 000, i.e. with an update of 50 batches every 50 steps.
-//!   Then where a batch's time goes (critic step, actor step, targets).
+//!   Then where a batch's time goes (critic step, actor step, targets),
+//!   and the batch's matrix work against candle's own matrix product at
+//!   the critic's layer shape (a batch of 100 by 256 × 256), timed in the
+//!   same run on the same thread: the share of the reachable rate a batch
+//!   uses. `--batch-only` measures just this part.
 //!
 //! The ratios are medians of per-round ratios: these VMs drift by ±15 %
 //! between rounds, so a ratio measured within one round is the figure to read.
@@ -109,15 +113,47 @@ fn ddpg_rate(policy: PolicyConfig) -> f64 {
 /// A named measurement.
 type Case<'a> = (&'a str, Box<dyn Fn() -> f64 + 'a>);
 
+/// Where a DDPG batch's time goes, and how much of candle's matrix-product
+/// rate at the critic's layer shape the batch's own products reach.
+fn ddpg_batches(ncap: PolicyConfig, mlp: PolicyConfig) {
+    println!("DDPG: where a batch of 100 goes (mean of 300 batches), and its matrix work");
+    println!("against candle's matrix product at 100 × 256 by 256 × 256, same thread, same run:");
+    for (name, policy) in [("NCAP actor", ncap), ("MLP(256, 256) actor", mlp)] {
+        let config = ddpg_config(policy);
+        let t = ddpg::profile_batches(&config, 300).expect("profile");
+        let gemm = host_sim::train::rl::nn::matmul_rate(100, 256, 256, 2000).expect("matmul");
+        let total = t.critic + t.actor + t.targets;
+        let flops = 2.0 * ddpg::batch_multiply_adds(&config).expect("model") / total;
+        println!(
+            "  {name:<20} {:.2} ms: critic step {:.0} %, actor step {:.0} %, target update {:.0} %",
+            total * 1e3,
+            100.0 * t.critic / total,
+            100.0 * t.actor / total,
+            100.0 * t.targets / total
+        );
+        println!(
+            "  {:<20} batch {:.1} GFLOP/s, matrix product {:.1} GFLOP/s: ratio {:.2}",
+            "",
+            flops / 1e9,
+            gemm / 1e9,
+            flops / gemm
+        );
+    }
+}
+
 fn main() {
     let rounds = arg("--rounds", 3);
+    let ncap = PolicyConfig::default;
+    let ddpg_mlp = || PolicyConfig::mlp(&[256, 256], Activation::Relu);
+    if std::env::args().any(|a| a == "--batch-only") {
+        ddpg_batches(ncap(), ddpg_mlp());
+        return;
+    }
     let model = SwimTask::model(5).expect("model");
     let cores = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1);
-    let ncap = PolicyConfig::default;
     let ppo_mlp = || PolicyConfig::mlp(&[64, 64], Activation::Tanh);
-    let ddpg_mlp = || PolicyConfig::mlp(&[256, 256], Activation::Relu);
     println!(
         "PPO and DDPG throughput vs a bare mj_step loop: N = 5, {cores} cores, {rounds} rounds"
     );
@@ -178,16 +214,5 @@ fn main() {
         println!("  {name:<34} {:>7.1} min", 5e6 / r / 60.0);
     }
     println!();
-    println!("DDPG: where a batch of 100 goes (mean of 300 batches):");
-    for (name, policy) in [("NCAP actor", ncap()), ("MLP(256, 256) actor", ddpg_mlp())] {
-        let t = ddpg::profile_batches(&ddpg_config(policy), 300).expect("profile");
-        let total = t.critic + t.actor + t.targets;
-        println!(
-            "  {name:<20} {:.2} ms: critic step {:.0} %, actor step {:.0} %, target update {:.0} %",
-            total * 1e3,
-            100.0 * t.critic / total,
-            100.0 * t.actor / total,
-            100.0 * t.targets / total
-        );
-    }
+    ddpg_batches(ncap(), ddpg_mlp());
 }

@@ -582,6 +582,29 @@ pub struct BatchTimes {
     pub targets: f64,
 }
 
+/// Multiply-adds of the weight matrices in one batch of `config`, the model
+/// the benchmark's efficiency figure divides by. Per sample, with `A` and
+/// `C` the actor's and the critic's forward multiply-adds
+/// ([`super::nn::multiply_adds`]; the NCAP actor's are counted as 0, a few
+/// dozen), and a backward pass costing twice its forward one:
+///
+/// * critic step: target actor and target critic forward (`A + C`), the
+///   critic's forward and backward (`3C`);
+/// * actor step: actor and critic forward (`A + C`), backward through the
+///   critic (its weights are variables too, so candle computes their
+///   gradient: `2C`) and through the actor (`2A`).
+///
+/// In all `4A + 7C` per sample, times the batch size.
+pub fn batch_multiply_adds(config: &DdpgConfig) -> Result<f64, TrainError> {
+    let (nets, _, _) = Networks::new(config)?;
+    let actor = match &nets.actor {
+        ActorNet::Mlp { layout, .. } => super::nn::multiply_adds(&layout.sizes),
+        ActorNet::Ncap(_) => 0,
+    };
+    let critic = super::nn::multiply_adds(&nets.critic.sizes);
+    Ok((4 * actor + 7 * critic) as f64 * config.batch_size as f64)
+}
+
 /// One batch: a critic step, an actor step through the updated critic, and
 /// the target update.
 fn train_batch(

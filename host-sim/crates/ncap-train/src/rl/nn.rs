@@ -160,6 +160,31 @@ pub fn matrix(data: &[f32], rows: usize, cols: usize) -> candle_core::Result<Ten
     Tensor::from_slice(data, (rows, cols), &DEVICE)
 }
 
+/// Multiply-adds of an MLP's weight matrices for one sample's forward pass
+/// (biases and activations, a few per cent, left out).
+pub fn multiply_adds(sizes: &[usize]) -> usize {
+    sizes.windows(2).map(|w| w[0] * w[1]).sum()
+}
+
+/// What candle's matrix product reaches on this thread at one shape, in
+/// floating-point operations per second: `reps` products of an `m × k` by a
+/// `k × n` f32 matrix (2·m·k·n operations each), after one untimed product.
+/// For benchmarks: the rate against which a trainer's use of the same
+/// products is judged, measured in the same run.
+pub fn matmul_rate(m: usize, k: usize, n: usize, reps: usize) -> candle_core::Result<f64> {
+    let a = matrix(&vec![0.5; m * k], m, k)?;
+    let b = matrix(&vec![0.25; k * n], k, n)?;
+    let mut sink = a.matmul(&b)?;
+    let t = std::time::Instant::now();
+    for _ in 0..reps {
+        sink = a.matmul(&b)?;
+    }
+    let seconds = t.elapsed().as_secs_f64();
+    // Read the result so the products cannot be skipped.
+    let _ = sink.sum_all()?.to_scalar::<f32>()?;
+    Ok(2.0 * (m * k * n * reps) as f64 / seconds)
+}
+
 /// A scalar tensor's value.
 pub fn scalar(t: &Tensor) -> candle_core::Result<f64> {
     Ok(f64::from(t.to_dtype(DType::F32)?.to_scalar::<f32>()?))
