@@ -61,8 +61,8 @@ hil: firmware
 		scripts/firmware.sh $$b build --release --quiet --bin server || exit 1; \
 		target/release/ncap hil --seed 0 --board $$b || exit 1; \
 	done
-	target/release/ncap hil --seed 0 --firmware firmware-example/target/thumbv7em-none-eabihf/release/server_ppo --weights docs/runs/ppo-ncap-n5/weights.json
-	target/release/ncap hil --task navigate --seed 0 --firmware firmware-example/target/thumbv7em-none-eabihf/release/server_nav --weights docs/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json
+	target/release/ncap hil --seed 0 --firmware firmware-example/target/thumbv7em-none-eabihf/release/server_ppo --weights results/runs/ppo-ncap-n5/weights.json
+	target/release/ncap hil --task navigate --seed 0 --firmware firmware-example/target/thumbv7em-none-eabihf/release/server_nav --weights results/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json
 
 ## make mpi: host-sim with the `mpi` feature (Open MPI): lints, and ES on
 ## 1, 2 and 3 ranks giving one process's weights to the bit, resume across

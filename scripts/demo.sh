@@ -47,8 +47,8 @@ $NCAP hil --seed 0 | tee "$OUT/hil.txt"
 
 echo "== 8. navigate (the Control Suite's target reaching): NCAP with its fixed steering law, then the trained navigator steering on the firmware"
 $NCAP eval --task navigate --episodes 10 | tail -1
-$NCAP render --weights docs/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json --seed 3 --steps 700 --out "$OUT/navigate.gif"
-$NCAP hil --task navigate --seed 0 --weights docs/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json | tee "$OUT/hil-navigate.txt"
+$NCAP render --weights results/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json --seed 3 --steps 700 --out "$OUT/navigate.gif"
+$NCAP hil --task navigate --seed 0 --weights results/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json | tee "$OUT/hil-navigate.txt"
 
 before=$(sed 's/.*"mean_return":\([0-9.]*\).*/\1/' "$OUT/eval-initial.json" | cut -c1-7)
 after=$(sed 's/.*"mean_return":\([0-9.]*\).*/\1/' "$OUT/eval-trained.json" | cut -c1-7)

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerate every experiment report and the claims tables from the results
-# committed under docs/experiments/ (no training): the figures, tables and
+# committed under results/experiments/ (no training): the figures, tables and
 # verdicts the README and docs/experiments.md show.
 #
 #   scripts/experiment-reports.sh [path/to/ncap]
@@ -18,7 +18,7 @@ fi
 budgets=()
 for file in experiments/*.json; do
     name="$(basename "$file" .json)"
-    for dir in docs/experiments/"$name"/*/; do
+    for dir in results/experiments/"$name"/*/; do
         [ -d "$dir" ] || continue
         budget="$(basename "$dir")"
         "$ncap" experiment report "$file" --budget "$budget"

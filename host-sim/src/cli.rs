@@ -102,7 +102,7 @@ pub struct ExperimentSelect {
     /// Seeds, e.g. 0..10 (end exclusive) or 0,3,7 (default: the file's).
     #[arg(long, value_name = "SEEDS")]
     pub seeds: Option<String>,
-    /// Results directory (default docs/experiments/NAME).
+    /// Results directory (default results/experiments/NAME).
     #[arg(long, value_name = "DIR")]
     pub results: Option<PathBuf>,
 }
@@ -153,7 +153,7 @@ pub struct ExperimentsAt {
     #[arg(long, value_name = "DIR", default_value = "experiments")]
     pub experiments: PathBuf,
     /// Directory holding each experiment's results as NAME/.
-    #[arg(long, value_name = "DIR", default_value = "docs/experiments")]
+    #[arg(long, value_name = "DIR", default_value = "results/experiments")]
     pub results_root: PathBuf,
     /// Budget.
     #[arg(long, default_value = "quick")]
@@ -1407,7 +1407,7 @@ fn experiment_selection(
     let results = s
         .results
         .clone()
-        .unwrap_or_else(|| Path::new("docs/experiments").join(&exp.name));
+        .unwrap_or_else(|| Path::new("results/experiments").join(&exp.name));
     Ok((exp, seeds, results))
 }
 

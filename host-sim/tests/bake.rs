@@ -115,7 +115,7 @@ fn only_ncap_weights_bake() {
     // An MLP has no circuit constants for ncap-core: refused, nothing written.
     let mlp = std::path::Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../docs/runs/ppo-mlp-n5/weights.json"
+        "/../results/runs/ppo-mlp-n5/weights.json"
     ));
     let file = WeightsFile::read(mlp).unwrap();
     let r = host_sim::bake::bake(&file, "mlp.json", "ncap bake mlp.json", 16);

@@ -121,7 +121,7 @@ fn errors_name_the_argument_and_exit_non_zero() {
         "--weights",
         concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../docs/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json"
+            "/../results/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json"
         ),
     ]);
     assert!(!o.status.success());
@@ -134,7 +134,7 @@ fn errors_name_the_argument_and_exit_non_zero() {
     // runs one.
     let mlp = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../docs/runs/ppo-mlp-n5/weights.json"
+        "/../results/runs/ppo-mlp-n5/weights.json"
     );
     let o = ncap(&[
         "hil",
@@ -300,7 +300,7 @@ fn sizes_past_their_limits_are_refused_naming_the_field_not_aborted() {
     let mut w: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../docs/runs/ppo-mlp-n5/weights.json"
+            "/../results/runs/ppo-mlp-n5/weights.json"
         ))
         .unwrap(),
     )
@@ -456,7 +456,7 @@ fn a_reader_that_goes_away_ends_ncap_quietly() {
 #[test]
 fn navigate_table_writes_every_file_or_none() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let (experiments, results) = (root.join("experiments"), root.join("docs/experiments"));
+    let (experiments, results) = (root.join("experiments"), root.join("results/experiments"));
     let from = |more: &[&str]| {
         let mut args = vec![
             "experiment",

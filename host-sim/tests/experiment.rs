@@ -351,7 +351,7 @@ fn table_rows(text: &str) -> Vec<String> {
 #[test]
 fn committed_reports_and_claims_regenerate_from_committed_results() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let results = root.join("docs/experiments");
+    let results = root.join("results/experiments");
     let scratch = Scratch::dir("committed");
     let mut checked = 0;
     for entry in std::fs::read_dir(root.join("experiments")).unwrap() {
@@ -559,7 +559,7 @@ fn a_shared_cell_reads_the_other_grids_runs() {
 }
 
 /// Committed results are finished runs only: every run directory under
-/// `docs/experiments/<name>/<budget>/<cell>/seed-*` has its `final.json`.
+/// `results/experiments/<name>/<budget>/<cell>/seed-*` has its `final.json`.
 /// A directory without one is a run that was still training when it was
 /// committed: its report row would read "still running" in a clean clone
 /// and its checkpoint would be stale for anyone resuming it. (In a working
@@ -569,7 +569,7 @@ fn a_shared_cell_reads_the_other_grids_runs() {
 fn committed_run_directories_are_finished_runs() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let tracked = std::process::Command::new("git")
-        .args(["ls-files", "docs/experiments"])
+        .args(["ls-files", "results/experiments"])
         .current_dir(&root)
         .output();
     let Some(out) = tracked.ok().filter(|o| o.status.success()) else {

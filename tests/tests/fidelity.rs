@@ -40,9 +40,9 @@ const CONTROL_SUITE: [(usize, f64); 3] = [(3, 344.125), (5, 794.953), (13, 910.6
 
 /// Zero-state returns at N = 5 of the committed trained weights.
 const TRAINED_ZERO_STATE: [(&str, f64); 3] = [
-    ("docs/runs/ncap-es-n5/weights.json", 921.9779703207539),
-    ("docs/runs/ppo-ncap-n5/weights.json", 871.2832518235368),
-    ("docs/runs/ddpg-ncap-n5/weights.json", 868.5757503896172),
+    ("results/runs/ncap-es-n5/weights.json", 921.9779703207539),
+    ("results/runs/ppo-ncap-n5/weights.json", 871.2832518235368),
+    ("results/runs/ddpg-ncap-n5/weights.json", 868.5757503896172),
 ];
 
 fn repo(path: &str) -> std::path::PathBuf {

@@ -320,7 +320,7 @@ fn the_firmware_swims_in_the_loop_with_exactly_the_host_return() {
 #[test]
 fn a_ppo_trained_controller_runs_on_the_firmware_bit_for_bit() {
     let elf = firmware().with_file_name("server_ppo");
-    let weights = "docs/runs/ppo-ncap-n5/weights.json";
+    let weights = "results/runs/ppo-ncap-n5/weights.json";
     let file = WeightsFile::read(&repo().join(weights)).unwrap();
     assert_eq!(file.provenance.algorithm.as_deref(), Some("ppo"));
     let mut fw = Firmware::start(&elf).unwrap();
@@ -356,7 +356,7 @@ fn a_ppo_trained_controller_runs_on_the_firmware_bit_for_bit() {
 fn baked_ppo_weights_are_not_stale() {
     let rs = repo().join("firmware-example/src/weights_ppo.rs");
     let committed = std::fs::read_to_string(&rs).unwrap();
-    let input = "docs/runs/ppo-ncap-n5/weights.json";
+    let input = "results/runs/ppo-ncap-n5/weights.json";
     let command = format!("ncap bake {input} --out firmware-example/src/weights_ppo.rs");
     let file = WeightsFile::read(&repo().join(input)).unwrap();
     let regenerated = host_sim::bake::bake(&file, input, &command, baked_ppo::CAPACITY).unwrap();
@@ -441,7 +441,7 @@ fn the_firmware_navigates_in_the_loop_with_exactly_the_host_return() {
     );
 }
 
-const NAV_WEIGHTS: &str = "docs/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json";
+const NAV_WEIGHTS: &str = "results/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json";
 
 #[test]
 fn baked_navigation_weights_and_steering_law_are_not_stale() {

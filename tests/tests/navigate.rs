@@ -219,7 +219,7 @@ fn the_published_navigate_table_regenerates_from_the_committed_runs() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let table = navigate_table::table(
         &root.join("experiments"),
-        &root.join("docs/experiments"),
+        &root.join("results/experiments"),
         "quick",
     )
     .unwrap();

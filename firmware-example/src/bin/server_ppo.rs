@@ -1,5 +1,5 @@
 //! The server of `server.rs` with the controller PPO trained (the paper's
-//! budget, `docs/runs/ppo-ncap-n5/`, baked into `src/weights_ppo.rs`):
+//! budget, `results/runs/ppo-ncap-n5/`, baked into `src/weights_ppo.rs`):
 //! the same protocol, so the parity test and `ncap hil --firmware` run it
 //! against ncap-core on the host. Shows that any trainer's NCAP weights
 //! bake into firmware unchanged.
