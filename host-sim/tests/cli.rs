@@ -96,34 +96,28 @@ fn errors_name_the_argument_and_exit_non_zero() {
     let o = ncap(&["hil", "--board", "m85"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("m85") && stderr(&o).contains("m0, m3, m4f, m7, m33, m55"));
-    let weights = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../firmware-example/weights.json"
-    );
-    let o = ncap(&[
-        "hil",
-        "--board",
-        "m7",
-        "--firmware",
-        "/nonexistent/server",
-        "--weights",
-        weights,
-    ]);
+    // `hil` on the M7 with a firmware that is not there, for weights under
+    // the repository root.
+    let hil_missing = |firmware: &str, weights: &str| {
+        let weights = format!("{}/../{weights}", env!("CARGO_MANIFEST_DIR"));
+        ncap(&[
+            "hil",
+            "--board",
+            "m7",
+            "--firmware",
+            firmware,
+            "--weights",
+            &weights,
+        ])
+    };
+    let o = hil_missing("/nonexistent/server", "firmware-example/weights.json");
     assert!(!o.status.success() && stderr(&o).contains("scripts/firmware.sh BOARD build"));
     // Navigating with a missing firmware is a missing firmware, not a
     // firmware without a steering law.
-    let o = ncap(&[
-        "hil",
-        "--board",
-        "m7",
-        "--firmware",
+    let o = hil_missing(
         "/nonexistent/server_nav",
-        "--weights",
-        concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../results/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json"
-        ),
-    ]);
+        "results/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json",
+    );
     assert!(!o.status.success());
     assert!(
         stderr(&o).contains("scripts/firmware.sh BOARD build") && !stderr(&o).contains("steering"),
@@ -132,19 +126,10 @@ fn errors_name_the_argument_and_exit_non_zero() {
     );
     // An MLP is refused before any firmware is looked for: no firmware
     // runs one.
-    let mlp = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../results/runs/ppo-mlp-n5/weights.json"
-    );
-    let o = ncap(&[
-        "hil",
-        "--board",
-        "m7",
-        "--firmware",
+    let o = hil_missing(
         "/nonexistent/server",
-        "--weights",
-        mlp,
-    ]);
+        "results/runs/ppo-mlp-n5/weights.json",
+    );
     assert!(!o.status.success());
     assert!(
         stderr(&o).contains("an MLP") && !stderr(&o).contains("not found"),
