@@ -19,6 +19,9 @@ mod common;
 use common::{arg, bare, median};
 
 fn main() {
+    // As the `ncap` binary does, before any thread: candle on one thread
+    // and the allocator tuned, so the trainers run here as they run there.
+    host_sim::train::process::configure();
     let rounds = arg("--rounds", 3);
     let population = arg("--population", 64);
     let generations = arg("--generations", 3);

@@ -142,6 +142,9 @@ fn ddpg_batches(ncap: PolicyConfig, mlp: PolicyConfig) {
 }
 
 fn main() {
+    // As the `ncap` binary does, before any thread: candle on one thread
+    // and the allocator tuned, so the trainers run here as they run there.
+    host_sim::train::process::configure();
     let rounds = arg("--rounds", 3);
     let ncap = PolicyConfig::default;
     let ddpg_mlp = || PolicyConfig::mlp(&[256, 256], Activation::Relu);

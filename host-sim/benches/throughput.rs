@@ -136,6 +136,9 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
+    // As the `ncap` binary does, before any thread: candle on one thread
+    // and the allocator tuned, so the trainers run here as they run there.
+    host_sim::train::process::configure();
     let o = opts();
     let threads = std::thread::available_parallelism()
         .map(|n| n.get())
