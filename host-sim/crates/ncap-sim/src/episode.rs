@@ -89,23 +89,7 @@ pub fn run_episode<P: Policy + ?Sized>(
     let mut actions = vec![0.0; task.joints()];
     let mut episode_return = 0.0;
     for step in 0..steps {
-        match kind {
-            ObservationKind::JointAngles => {
-                observation.clear();
-                observation.extend_from_slice(task.joint_angles());
-            }
-            ObservationKind::JointsToTarget => {
-                observation.clear();
-                observation.extend_from_slice(task.joint_angles());
-                observation.extend_from_slice(&task.to_target());
-            }
-            ObservationKind::Full { time } => {
-                task.full_observation(&mut observation);
-                if let Some(t) = time {
-                    observation.push(t.value(step));
-                }
-            }
-        }
+        kind.write(task, step, &mut observation);
         policy.act(&observation, &mut actions)?;
         let reward = task.step(&actions)?;
         episode_return += reward;

@@ -51,13 +51,78 @@ pub enum ObservationKind {
     },
 }
 
+/// One named part of an observation, and where it lies in the vector.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Segment {
+    /// The part: `joint_angles`, `to_target`, `body_velocities` or `time`.
+    pub name: &'static str,
+    /// Its components' indices.
+    pub range: std::ops::Range<usize>,
+}
+
 impl ObservationKind {
+    /// The observation's parts in their order at `joints` joints in `task`:
+    /// the one statement of the layout, which [`ObservationKind::len`] and
+    /// [`ObservationKind::write`] follow. The order is the Control Suite's
+    /// (joints, then `to_target`, then body velocities), with Tonic's time
+    /// feature last.
+    pub fn layout(self, joints: usize, task: crate::swimmer::Task) -> Vec<Segment> {
+        use crate::swimmer::Task;
+        let mut parts: Vec<(&'static str, usize)> = vec![("joint_angles", joints)];
+        let to_target = match self {
+            ObservationKind::JointAngles => false,
+            ObservationKind::JointsToTarget => true,
+            ObservationKind::Full { .. } => task == Task::Navigate,
+        };
+        if to_target {
+            parts.push(("to_target", 2));
+        }
+        if let ObservationKind::Full { time } = self {
+            parts.push((
+                "body_velocities",
+                crate::joints::body_velocities_len(joints),
+            ));
+            if time.is_some() {
+                parts.push(("time", 1));
+            }
+        }
+        let mut at = 0;
+        parts
+            .into_iter()
+            .map(|(name, n)| {
+                at += n;
+                Segment {
+                    name,
+                    range: at - n..at,
+                }
+            })
+            .collect()
+    }
+
     /// Number of values at `joints` joints in `task`.
     pub fn len(self, joints: usize, task: crate::swimmer::Task) -> usize {
+        self.layout(joints, task).last().map_or(0, |s| s.range.end)
+    }
+
+    /// The observation of `task` after `step` control steps of its episode,
+    /// in the order of [`ObservationKind::layout`], into `out`.
+    pub fn write(self, task: &crate::swimmer::SwimTask, step: usize, out: &mut Vec<f64>) {
         match self {
-            ObservationKind::JointAngles => joints,
-            ObservationKind::JointsToTarget => joints + 2,
-            ObservationKind::Full { time } => task.observation_len(joints) + time.map_or(0, |_| 1),
+            ObservationKind::JointAngles => {
+                out.clear();
+                out.extend_from_slice(task.joint_angles());
+            }
+            ObservationKind::JointsToTarget => {
+                out.clear();
+                out.extend_from_slice(task.joint_angles());
+                out.extend_from_slice(&task.to_target());
+            }
+            ObservationKind::Full { time } => {
+                task.full_observation(out);
+                if let Some(t) = time {
+                    out.push(t.value(step));
+                }
+            }
         }
     }
 }
@@ -89,6 +154,70 @@ mod tests {
                     "horizon {horizon}, step {step}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn the_layout_names_every_part_in_order() {
+        use crate::swimmer::Task::{Navigate, Swim};
+        let spans = |k: ObservationKind, n, t| {
+            k.layout(n, t)
+                .into_iter()
+                .map(|s| (s.name, s.range))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(
+            spans(
+                ObservationKind::Full {
+                    time: Some(TimeFeature::SWIM)
+                },
+                5,
+                Navigate
+            ),
+            [
+                ("joint_angles", 0..5),
+                ("to_target", 5..7),
+                ("body_velocities", 7..25),
+                ("time", 25..26)
+            ]
+        );
+        assert_eq!(
+            spans(ObservationKind::Full { time: None }, 5, Swim),
+            [("joint_angles", 0..5), ("body_velocities", 5..23)]
+        );
+        assert_eq!(
+            spans(ObservationKind::JointsToTarget, 3, Navigate),
+            [("joint_angles", 0..3), ("to_target", 3..5)]
+        );
+    }
+
+    /// What `write` puts out follows the layout, part by part, on a real
+    /// swimmer mid-episode.
+    #[test]
+    fn written_observations_follow_the_layout() {
+        use crate::swimmer::{Start, SwimTask, Task};
+        let mut task = SwimTask::new(4).unwrap().with_task(Task::Navigate);
+        task.reset(Start::Seed(3)).unwrap();
+        for _ in 0..5 {
+            task.step(&[0.3, -0.2, 0.1, 0.5]).unwrap();
+        }
+        let kind = ObservationKind::Full {
+            time: Some(TimeFeature::SWIM),
+        };
+        let mut out = Vec::new();
+        kind.write(&task, 5, &mut out);
+        assert_eq!(out.len(), kind.len(4, Task::Navigate));
+        let mut vel = Vec::new();
+        task.body_velocities(&mut vel);
+        for s in kind.layout(4, Task::Navigate) {
+            let expected: Vec<f64> = match s.name {
+                "joint_angles" => task.joint_angles().to_vec(),
+                "to_target" => task.to_target().to_vec(),
+                "body_velocities" => vel.clone(),
+                "time" => vec![TimeFeature::SWIM.value(5)],
+                other => panic!("unknown part {other}"),
+            };
+            assert_eq!(out[s.range.clone()], expected[..], "{}", s.name);
         }
     }
 

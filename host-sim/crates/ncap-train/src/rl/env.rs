@@ -15,7 +15,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use crate::mujoco::Model;
-use crate::policy::TimeFeature;
+use crate::policy::{ObservationKind, TimeFeature};
 use crate::run::{derive_seed, TrainError, CHECKPOINT};
 use crate::swimmer::{Start, SwimTask, Task, TaskError};
 
@@ -163,10 +163,11 @@ impl TrainEnv {
     }
 
     fn observe(&mut self) -> Vec<f32> {
-        self.task.full_observation(&mut self.scratch);
-        let mut o: Vec<f32> = self.scratch.iter().map(|&x| x as f32).collect();
-        o.push(self.time.value(self.episode_step()) as f32);
-        o
+        let kind = ObservationKind::Full {
+            time: Some(self.time),
+        };
+        kind.write(&self.task, self.episode_step(), &mut self.scratch);
+        self.scratch.iter().map(|&x| x as f32).collect()
     }
 
     /// Control steps taken in the episode in progress.
