@@ -150,6 +150,36 @@ pub struct DdpgCheckpoint {
     pub actions_crc32: Option<u32>,
 }
 
+impl DdpgCheckpoint {
+    /// A run of `config` before its first step: targets equal to the
+    /// online networks `actor` and `critic`, fresh optimisers, an empty
+    /// normaliser of `dim` values and no action logged yet. Its command and
+    /// revision are empty; a real run sets them.
+    pub fn fresh(config: DdpgConfig, dim: usize, actor: Vec<f32>, critic: Vec<f32>) -> Self {
+        DdpgCheckpoint {
+            format: CHECKPOINT_FORMAT.into(),
+            actor_adam: Adam::new(actor.len(), config.actor_lr, 0.0),
+            critic_adam: Adam::new(critic.len(), config.critic_lr, 0.0),
+            target_actor: actor.clone(),
+            target_critic: critic.clone(),
+            normaliser: MeanStd::new(dim),
+            command: String::new(),
+            git_revision: None,
+            env_steps: 0,
+            updates: 0,
+            last_update: 0,
+            episode_starts: vec![0],
+            actor,
+            critic,
+            metrics: Vec::new(),
+            epoch: EpochSums::default(),
+            wall_seconds: 0.0,
+            actions_crc32: Some(0),
+            config,
+        }
+    }
+}
+
 /// The networks of a run.
 #[derive(Debug, Clone)]
 pub struct Networks {
@@ -211,25 +241,9 @@ pub fn train(
     crate::files::open_run_file(&dir.join(ACTIONS), RunFileMode::CreateNew)
         .map_err(|e| io(&dir.join(ACTIONS), e))?;
     let ckpt = DdpgCheckpoint {
-        format: CHECKPOINT_FORMAT.into(),
-        actor_adam: Adam::new(actor.len(), config.actor_lr, 0.0),
-        critic_adam: Adam::new(critic.len(), config.critic_lr, 0.0),
-        target_actor: actor.clone(),
-        target_critic: critic.clone(),
-        normaliser: MeanStd::new(nets.dim),
         command,
         git_revision: git_revision(),
-        env_steps: 0,
-        updates: 0,
-        last_update: 0,
-        episode_starts: vec![0],
-        actor,
-        critic,
-        metrics: Vec::new(),
-        epoch: EpochSums::default(),
-        wall_seconds: 0.0,
-        actions_crc32: Some(0),
-        config,
+        ..DdpgCheckpoint::fresh(config, nets.dim, actor, critic)
     };
     run::write_checkpoint(dir, &ckpt)?;
     let replay = Replay::new(ckpt.config.replay_size, nets.dim, ckpt.config.joints);
@@ -733,27 +747,7 @@ pub fn profile_batches(config: &DdpgConfig, batches: usize) -> Result<BatchTimes
         let t = env.act(&a)?;
         store(&mut replay, &obs, &a, &t, config.discount);
     }
-    let mut ckpt = DdpgCheckpoint {
-        format: CHECKPOINT_FORMAT.into(),
-        config: config.clone(),
-        command: String::new(),
-        git_revision: None,
-        env_steps: 0,
-        updates: 0,
-        last_update: 0,
-        episode_starts: vec![0],
-        actor_adam: Adam::new(actor.len(), config.actor_lr, 0.0),
-        critic_adam: Adam::new(critic.len(), config.critic_lr, 0.0),
-        target_actor: actor.clone(),
-        target_critic: critic.clone(),
-        actor,
-        critic,
-        normaliser: MeanStd::new(nets.dim),
-        metrics: Vec::new(),
-        epoch: EpochSums::default(),
-        wall_seconds: 0.0,
-        actions_crc32: None,
-    };
+    let mut ckpt = DdpgCheckpoint::fresh(config.clone(), nets.dim, actor, critic);
     let frozen = ckpt.normaliser.frozen();
     let mut total = BatchTimes::default();
     for _ in 0..batches {
@@ -920,27 +914,11 @@ mod tests {
             ..DdpgConfig::default()
         };
         let (nets, actor, critic) = Networks::new(&config).unwrap();
+        // Targets apart from the online networks, so the mix shows.
         let mut ckpt = DdpgCheckpoint {
-            format: CHECKPOINT_FORMAT.into(),
-            config: config.clone(),
-            command: String::new(),
-            git_revision: None,
-            env_steps: 0,
-            updates: 0,
-            last_update: 0,
-            episode_starts: vec![0],
-            actor_adam: Adam::new(actor.len(), config.actor_lr, 0.0),
-            critic_adam: Adam::new(critic.len(), config.critic_lr, 0.0),
-            // Targets apart from the online networks, so the mix shows.
             target_actor: actor.iter().map(|v| v * 0.5 + 0.01).collect(),
             target_critic: critic.iter().map(|v| v * 0.5 - 0.01).collect(),
-            actor,
-            critic,
-            normaliser: MeanStd::new(nets.dim),
-            metrics: Vec::new(),
-            epoch: EpochSums::default(),
-            wall_seconds: 0.0,
-            actions_crc32: None,
+            ..DdpgCheckpoint::fresh(config.clone(), nets.dim, actor, critic)
         };
         let d = nets.dim;
         let batch = super::super::replay::Batch {
@@ -1033,25 +1011,9 @@ mod tests {
         let (actor0, critic0) = (f32s(&inp["actor"]), f32s(&inp["critic"]));
         assert_eq!((actor0.len(), critic0.len()), (actor.len(), critic.len()));
         let mut ckpt = DdpgCheckpoint {
-            format: CHECKPOINT_FORMAT.into(),
-            config: config.clone(),
-            command: String::new(),
-            git_revision: None,
-            env_steps: 0,
-            updates: 0,
-            last_update: 0,
-            episode_starts: vec![0],
-            actor_adam: Adam::new(actor.len(), config.actor_lr, 0.0),
-            critic_adam: Adam::new(critic.len(), config.critic_lr, 0.0),
             target_actor: f32s(&inp["target_actor"]),
             target_critic: f32s(&inp["target_critic"]),
-            actor: actor0,
-            critic: critic0,
-            normaliser: MeanStd::new(nets.dim),
-            metrics: Vec::new(),
-            epoch: EpochSums::default(),
-            wall_seconds: 0.0,
-            actions_crc32: None,
+            ..DdpgCheckpoint::fresh(config.clone(), nets.dim, actor0, critic0)
         };
         let frozen = Normaliser {
             mean: f32s(&inp["normaliser_mean"]),
