@@ -242,8 +242,11 @@ pub fn write_via<E: From<std::io::Error>>(
 /// stays a link. A target that is not a regular file, or is named twice, is
 /// refused before anything is written.
 pub fn write_all(files: &[(&Path, &[u8])]) -> std::io::Result<()> {
-    let mut staged = Vec::with_capacity(files.len());
-    let mut seen = Vec::with_capacity(files.len());
+    // An error, with the file it happened to.
+    fn naming(path: &Path) -> impl Fn(std::io::Error) -> std::io::Error + Copy + '_ {
+        move |e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display()))
+    }
+    let mut staged: Vec<(Temporary, PathBuf)> = Vec::with_capacity(files.len());
     for (path, bytes) in files {
         let target = match std::fs::canonicalize(path) {
             Ok(resolved) => resolved,
@@ -258,15 +261,13 @@ pub fn write_all(files: &[(&Path, &[u8])]) -> std::io::Result<()> {
                 ));
             }
         }
-        if seen.contains(&target) {
+        if staged.iter().any(|(_, t)| *t == target) {
             return Err(std::io::Error::new(
                 std::io::ErrorKind::InvalidInput,
                 format!("{} is named twice", target.display()),
             ));
         }
-        seen.push(target.clone());
-        let named =
-            |e: std::io::Error| std::io::Error::new(e.kind(), format!("{}: {e}", target.display()));
+        let named = naming(&target);
         let (tmp, mut file) = temp_beside(&target, ".tmp").map_err(named)?;
         file.write_all(bytes).map_err(named)?;
         file.sync_all().map_err(named)?;
@@ -274,8 +275,7 @@ pub fn write_all(files: &[(&Path, &[u8])]) -> std::io::Result<()> {
         staged.push((tmp, target));
     }
     for (tmp, target) in staged {
-        tmp.persist(&target)
-            .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", target.display())))?;
+        tmp.persist(&target).map_err(naming(&target))?;
     }
     Ok(())
 }
