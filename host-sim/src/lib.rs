@@ -29,3 +29,4 @@ pub use ncap_train as train;
 pub use ncap_train::ranks;
 
 pub mod cli;
+pub mod commands;

@@ -335,6 +335,84 @@ fn committed_experiment_files_are_valid() {
     assert!(seen >= 5, "found {seen} experiment files");
 }
 
+/// A PPO config without the MLP σ-head fields when its policy is not an
+/// MLP: no other actor reads them. (PPO's NCAP runs at the paper budget,
+/// seeds 0-5, were started before the σ head was corrected, and record the
+/// old head; their training is the one the grid gives today.)
+fn unread_removed(mut config: serde_json::Value) -> serde_json::Value {
+    if config["policy"]["kind"] != "mlp" {
+        if let Some(m) = config.as_object_mut() {
+            m.retain(|k, _| !k.starts_with("mlp_"));
+        }
+    }
+    config
+}
+
+/// Every committed run was trained with the configuration its grid gives it
+/// today (the runner refuses to resume a run whose checkpoint differs, so a
+/// change to the config layering that moved any field would fail here, not
+/// only when the next runner resumes). Older PPO and DDPG configs are read
+/// through the same legacy conversions the runner uses.
+#[test]
+fn committed_runs_were_trained_with_their_grids_configs() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let (mut checked, mut differ) = (0, Vec::<String>::new());
+    for entry in std::fs::read_dir(root.join("experiments")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("json") {
+            continue;
+        }
+        let e = Experiment::read(&path).unwrap();
+        for budget in e.budgets.keys() {
+            for cell in e.cells.iter().filter(|c| c.runs_of.is_none()) {
+                for seed in 0..e.seeds {
+                    let dir = root
+                        .join("results/experiments")
+                        .join(&e.name)
+                        .join(budget)
+                        .join(&cell.name)
+                        .join(format!("seed-{seed}"));
+                    let Ok(text) = std::fs::read_to_string(dir.join("weights.json")) else {
+                        continue;
+                    };
+                    let stored: serde_json::Value = serde_json::from_str(&text).unwrap();
+                    let stored = stored["provenance"]["config"].clone();
+                    let (want, found) = match e.run_config(cell, budget, seed).unwrap() {
+                        RunConfig::Es(c) => (
+                            serde_json::to_value(&*c).unwrap(),
+                            serde_json::to_value(
+                                serde_json::from_value::<train::EsConfig>(stored).unwrap(),
+                            )
+                            .unwrap(),
+                        ),
+                        RunConfig::Ppo(c) => (
+                            serde_json::to_value(&*c).unwrap(),
+                            serde_json::to_value(
+                                train::rl::ppo_config::legacy_checkpoint_config(stored).unwrap(),
+                            )
+                            .unwrap(),
+                        ),
+                        RunConfig::Ddpg(c) => (
+                            serde_json::to_value(&*c).unwrap(),
+                            serde_json::to_value(
+                                train::rl::ddpg_config::legacy_checkpoint_config(stored).unwrap(),
+                            )
+                            .unwrap(),
+                        ),
+                    };
+                    let (want, found) = (unread_removed(want), unread_removed(found));
+                    if let Some(d) = train::config::first_difference(&want, &found, "") {
+                        differ.push(format!("{}: {d:?}", dir.display()));
+                    }
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(differ.is_empty(), "{}", differ.join("\n"));
+    assert!(checked >= 100, "checked {checked} runs");
+}
+
 /// The table rows (`| …` lines) of a Markdown file.
 fn table_rows(text: &str) -> Vec<String> {
     text.lines()

@@ -2,10 +2,12 @@
 //! validation error type, and the way flags override a JSON config file.
 //!
 //! Each algorithm's settings are one serde struct with the paper's defaults
-//! (`EsConfig`, `PpoConfig`, `DdpgConfig`). A `--config FILE.json` fills it,
-//! then the flags that were given are laid over it as a JSON object with the
-//! same field names ([`overlay`]), and the result validates itself before
-//! anything runs. So a flag and a config field can never mean two things.
+//! (`EsConfig`, `PpoConfig`, `DdpgConfig`). Every way of setting them is one
+//! layering ([`layered`]): the defaults, then JSON objects with the same
+//! field names laid over them in order (for `ncap train`: the `--config`
+//! file, then the flags that were given; for a grid: the budget, the cell,
+//! the seed). The result validates itself before anything runs. So a flag,
+//! a config field and a grid field can never mean three things.
 
 use ncap_core::{Architecture, Init, Oscillator, Sharing, SignConstraint, Weights};
 use serde::de::DeserializeOwned;
@@ -242,30 +244,57 @@ impl PolicyConfig {
     }
 }
 
-/// Lay the JSON object `flags` (only the fields that were given) over the
-/// JSON object `base`, recursively, and deserialise the result. Unknown
-/// fields are refused by the target type, with the field named.
-pub fn overlay<T: DeserializeOwned>(
-    base: serde_json::Value,
-    flags: serde_json::Value,
-) -> Result<T, String> {
-    fn merge(into: &mut serde_json::Value, from: serde_json::Value) {
-        match (into, from) {
-            (serde_json::Value::Object(a), serde_json::Value::Object(b)) => {
-                for (k, v) in b {
-                    match a.get_mut(&k) {
-                        Some(slot) if slot.is_object() && v.is_object() => merge(slot, v),
-                        _ => {
-                            a.insert(k, v);
-                        }
-                    }
+/// Lay the JSON object `layer` over the JSON object `base`: objects merge
+/// field by field, except `policy`, which a layer replaces whole (a policy
+/// of another family must not inherit the old family's fields). Every
+/// other value, `null` included, replaces what was there.
+pub fn lay_over(base: &mut serde_json::Value, layer: &serde_json::Value) {
+    if let (serde_json::Value::Object(b), serde_json::Value::Object(l)) = (base, layer) {
+        for (k, v) in l {
+            match b.get_mut(k) {
+                Some(slot) if slot.is_object() && v.is_object() && k != "policy" => {
+                    lay_over(slot, v)
+                }
+                _ => {
+                    b.insert(k.clone(), v.clone());
                 }
             }
-            (slot, v) => *slot = v,
         }
     }
-    let mut value = base;
-    merge(&mut value, flags);
+}
+
+/// The one configuration layering, used by the `ncap train` commands and
+/// the experiment runner alike: `T`'s defaults, then each layer in order
+/// (a config file, a grid's budget and cell, the flags that were given),
+/// later layers winning ([`lay_over`]). Returns the JSON, for callers that
+/// check it before typing it ([`typed`]); a layer that is not a JSON object
+/// is refused.
+pub fn layered_json<T: Default + Serialize>(
+    layers: &[&serde_json::Value],
+) -> Result<serde_json::Value, String> {
+    let mut value = serde_json::to_value(T::default()).map_err(|e| e.to_string())?;
+    for layer in layers {
+        if !layer.is_object() {
+            return Err(format!(
+                "settings must be a JSON object of fields, not {}",
+                json_kind(layer)
+            ));
+        }
+        lay_over(&mut value, layer);
+    }
+    Ok(value)
+}
+
+/// [`layered_json`], typed: unknown fields and wrong types are refused by
+/// `T`, with the field named.
+pub fn layered<T: Default + Serialize + DeserializeOwned>(
+    layers: &[&serde_json::Value],
+) -> Result<T, String> {
+    typed(layered_json::<T>(layers)?)
+}
+
+/// Deserialise a configuration, naming the field (a dotted path) at fault.
+pub fn typed<T: DeserializeOwned>(value: serde_json::Value) -> Result<T, String> {
     serde_path_to_error::deserialize(value).map_err(|e| {
         let field = e.path().to_string();
         if field == "." {
@@ -274,6 +303,17 @@ pub fn overlay<T: DeserializeOwned>(
             format!("field `{field}`: {}", e.into_inner())
         }
     })
+}
+
+fn json_kind(v: &serde_json::Value) -> &'static str {
+    match v {
+        serde_json::Value::Null => "null",
+        serde_json::Value::Bool(_) => "a boolean",
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Array(_) => "an array",
+        serde_json::Value::Object(_) => "an object",
+    }
 }
 
 /// Parameters of an MLP critic from `inputs` through `hidden` to one value.
@@ -344,30 +384,64 @@ mod tests {
         policy: PolicyConfig,
     }
 
+    impl Default for Demo {
+        fn default() -> Demo {
+            Demo {
+                a: 1,
+                b: 2.0,
+                policy: PolicyConfig::Ncap {
+                    sharing: Sharing::Shared,
+                    signs: SignConstraint::Constrained,
+                    init: Init::Constant,
+                },
+            }
+        }
+    }
+
     #[test]
-    fn flags_win_and_nest() {
-        let base = serde_json::json!({"a": 1, "b": 2.0, "policy": {"kind": "ncap", "sharing": "shared", "signs": "constrained", "init": "constant"}});
-        let flags = serde_json::json!({"b": 3.5, "policy": {"signs": "unconstrained"}});
-        let d: Demo = overlay(base, flags).unwrap();
-        assert_eq!(d.a, 1);
-        assert_eq!(d.b, 3.5);
+    fn later_layers_win_and_a_policy_is_replaced_whole() {
+        let file = serde_json::json!({"b": 3.5, "policy": {"kind": "mlp", "hidden": [8], "activation": "relu"}});
+        let flags = serde_json::json!({"a": 7});
+        let d: Demo = layered(&[&file, &flags]).unwrap();
+        assert_eq!((d.a, d.b), (7, 3.5));
+        assert_eq!(d.policy, PolicyConfig::mlp(&[8], Activation::Relu));
+        // A later policy does not inherit the MLP's fields.
+        let ncap = serde_json::json!({"policy": {"kind": "ncap", "sharing": "unshared", "signs": "constrained", "init": "uniform"}});
+        let d: Demo = layered(&[&file, &ncap]).unwrap();
         assert_eq!(
             d.policy,
             PolicyConfig::Ncap {
-                sharing: Sharing::Shared,
-                signs: SignConstraint::Unconstrained,
-                init: Init::Constant
+                sharing: Sharing::Unshared,
+                signs: SignConstraint::Constrained,
+                init: Init::Uniform
             }
+        );
+        // No layers: the defaults.
+        assert_eq!(layered::<Demo>(&[]).unwrap(), Demo::default());
+    }
+
+    #[test]
+    fn objects_merge_field_by_field() {
+        let mut base = serde_json::json!({"x": {"p": 1, "q": 2}, "policy": {"kind": "ncap", "init": "constant"}});
+        lay_over(
+            &mut base,
+            &serde_json::json!({"x": {"q": 3}, "policy": {"kind": "dense"}}),
+        );
+        assert_eq!(
+            base,
+            serde_json::json!({"x": {"p": 1, "q": 3}, "policy": {"kind": "dense"}})
         );
     }
 
     #[test]
-    fn unknown_fields_are_named() {
-        let base = serde_json::json!({"a": 1, "b": 2.0, "policy": {"kind": "mlp", "hidden": [2], "activation": "tanh"}});
-        let err = overlay::<Demo>(base, serde_json::json!({"c": 1})).unwrap_err();
+    fn unknown_fields_and_non_objects_are_named() {
+        let err = layered::<Demo>(&[&serde_json::json!({"c": 1})]).unwrap_err();
         assert!(err.contains("unknown field `c`"), "{err}");
-        let base = serde_json::json!({"a": 1, "b": 2.0, "policy": {"kind": "mlp", "hidden": [2], "activation": "sigmoid"}});
-        let err = overlay::<Demo>(base, serde_json::json!({})).unwrap_err();
+        let bad =
+            serde_json::json!({"policy": {"kind": "mlp", "hidden": [2], "activation": "sigmoid"}});
+        let err = layered::<Demo>(&[&bad]).unwrap_err();
         assert!(err.contains("policy"), "{err}");
+        let err = layered::<Demo>(&[&serde_json::json!([1, 2])]).unwrap_err();
+        assert!(err.contains("not an array"), "{err}");
     }
 }

@@ -23,6 +23,7 @@ pub mod adam;
 pub mod config;
 pub mod es;
 pub mod es_config;
+pub mod flags;
 pub mod lock;
 pub mod process;
 pub mod ranks;

@@ -44,7 +44,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use crate::train::config::Valid;
+use crate::train::config::{layered_json, typed, Valid};
 use crate::train::rl::{DdpgConfig, PpoConfig};
 use crate::train::EsConfig;
 
@@ -227,23 +227,6 @@ fn valid_name(s: &str) -> bool {
             .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-')
 }
 
-/// Lay `fields` over `base` (both JSON objects); a `policy` in `fields`
-/// replaces the base's whole policy (its kind may differ).
-fn lay_over(base: &mut Value, fields: &Value) {
-    if let (Value::Object(b), Value::Object(f)) = (base, fields) {
-        for (k, v) in f {
-            match (b.get_mut(k), v) {
-                (Some(slot @ Value::Object(_)), Value::Object(_)) if k != "policy" => {
-                    lay_over(slot, v)
-                }
-                _ => {
-                    b.insert(k.clone(), v.clone());
-                }
-            }
-        }
-    }
-}
-
 impl Experiment {
     /// Read and validate an experiment file.
     pub fn read(path: &Path) -> Result<Experiment, ExperimentError> {
@@ -344,28 +327,33 @@ impl Experiment {
                 self.budgets.keys().collect::<Vec<_>>()
             )
         })?;
-        let (base, fields) = match cell.algorithm {
-            Algorithm::Es => (serde_json::to_value(EsConfig::default()), &b.es),
-            Algorithm::Ppo => (serde_json::to_value(PpoConfig::default()), &b.ppo),
-            Algorithm::Ddpg => (serde_json::to_value(DdpgConfig::default()), &b.ddpg),
+        // One layering for every trainer (`ncap_train::config::layered`):
+        // the defaults, the budget, the cell, then what the grid fixes.
+        let empty = Value::Object(Default::default());
+        let budget_fields = match cell.algorithm {
+            Algorithm::Es => &b.es,
+            Algorithm::Ppo => &b.ppo,
+            Algorithm::Ddpg => &b.ddpg,
         };
-        let mut v = base.map_err(|e| e.to_string())?;
-        if let Some(f) = fields {
-            lay_over(&mut v, f);
-        }
-        if let Some(f) = &cell.config {
-            lay_over(&mut v, f);
-        }
-        lay_over(
-            &mut v,
-            &serde_json::json!({"seed": seed, "joints": self.joints}),
-        );
+        let fixed = serde_json::json!({"seed": seed, "joints": self.joints});
         // Every trainer's config has a task (its validation refuses what it
         // cannot train, e.g. NCAP navigating under PPO); swim is every
         // default, so swim grids' configs stay as they were.
-        if self.task != crate::swimmer::Task::Swim {
-            lay_over(&mut v, &serde_json::json!({ "task": self.task }));
-        }
+        let task = match self.task {
+            crate::swimmer::Task::Swim => empty.clone(),
+            t => serde_json::json!({ "task": t }),
+        };
+        let layers = [
+            budget_fields.as_ref().unwrap_or(&empty),
+            cell.config.as_ref().unwrap_or(&empty),
+            &fixed,
+            &task,
+        ];
+        let v = match cell.algorithm {
+            Algorithm::Es => layered_json::<EsConfig>(&layers),
+            Algorithm::Ppo => layered_json::<PpoConfig>(&layers),
+            Algorithm::Ddpg => layered_json::<DdpgConfig>(&layers),
+        }?;
         // Every run is evaluated on the grid's task: a cell or budget that
         // trains another could never finish, so it is refused up front.
         let grid_task = serde_json::to_value(self.task).map_err(|e| e.to_string())?;
@@ -374,26 +362,12 @@ impl Experiment {
                 "task {t}: every cell trains and is evaluated on the grid's task ({grid_task})"
             ));
         }
-        let typed = |v: Value| -> Result<RunConfig, String> {
-            let de = |e: serde_path_to_error::Error<serde_json::Error>| {
-                format!("field `{}`: {}", e.path(), e.inner())
-            };
-            Ok(match cell.algorithm {
-                Algorithm::Es => {
-                    let c: EsConfig = serde_path_to_error::deserialize(v).map_err(de)?;
-                    RunConfig::Es(c.validated().map_err(|e| e.to_string())?)
-                }
-                Algorithm::Ppo => {
-                    let c: PpoConfig = serde_path_to_error::deserialize(v).map_err(de)?;
-                    RunConfig::Ppo(c.validated().map_err(|e| e.to_string())?)
-                }
-                Algorithm::Ddpg => {
-                    let c: DdpgConfig = serde_path_to_error::deserialize(v).map_err(de)?;
-                    RunConfig::Ddpg(c.validated().map_err(|e| e.to_string())?)
-                }
-            })
-        };
-        typed(v)
+        let valid = |e: crate::train::ConfigError| e.to_string();
+        Ok(match cell.algorithm {
+            Algorithm::Es => RunConfig::Es(typed::<EsConfig>(v)?.validated().map_err(valid)?),
+            Algorithm::Ppo => RunConfig::Ppo(typed::<PpoConfig>(v)?.validated().map_err(valid)?),
+            Algorithm::Ddpg => RunConfig::Ddpg(typed::<DdpgConfig>(v)?.validated().map_err(valid)?),
+        })
     }
 
     /// The run directory of `cell`, `seed` under `budget` in `results`
