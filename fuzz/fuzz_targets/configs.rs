@@ -4,7 +4,7 @@
 #![no_main]
 
 use host_sim::experiment::Experiment;
-use host_sim::train::config::overlay;
+use host_sim::train::config::layered;
 use host_sim::train::rl::{DdpgConfig, PpoConfig};
 use host_sim::train::EsConfig;
 use libfuzzer_sys::fuzz_target;
@@ -14,18 +14,16 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     if let Ok(value) = serde_json::from_str::<serde_json::Value>(text) {
-        let es_base = serde_json::to_value(EsConfig::default()).unwrap();
-        if let Ok(c) = overlay::<EsConfig>(es_base, value.clone()) {
+        // The one layering `ncap train --config` and the grids use.
+        if let Ok(c) = layered::<EsConfig>(&[&value]) {
             if c.validate().is_ok() {
                 let _ = c.param_count();
             }
         }
-        let ppo_base = serde_json::to_value(PpoConfig::default()).unwrap();
-        if let Ok(c) = overlay::<PpoConfig>(ppo_base, value.clone()) {
+        if let Ok(c) = layered::<PpoConfig>(&[&value]) {
             let _ = c.validate();
         }
-        let ddpg_base = serde_json::to_value(DdpgConfig::default()).unwrap();
-        if let Ok(c) = overlay::<DdpgConfig>(ddpg_base, value) {
+        if let Ok(c) = layered::<DdpgConfig>(&[&value]) {
             let _ = c.validate();
         }
     }
