@@ -2,13 +2,13 @@
 CARGO ?= cargo
 CORE_TARGETS := thumbv7em-none-eabihf thumbv6m-none-eabi thumbv7m-none-eabi thumbv8m.main-none-eabihf
 
-.PHONY: test demo deps fmt lint unit core-targets firmware hil mcu-cost bench fuzz mpi
+.PHONY: test demo deps fmt lint unit core-targets firmware hil mcu-cost bench fuzz mpi python python-bench
 
 deps:
 	./scripts/install-deps.sh
 
 ## make test: everything CI checks, from a fresh clone.
-test: deps fmt lint firmware unit core-targets hil mcu-cost mpi fuzz
+test: deps fmt lint firmware unit core-targets hil mcu-cost python mpi fuzz
 
 fmt:
 	$(CARGO) fmt --all -- --check
@@ -63,6 +63,26 @@ hil: firmware
 	done
 	target/release/ncap hil --seed 0 --firmware firmware-example/target/thumbv7em-none-eabihf/release/server_ppo --weights results/runs/ppo-ncap-n5/weights.json
 	target/release/ncap hil --task navigate --seed 0 --firmware firmware-example/target/thumbv7em-none-eabihf/release/server_nav --weights results/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json
+
+## make python: `import ncap` (host-sim/python), built by maturin as a wheel
+## and installed into a virtual environment of its own, then its tests:
+## Gymnasium's checker, episodes equal to `ncap eval`'s to the bit, the vector
+## environment equal to the single one, the firmware's return (after `hil`,
+## which builds the firmware), `ncap bake`'s bytes and hostile inputs.
+PY_VENV := target/python-venv
+python:
+	test -x $(PY_VENV)/bin/python || python3 -m venv $(PY_VENV)
+	$(PY_VENV)/bin/pip install -q --disable-pip-version-check "maturin>=1.5,<2" "gymnasium>=1.0,<2" "numpy>=1.24" "pytest>=7"
+	$(PY_VENV)/bin/maturin build --release --quiet --compatibility linux --auditwheel skip -m host-sim/python/Cargo.toml -o target/wheels
+	$(PY_VENV)/bin/pip install -q --disable-pip-version-check --no-deps --force-reinstall target/wheels/ncap-*-abi3-*.whl
+	$(CARGO) build --release -p host-sim --bin ncap
+	cd host-sim/python && ../../$(PY_VENV)/bin/python -m pytest -q -p no:cacheprovider tests
+
+## make python-bench: the Python environments' steps/s beside dm_control's
+## and the bare physics, as ratios (dm_control is installed into the venv).
+python-bench: python
+	$(PY_VENV)/bin/pip install -q --disable-pip-version-check dm_control
+	$(PY_VENV)/bin/python host-sim/python/bench/env_rate.py
 
 ## make mpi: host-sim with the `mpi` feature (Open MPI): lints, and ES on
 ## 1, 2 and 3 ranks giving one process's weights to the bit, resume across

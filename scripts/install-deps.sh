@@ -10,6 +10,9 @@ APT_PACKAGES=(libmujoco-dev qemu-system-arm binutils-arm-none-eabi fonts-dejavu-
 # Every Cortex-M class of scripts/boards.tsv: M0, M3, M4F/M7, M33/M55.
 RUST_TARGETS=(thumbv7em-none-eabihf thumbv6m-none-eabi thumbv7m-none-eabi thumbv8m.main-none-eabihf)
 
+# The Python package (make python) is built into a virtual environment.
+python3 -m venv --help >/dev/null 2>&1 || APT_PACKAGES+=(python3-venv python3-pip)
+
 missing=()
 for p in "${APT_PACKAGES[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
