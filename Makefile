@@ -76,7 +76,9 @@ python:
 	$(PY_VENV)/bin/maturin build --release --quiet --compatibility linux --auditwheel skip -m host-sim/python/Cargo.toml -o target/wheels
 	$(PY_VENV)/bin/pip install -q --disable-pip-version-check --no-deps --force-reinstall target/wheels/ncap-*-abi3-*.whl
 	$(CARGO) build --release -p host-sim --bin ncap
-	cd host-sim/python && ../../$(PY_VENV)/bin/python -m pytest -q -p no:cacheprovider tests
+	# From the top, and with -P, so `import ncap` is the installed wheel, not
+	# the source folder (which has no built extension).
+	$(PY_VENV)/bin/python -P -m pytest -q -p no:cacheprovider host-sim/python/tests
 
 ## make python-bench: the Python environments' steps/s beside dm_control's
 ## and the bare physics, as ratios (dm_control is installed into the venv).
