@@ -5,7 +5,11 @@ The formulas of the reference's DDPG (Tonic's DeterministicQLearning,
 DeterministicPolicyGradient and ActorCriticWithTargets, with PyTorch's
 Adam) and of its MeanStd normaliser, written out here in NumPy float64
 with the backward passes by hand, on a hand-built batch and fixed initial
-weights. The Rust test `train::rl::ddpg::tests::one_update_matches_numpy`
+weights. As in Tonic, the actor and the target actor read the raw
+observations and only the critics read them normalised: Tonic's
+`Actor.initialize` passes the normaliser to `ObservationEncoder.initialize`
+as its second positional argument, `action_space`, so the actor's encoder
+has none. The Rust test `train::rl::ddpg::tests::one_update_matches_numpy`
 runs our trainer's batch step on the same inputs and compares.
 
     python3 scripts/ddpg_one_update.py   # rewrites host-sim/crates/ncap-train/tests/data/ddpg-one-update/case.json
@@ -142,8 +146,9 @@ def main():
     n_obs = f32((obs - norm_mean) / norm_std)
     n_next = f32((next_obs - norm_mean) / norm_std)
 
-    # Critic: regress Q(s, a) on r + discount · Q'(s', μ'(s')).
-    hs, _ = forward(actor_sizes, target_actor, n_next, "relu", "tanh")
+    # Critic: regress Q(s, a) on r + discount · Q'(s', μ'(s')); the target
+    # actor reads s' raw, the target critic normalised.
+    hs, _ = forward(actor_sizes, target_actor, next_obs, "relu", "tanh")
     next_actions = hs[-1]
     hs, _ = forward(critic_sizes, target_critic, np.hstack([n_next, next_actions]), "relu", None)
     targets = rewards + discounts * hs[-1][:, 0]
@@ -154,8 +159,9 @@ def main():
     critic_grad, _ = backward(critic_sizes, critic, hs, zs, d_q, "relu", None)
     new_critic = adam_first_step(critic, critic_grad)
 
-    # Actor: ascend Q(s, μ(s)) through the updated critic, held constant.
-    ha, za = forward(actor_sizes, actor, n_obs, "relu", "tanh")
+    # Actor: ascend Q(s, μ(s)) through the updated critic, held constant;
+    # the actor reads s raw.
+    ha, za = forward(actor_sizes, actor, obs, "relu", "tanh")
     mu = ha[-1]
     hc, zc = forward(critic_sizes, new_critic, np.hstack([n_obs, mu]), "relu", None)
     actor_loss = -np.mean(hc[-1][:, 0])

@@ -194,6 +194,12 @@ pub const RL: &[Flag] = &[
     flag("epoch-steps", "K", "Environment steps between test evaluations", Count),
     flag("test-episodes", "K", "Test episodes per evaluation", Count),
     flag(
+        "mlp-actor-input",
+        "raw|normalised",
+        "What an MLP actor reads: raw observations (the reference's: only the critic normalises) or normalised ones (this project's before stop 23)",
+        FlagValue::Named(named::<crate::rl::MlpActorInput>),
+    ),
+    flag(
         "test-protocol",
         "tonic|fixed",
         "The test that draws the curve: tonic (the reference's: its own continuing episode stream; PPO samples its actions, DDPG is greedy) or fixed (the mean action on the fixed evaluation episodes)",

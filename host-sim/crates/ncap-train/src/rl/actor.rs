@@ -3,8 +3,9 @@
 //! policy ([`AnyPolicy`]) with the same parameters.
 //!
 //! As in the reference (SWIMMER.md §7): the NCAP actor reads the raw joint
-//! angles (and its step, from the time feature); an MLP actor reads the
-//! normalised observation. Both end in actions in [−1, 1].
+//! angles (and its step, from the time feature); an MLP actor reads the raw
+//! observation too ([`MlpActorInput::Raw`]), while the critics read it
+//! normalised. Both end in actions in [−1, 1].
 
 use candle_core::backprop::GradStore;
 use candle_core::{Tensor, Var};
@@ -14,6 +15,39 @@ use super::nn::{matrix, MlpLayout, MlpTensors, Output};
 use crate::config::PolicyConfig;
 use crate::policy::{AnyPolicy, MlpPolicy, Normaliser, ObservationKind, TimeFeature};
 use crate::run::TrainError;
+
+/// What an MLP actor reads.
+///
+/// The reference's actor reads the raw observation: Tonic's
+/// `Actor.initialize` hands the observation normaliser to its encoder as the
+/// second positional argument, which `ObservationEncoder.initialize` takes
+/// as `action_space`, so the actor's encoder holds no normaliser and only the
+/// critics (whose `Critic.initialize` passes it by name) normalise. This
+/// holds for PPO and DDPG alike, and for the target actor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MlpActorInput {
+    /// The raw observation: the reference's.
+    #[default]
+    Raw,
+    /// The observation through the run's normaliser: what this project's
+    /// MLP actors read before stop 23, kept to re-run the results they
+    /// trained.
+    Normalised,
+}
+
+impl std::str::FromStr for MlpActorInput {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "raw" => Ok(MlpActorInput::Raw),
+            "normalised" => Ok(MlpActorInput::Normalised),
+            _ => Err(format!(
+                "unknown MLP actor input {s:?}: expected raw or normalised"
+            )),
+        }
+    }
+}
 
 /// The differentiable actor.
 // Built once per run; the NCAP variant's size (its fixed-capacity template
@@ -29,6 +63,8 @@ pub enum ActorNet {
         layout: MlpLayout,
         /// The time feature it reads last.
         time: TimeFeature,
+        /// Whether it reads the observation raw or normalised.
+        input: MlpActorInput,
     },
 }
 
@@ -37,7 +73,7 @@ pub enum ActorNet {
 pub enum ActorInput {
     /// NCAP's gradient-free inputs.
     Ncap(NcapInputs),
-    /// The normalised observations `(B, D)`.
+    /// The observations `(B, D)`, raw or normalised as the actor reads them.
     Mlp(Tensor),
 }
 
@@ -66,12 +102,14 @@ impl Trainable {
 impl ActorNet {
     /// The actor for `config` at `joints` joints reading the time feature
     /// `time`, and its initial raw parameters from `seed` (an MLP actor is
-    /// initialised like PyTorch's `nn.Linear` and ends in tanh).
+    /// initialised like PyTorch's `nn.Linear`, ends in tanh and reads the
+    /// observation as `mlp_input` says).
     pub fn new(
         config: &PolicyConfig,
         joints: usize,
         task: crate::swimmer::Task,
         time: TimeFeature,
+        mlp_input: MlpActorInput,
         seed: u64,
     ) -> Result<(ActorNet, Vec<f32>), TrainError> {
         let observation = ObservationKind::Full { time: Some(time) };
@@ -87,7 +125,14 @@ impl ActorNet {
             AnyPolicy::Mlp(p) => {
                 let params = crate::policy::Parametric::params(&p);
                 let layout = MlpLayout::new(p.sizes().to_vec(), p.activation(), Output::Tanh);
-                Ok((ActorNet::Mlp { layout, time }, params))
+                Ok((
+                    ActorNet::Mlp {
+                        layout,
+                        time,
+                        input: mlp_input,
+                    },
+                    params,
+                ))
             }
         }
     }
@@ -100,8 +145,9 @@ impl ActorNet {
         }
     }
 
-    /// Prepare a row-major batch: `raw` observations (NCAP) or their
-    /// `normalised` form (MLP), `dim` values each.
+    /// Prepare a row-major batch of `dim` values each: the `raw`
+    /// observations (NCAP, and an MLP reading them raw) or their
+    /// `normalised` form (an MLP reading them normalised).
     pub fn prepare(
         &self,
         raw: &[f32],
@@ -110,8 +156,12 @@ impl ActorNet {
     ) -> candle_core::Result<ActorInput> {
         Ok(match self {
             ActorNet::Ncap(a) => ActorInput::Ncap(a.inputs(raw, dim)),
-            ActorNet::Mlp { .. } => {
-                ActorInput::Mlp(matrix(normalised, normalised.len() / dim, dim)?)
+            ActorNet::Mlp { input, .. } => {
+                let x = match input {
+                    MlpActorInput::Raw => raw,
+                    MlpActorInput::Normalised => normalised,
+                };
+                ActorInput::Mlp(matrix(x, x.len() / dim, dim)?)
             }
         })
     }
@@ -147,12 +197,17 @@ impl ActorNet {
     }
 
     /// The rollout policy with these parameters: ncap-core for NCAP (its
-    /// own step counter), the hand-written MLP with the frozen normaliser
-    /// and the time feature otherwise.
+    /// own step counter), the hand-written MLP with the time feature
+    /// otherwise, and the frozen normaliser if the MLP reads its input
+    /// normalised.
     pub fn policy(&self, params: &[f32], normaliser: &Normaliser) -> Result<AnyPolicy, TrainError> {
         Ok(match self {
             ActorNet::Ncap(a) => AnyPolicy::Ncap(a.policy(params)?),
-            ActorNet::Mlp { layout, time } => {
+            ActorNet::Mlp {
+                layout,
+                time,
+                input,
+            } => {
                 let s = &layout.sizes;
                 let mut p = MlpPolicy::new(
                     s[0],
@@ -162,7 +217,10 @@ impl ActorNet {
                     0,
                 )?
                 .with_time_feature(Some(*time))
-                .with_normaliser(Some(normaliser.clone()))?;
+                .with_normaliser(match input {
+                    MlpActorInput::Raw => None,
+                    MlpActorInput::Normalised => Some(normaliser.clone()),
+                })?;
                 crate::policy::Parametric::set_params(&mut p, params)?;
                 AnyPolicy::Mlp(p)
             }

@@ -202,6 +202,7 @@ impl Networks {
             config.joints,
             config.task,
             time,
+            config.mlp_actor_input,
             config.seed,
         )?;
         let dim = ObservationKind::Full { time: Some(time) }.len(config.joints, config.task);
@@ -960,7 +961,9 @@ mod tests {
     /// loss and gradient, the actor's loss and gradient through the updated
     /// critic, Adam's first step on both, and both Polyak targets. A change
     /// of order (actor before critic), of the target (no discount, online
-    /// instead of target networks), of the normalisation or of Adam fails it.
+    /// instead of target networks), of the normalisation or of Adam fails it;
+    /// the actor reading normalised observations, as ours did before stop
+    /// 23, is checked to fail it.
     #[test]
     fn one_update_matches_numpy() {
         crate::process::check().unwrap();
@@ -1026,6 +1029,32 @@ mod tests {
             next_observations: f32s(&inp["next_observations"]),
             discounts: f32s(&inp["discounts"]),
         };
+        // The actor this project had before stop 23 (reading normalised
+        // observations) misses the reference's actor gradient.
+        {
+            let old = DdpgConfig {
+                mlp_actor_input: super::super::MlpActorInput::Normalised,
+                ..config.clone()
+            };
+            let (old_nets, _, _) = Networks::new(&old).unwrap();
+            let mut c = DdpgCheckpoint {
+                config: old,
+                ..ckpt.clone()
+            };
+            let (_, _, g) = batch_step(&mut c, &old_nets, &batch, &frozen).unwrap();
+            let want = f64s(&want["actor_grad"]);
+            let scale = want.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            let worst = g
+                .actor
+                .iter()
+                .zip(&want)
+                .map(|(g, w)| (f64::from(*g) - w).abs() / scale)
+                .fold(0.0f64, f64::max);
+            assert!(
+                worst > 1e-2,
+                "a normalised actor input went unnoticed ({worst})"
+            );
+        }
         let (stats, _, grads) = batch_step(&mut ckpt, &nets, &batch, &frozen).unwrap();
         // f32 against f64: a relative tolerance on the scale of each vector.
         let close = |what: &str, got: &[f32], want: &[f64]| {

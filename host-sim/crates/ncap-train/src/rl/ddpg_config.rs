@@ -4,6 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::actor::MlpActorInput;
 use super::ppo_config::{check_budget, check_common};
 use super::test_protocol::TestProtocol;
 use crate::config::{bad, positive, within, ConfigError, PolicyConfig};
@@ -29,6 +30,10 @@ pub struct DdpgConfig {
     pub seed: u64,
     /// The actor (an MLP actor ends in tanh).
     pub policy: PolicyConfig,
+    /// What an MLP actor (and its target) reads: `raw` observations (the
+    /// reference's; only the critics normalise) or `normalised` ones (this
+    /// project's before stop 23).
+    pub mlp_actor_input: MlpActorInput,
     /// Replay capacity in transitions.
     pub replay_size: usize,
     /// Transitions per batch (drawn uniformly, with replacement).
@@ -75,6 +80,7 @@ impl Default for DdpgConfig {
             env_steps: 5e6,
             seed: 0,
             policy: PolicyConfig::default(),
+            mlp_actor_input: MlpActorInput::Raw,
             replay_size: 1_000_000,
             batch_size: 100,
             batch_iterations: 50,
@@ -98,7 +104,9 @@ impl Default for DdpgConfig {
 
 /// A checkpoint's configuration, read as the binary that wrote it meant it:
 /// checkpoints from before the test protocol was a field (stop 19) ran the
-/// `fixed` test, so a missing field there means that.
+/// `fixed` test, and those from before the MLP actor's input was one (stop
+/// 23) ran MLP actors on normalised observations, so a missing field there
+/// means that.
 pub fn legacy_checkpoint_config<'de, D>(d: D) -> Result<DdpgConfig, D::Error>
 where
     D: serde::Deserializer<'de>,
@@ -106,6 +114,7 @@ where
     let mut v = serde_json::Value::deserialize(d)?;
     if let Some(o) = v.as_object_mut() {
         o.entry("test_protocol").or_insert("fixed".into());
+        super::legacy_mlp_actor_input(o);
     }
     serde_json::from_value(v).map_err(serde::de::Error::custom)
 }
@@ -193,6 +202,30 @@ mod tests {
             (0.005, 0.1, 20_000)
         );
         assert_eq!(c.critic_hidden, vec![256, 256]);
+        assert_eq!(c.mlp_actor_input, MlpActorInput::Raw);
+    }
+
+    /// A checkpoint of an MLP run from before the actor's input was a field
+    /// resumes reading normalised observations, as it trained; NCAP's, which
+    /// never read the normaliser, and new checkpoints keep what they say.
+    #[test]
+    fn legacy_mlp_checkpoints_keep_their_normalised_actor() {
+        let mut old = serde_json::to_value(DdpgConfig {
+            policy: PolicyConfig::mlp(&[256, 256], Activation::Relu),
+            ..DdpgConfig::default()
+        })
+        .unwrap();
+        old.as_object_mut().unwrap().remove("mlp_actor_input");
+        let c = legacy_checkpoint_config(old.clone()).unwrap();
+        assert_eq!(c.mlp_actor_input, MlpActorInput::Normalised);
+        old["policy"] = serde_json::to_value(PolicyConfig::default()).unwrap();
+        let c = legacy_checkpoint_config(old).unwrap();
+        assert_eq!(c.mlp_actor_input, MlpActorInput::Raw);
+        let new = serde_json::to_value(DdpgConfig::default()).unwrap();
+        assert_eq!(
+            legacy_checkpoint_config(new).unwrap(),
+            DdpgConfig::default()
+        );
     }
 
     #[test]

@@ -243,6 +243,7 @@ mod tests {
             2,
             crate::swimmer::Task::Swim,
             TimeFeature::SWIM,
+            super::super::actor::MlpActorInput::Raw,
             1,
         )
         .unwrap();

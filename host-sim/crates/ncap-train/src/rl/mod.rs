@@ -37,6 +37,7 @@ pub mod test_protocol;
 
 use std::sync::Arc;
 
+pub use actor::MlpActorInput;
 pub use ddpg_config::DdpgConfig;
 pub use ppo_config::PpoConfig;
 pub use test_protocol::TestProtocol;
@@ -132,4 +133,21 @@ pub(crate) fn check_checkpoint(
         return Err("metrics rows out of step order, or past the checkpoint".into());
     }
     Ok(())
+}
+
+/// A PPO or DDPG checkpoint's config from before the MLP actor's input was
+/// a field (stop 23): an MLP actor then read normalised observations, so a
+/// missing field of an MLP run means that. Other actors never read the
+/// normaliser and keep today's default.
+fn legacy_mlp_actor_input(config: &mut serde_json::Map<String, serde_json::Value>) {
+    let mlp = config
+        .get("policy")
+        .and_then(|p| p.get("kind"))
+        .and_then(|k| k.as_str())
+        == Some("mlp");
+    if mlp {
+        config
+            .entry("mlp_actor_input")
+            .or_insert("normalised".into());
+    }
 }

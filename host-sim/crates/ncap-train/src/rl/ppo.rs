@@ -184,6 +184,7 @@ impl Networks {
             config.joints,
             config.task,
             time,
+            config.mlp_actor_input,
             config.seed,
         )?;
         let scale = match config.policy {

@@ -4,6 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::actor::MlpActorInput;
 use super::gaussian::ScaleHead;
 use super::test_protocol::TestProtocol;
 use crate::config::{bad, check_joints, check_widths, positive, within, ConfigError, PolicyConfig};
@@ -51,6 +52,10 @@ pub struct PpoConfig {
     pub mlp_log_scale_init: f64,
     /// The `exp` head's initial σ (0.6; unused by the `softplus` head).
     pub mlp_scale_init: f64,
+    /// What an MLP actor reads: `raw` observations (the reference's; only
+    /// the critic normalises) or `normalised` ones (this project's before
+    /// stop 23).
+    pub mlp_actor_input: MlpActorInput,
     /// Critic hidden widths.
     pub critic_hidden: Vec<usize>,
     /// Critic hidden activation.
@@ -87,6 +92,7 @@ impl Default for PpoConfig {
             mlp_scale_head: ScaleHead::Softplus,
             mlp_log_scale_init: 0.0,
             mlp_scale_init: 0.6,
+            mlp_actor_input: MlpActorInput::Raw,
             critic_hidden: vec![64, 64],
             critic_activation: Activation::Tanh,
             episode_steps: EPISODE_STEPS,
@@ -100,10 +106,12 @@ impl Default for PpoConfig {
 /// A checkpoint's configuration, read as the binary that wrote it meant it.
 ///
 /// Checkpoints written before the σ head and the test protocol were
-/// fields (stop 19) ran the `exp` head and the `fixed` test; a missing field
-/// there means that, not today's defaults, so such a run resumes exactly as
-/// it would have. (Config files given by hand are laid over the defaults
-/// instead, where a missing field means the default.)
+/// fields (stop 19) ran the `exp` head and the `fixed` test, and those from
+/// before the MLP actor's input was one (stop 23) ran MLP actors on
+/// normalised observations; a missing field there means that, not today's
+/// defaults, so such a run resumes exactly as it would have. (Config files
+/// given by hand are laid over the defaults instead, where a missing field
+/// means the default.)
 pub fn legacy_checkpoint_config<'de, D>(d: D) -> Result<PpoConfig, D::Error>
 where
     D: serde::Deserializer<'de>,
@@ -112,6 +120,7 @@ where
     if let Some(o) = v.as_object_mut() {
         o.entry("mlp_scale_head").or_insert("exp".into());
         o.entry("test_protocol").or_insert("fixed".into());
+        super::legacy_mlp_actor_input(o);
     }
     serde_json::from_value(v).map_err(serde::de::Error::custom)
 }
@@ -250,6 +259,7 @@ mod tests {
             (ScaleHead::Softplus, 0.0)
         );
         assert_eq!(c.test_protocol, TestProtocol::Tonic);
+        assert_eq!(c.mlp_actor_input, MlpActorInput::Raw);
         // 5e6 / 4096 = 1220.7: 1220 whole segments.
         assert_eq!(c.total_updates(), 1220);
     }
@@ -264,10 +274,17 @@ mod tests {
         o.remove("mlp_scale_head");
         o.remove("test_protocol");
         o.remove("mlp_log_scale_init");
-        let c = legacy_checkpoint_config(old).unwrap();
+        o.remove("mlp_actor_input");
+        let c = legacy_checkpoint_config(old.clone()).unwrap();
         assert_eq!(c.mlp_scale_head, ScaleHead::Exp);
         assert_eq!(c.test_protocol, TestProtocol::Fixed);
         assert_eq!(c.log_scale_init(), (0.6f32).ln());
+        // NCAP never read the normaliser: its old runs read as today's.
+        assert_eq!(c.mlp_actor_input, MlpActorInput::Raw);
+        old["policy"] =
+            serde_json::to_value(PolicyConfig::mlp(&[64, 64], Activation::Tanh)).unwrap();
+        let c = legacy_checkpoint_config(old).unwrap();
+        assert_eq!(c.mlp_actor_input, MlpActorInput::Normalised);
         let new = serde_json::to_value(PpoConfig::default()).unwrap();
         assert_eq!(legacy_checkpoint_config(new).unwrap(), PpoConfig::default());
     }
