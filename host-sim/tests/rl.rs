@@ -11,7 +11,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use host_sim::policy::Activation;
-use host_sim::train::rl::{ddpg, ppo, DdpgConfig, PpoConfig, TestProtocol};
+use host_sim::train::rl::{ddpg, ppo, DdpgConfig, MlpActorInput, PpoConfig, TestProtocol};
 use host_sim::train::{PolicyConfig, RunOptions};
 use host_sim::weights_file::WeightsFile;
 
@@ -270,12 +270,20 @@ fn weights_are_the_same_under_either_test_protocol() {
 
 #[test]
 fn ppo_learns_writes_every_output_and_evaluates_as_trained() {
-    for (name, policy) in [
-        ("ncap", PolicyConfig::default()),
-        ("mlp", mlp(&[8, 8], Activation::Tanh)),
+    for (name, policy, input) in [
+        ("ncap", PolicyConfig::default(), MlpActorInput::Raw),
+        ("mlp", mlp(&[8, 8], Activation::Tanh), MlpActorInput::Raw),
+        (
+            "mlp-normalised",
+            mlp(&[8, 8], Activation::Tanh),
+            MlpActorInput::Normalised,
+        ),
     ] {
         let dir = Scratch::path(&format!("ppo-outputs-{name}"));
-        let config = small_ppo(policy);
+        let config = PpoConfig {
+            mlp_actor_input: input,
+            ..small_ppo(policy)
+        };
         let s = ppo::train(
             config.clone().validated().unwrap(),
             &dir,
@@ -299,14 +307,15 @@ fn ppo_learns_writes_every_output_and_evaluates_as_trained() {
         // Header, step 0, a test every 300 steps up to 2048, the final actor's.
         assert_eq!(rows.len(), 3 + 2048 / 300, "{rows:?}");
         // The weights file runs the policy exactly as the trainer tested it
-        // (the MLP's normaliser and time feature included).
+        // (the MLP's time feature included, and its normaliser if it reads
+        // normalised observations).
         let (last_logged, report) = logged_and_evaluated(&dir, &rows);
         assert_eq!(
             report["mean_return"].as_f64().unwrap().to_bits(),
             last_logged.to_bits(),
             "{name}: ncap eval {report} vs logged {last_logged}"
         );
-        if name == "mlp" {
+        if name != "ncap" {
             let host_sim::weights_file::PolicySpec::Mlp {
                 inputs,
                 time_feature,
@@ -318,7 +327,13 @@ fn ppo_learns_writes_every_output_and_evaluates_as_trained() {
             };
             assert_eq!(*inputs, 24);
             assert_eq!(time_feature.unwrap().horizon, 200);
-            assert!(normaliser.as_ref().unwrap().std.iter().any(|&s| s != 1.0));
+            match input {
+                // The reference's actor reads the raw observation.
+                MlpActorInput::Raw => assert!(normaliser.is_none(), "{name}"),
+                MlpActorInput::Normalised => {
+                    assert!(normaliser.as_ref().unwrap().std.iter().any(|&s| s != 1.0))
+                }
+            }
         }
     }
 }
