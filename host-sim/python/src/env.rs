@@ -6,7 +6,7 @@
 use std::sync::{Arc, Mutex, PoisonError};
 
 use ncap_sim::policy::{ObservationKind, TimeFeature};
-use ncap_sim::swimmer::{Start, SwimTask, Task};
+use ncap_sim::swimmer::{Start, SwimTask, Task, TaskError};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 
@@ -189,23 +189,15 @@ struct Slot {
     observation: Vec<f64>,
     reward: f64,
     truncated: bool,
-    error: Option<PyErrText>,
-}
-
-/// An error raised on a worker thread, kept as text until the GIL is back.
-struct PyErrText {
-    simulation: bool,
-    message: String,
+    /// The error of the last step, raised once the GIL is back.
+    error: Option<TaskError>,
 }
 
 impl Slot {
-    fn reset(&mut self, kind: ObservationKind, seed: u64) -> Result<(), PyErrText> {
+    fn reset(&mut self, kind: ObservationKind, seed: u64) -> Result<(), TaskError> {
         self.seed = seed;
         self.ended = false;
-        self.task.reset(Start::Seed(seed)).map_err(|e| PyErrText {
-            simulation: true,
-            message: e.to_string(),
-        })?;
+        self.task.reset(Start::Seed(seed))?;
         kind.write(&self.task, 0, &mut self.observation);
         Ok(())
     }
@@ -232,17 +224,7 @@ impl Slot {
                 self.truncated = steps >= horizon;
                 self.ended = self.truncated;
             }
-            Err(e) => {
-                let simulation = !matches!(
-                    e,
-                    ncap_sim::swimmer::TaskError::ActionLength { .. }
-                        | ncap_sim::swimmer::TaskError::NonFiniteAction { .. }
-                );
-                self.error = Some(PyErrText {
-                    simulation,
-                    message: e.to_string(),
-                });
-            }
+            Err(e) => self.error = Some(e),
         }
     }
 }
@@ -360,7 +342,7 @@ impl VecSwimmer {
         let kind = self.kind;
         for (i, slot) in self.slots_mut().iter_mut().enumerate() {
             slot.reset(kind, seed.wrapping_add(i as u64))
-                .map_err(|e| SimulationError::new_err(format!("swimmer {i}: {}", e.message)))?;
+                .map_err(|e| crate::error::task_in(&format!("swimmer {i}: "), &e))?;
         }
         self.started = true;
         self.broken = None;
@@ -430,12 +412,11 @@ impl VecSwimmer {
             .enumerate()
             .find_map(|(i, s)| s.error.as_ref().map(|e| (i, e)))
         {
-            let message = format!("swimmer {i}: {}", e.message);
-            if e.simulation {
-                self.broken = Some(message.clone());
-                return Err(SimulationError::new_err(message));
+            let context = format!("swimmer {i}: ");
+            if crate::error::is_simulation(e) {
+                self.broken = Some(format!("{context}{e}"));
             }
-            return Err(bad(message));
+            return Err(crate::error::task_in(&context, e));
         }
         let rewards: Vec<f64> = self.slots().iter().map(|s| s.reward).collect();
         let truncated: Vec<u8> = self.slots().iter().map(|s| u8::from(s.truncated)).collect();

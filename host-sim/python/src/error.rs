@@ -22,16 +22,35 @@ pub fn io(message: impl std::fmt::Display) -> PyErr {
     PyOSError::new_err(message.to_string())
 }
 
+/// Whether a task's error is the simulation's (the physics went unstable,
+/// MuJoCo raised) rather than the caller's (a wrong length, a non-finite
+/// action, a bad joint count or target).
+pub fn is_simulation(e: &TaskError) -> bool {
+    !matches!(
+        e,
+        TaskError::ActionLength { .. }
+            | TaskError::NonFiniteAction { .. }
+            | TaskError::Joints(_)
+            | TaskError::Target { .. }
+    )
+}
+
+/// A step's error as its exception, with `context` before the message:
+/// a `ValueError` if it is the caller's, a [`SimulationError`] if it is
+/// the simulation's.
+pub fn task_in(context: &str, e: &TaskError) -> PyErr {
+    let message = format!("{context}{e}");
+    if is_simulation(e) {
+        SimulationError::new_err(message)
+    } else {
+        bad(message)
+    }
+}
+
 /// A step's error: the caller's (a wrong length, a non-finite action) or
 /// the simulation's.
 pub fn task(e: TaskError) -> PyErr {
-    match e {
-        TaskError::ActionLength { .. }
-        | TaskError::NonFiniteAction { .. }
-        | TaskError::Joints(_)
-        | TaskError::Target { .. } => bad(e),
-        other => SimulationError::new_err(other.to_string()),
-    }
+    task_in("", &e)
 }
 
 /// Little-endian `f64`s from `bytes`, exactly `expected` of them (`what`
