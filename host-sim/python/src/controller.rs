@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use ncap_sim::policy::{AnyPolicy, NcapPolicy, ObservationKind, Policy, TimeFeature};
+use ncap_sim::policy::{AnyPolicy, NcapPolicy, ObservationKind, TimeFeature};
 use ncap_sim::swimmer::Task;
 use ncap_sim::weights_file::{Provenance, WeightsFile};
 use pyo3::prelude::*;
@@ -183,12 +183,7 @@ impl Controller {
     }
 
     fn own_kind(&self) -> ObservationKind {
-        // `observation_kind` only reads; the policy is not changed.
-        match &self.policy {
-            AnyPolicy::Ncap(p) => p.observation_kind(),
-            AnyPolicy::Mlp(p) => p.observation_kind(),
-            AnyPolicy::Dense(p) => p.observation_kind(),
-        }
+        self.policy.observation_kind()
     }
 }
 

@@ -172,6 +172,15 @@ impl AnyPolicy {
         }
     }
 
+    /// Which observation it reads.
+    pub fn observation_kind(&self) -> ObservationKind {
+        match self {
+            AnyPolicy::Ncap(p) => p.observation_kind(),
+            AnyPolicy::Mlp(p) => p.observation_kind(),
+            AnyPolicy::Dense(p) => p.observation_kind(),
+        }
+    }
+
     /// A short description for plots and logs, e.g. `NCAP shared/constrained
     /// (4 params)`, `MLP [64, 64] tanh (6 021 params)` or `dense circuit
     /// constrained (220 params)`.

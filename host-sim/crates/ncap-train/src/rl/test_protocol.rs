@@ -156,11 +156,7 @@ impl Policy for Sampled<'_> {
     }
 
     fn observation_kind(&self) -> ObservationKind {
-        match &self.policy {
-            AnyPolicy::Ncap(p) => p.observation_kind(),
-            AnyPolicy::Mlp(p) => p.observation_kind(),
-            AnyPolicy::Dense(p) => p.observation_kind(),
-        }
+        self.policy.observation_kind()
     }
 
     fn reset(&mut self) {
