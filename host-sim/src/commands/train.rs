@@ -383,18 +383,25 @@ where
     C: Default + Serialize + DeserializeOwned,
 {
     let mut layers = Vec::new();
+    // The defaults with the file laid over them, if there is one.
+    let mut base = None;
     if let Some(p) = &a.run.config {
         let label = || format!("--config {}", p.display());
         let text = crate::files::read_text(p, crate::files::CONFIG_LIMIT).with_context(label)?;
         let file: Value =
             serde_json::from_str(&text).with_context(|| format!("{}: not JSON", label()))?;
         // The file's own mistakes are named as the file's.
-        layered::<C>(&[&file]).map_err(|e| anyhow::anyhow!("{}: {e}", label()))?;
+        let named = |e: String| anyhow::anyhow!("{}: {e}", label());
+        let merged = layered_json::<C>(&[&file]).map_err(named)?;
+        typed::<C>(merged.clone()).map_err(named)?;
+        base = Some(merged);
         layers.push(file);
     }
     if a.policy.given() {
-        let mut value = layered_json::<C>(&layers.iter().collect::<Vec<_>>())
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let mut value = match base {
+            Some(v) => v,
+            None => layered_json::<C>(&[]).map_err(|e| anyhow::anyhow!("{e}"))?,
+        };
         let current: PolicyConfig =
             typed(value["policy"].take()).map_err(|e| anyhow::anyhow!("policy: {e}"))?;
         let policy = a.policy.apply(current, default_mlp)?;
