@@ -235,7 +235,7 @@ fn weights_are_the_same_under_either_test_protocol() {
     for policy in [PolicyConfig::default(), mlp(&[8, 8], Activation::Tanh)] {
         let mut runs = Vec::new();
         for protocol in [TestProtocol::Tonic, TestProtocol::Fixed] {
-            let dir = Scratch::path(&format!("ppo-protocol-{}", protocol.name()));
+            let dir = Scratch::path(&format!("ppo-protocol-{protocol}"));
             let config = PpoConfig {
                 test_protocol: protocol,
                 ..small_ppo(policy.clone())
@@ -253,7 +253,7 @@ fn weights_are_the_same_under_either_test_protocol() {
     }
     let mut runs = Vec::new();
     for protocol in [TestProtocol::Tonic, TestProtocol::Fixed] {
-        let dir = Scratch::path(&format!("ddpg-protocol-{}", protocol.name()));
+        let dir = Scratch::path(&format!("ddpg-protocol-{protocol}"));
         let config = DdpgConfig {
             test_protocol: protocol,
             ..small_ddpg(PolicyConfig::default())

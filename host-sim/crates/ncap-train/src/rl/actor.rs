@@ -24,8 +24,7 @@ use crate::run::TrainError;
 /// as `action_space`, so the actor's encoder holds no normaliser and only the
 /// critics (whose `Critic.initialize` passes it by name) normalise. This
 /// holds for PPO and DDPG alike, and for the target actor.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum MlpActorInput {
     /// The raw observation: the reference's.
     #[default]
@@ -36,18 +35,11 @@ pub enum MlpActorInput {
     Normalised,
 }
 
-impl std::str::FromStr for MlpActorInput {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "raw" => Ok(MlpActorInput::Raw),
-            "normalised" => Ok(MlpActorInput::Normalised),
-            _ => Err(format!(
-                "unknown MLP actor input {s:?}: expected raw or normalised"
-            )),
-        }
-    }
-}
+ncap_core::named!(MlpActorInput, "MLP actor input", {
+    Raw => "raw",
+    Normalised => "normalised",
+});
+ncap_core::named_serde!(MlpActorInput);
 
 /// The differentiable actor.
 // Built once per run; the NCAP variant's size (its fixed-capacity template

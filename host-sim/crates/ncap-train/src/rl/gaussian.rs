@@ -33,8 +33,7 @@ pub const SCALE_MAX: f32 = 1.0;
 pub const SOFTPLUS_EPSILON: f32 = 1e-8;
 
 /// How a learned `log_scale` becomes σ.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ScaleHead {
     /// σ = clamp(softplus(log_scale) + 1e-8, 1e-4, 1): the reference's.
     #[default]
@@ -44,18 +43,11 @@ pub enum ScaleHead {
     Exp,
 }
 
-impl std::str::FromStr for ScaleHead {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "softplus" => Ok(ScaleHead::Softplus),
-            "exp" => Ok(ScaleHead::Exp),
-            _ => Err(format!(
-                "unknown scale head {s:?}: expected softplus or exp"
-            )),
-        }
-    }
-}
+ncap_core::named!(ScaleHead, "scale head", {
+    Softplus => "softplus",
+    Exp => "exp",
+});
+ncap_core::named_serde!(ScaleHead);
 
 impl ScaleHead {
     /// σ of one raw `log_scale`, in f32 as the forward pass computes it.

@@ -21,7 +21,6 @@ use std::sync::Arc;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 
 use super::EvalStats;
 use crate::episode::{episode_return, EpisodeError};
@@ -38,8 +37,7 @@ const TEST_EPISODE_STREAM: u64 = 0x5445_5354_4550_4953;
 const TEST_NOISE_STREAM: u64 = 0x5445_5354_4e4f_4953;
 
 /// Which test draws a run's curve.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum TestProtocol {
     /// The reference's: a separate, continuing test stream; PPO samples,
     /// DDPG acts greedily.
@@ -49,25 +47,11 @@ pub enum TestProtocol {
     Fixed,
 }
 
-impl std::str::FromStr for TestProtocol {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        [TestProtocol::Tonic, TestProtocol::Fixed]
-            .into_iter()
-            .find(|p| p.name() == s)
-            .ok_or_else(|| format!("unknown test protocol {s:?}: expected tonic or fixed"))
-    }
-}
-
-impl TestProtocol {
-    /// Lower-case name (`tonic`, `fixed`).
-    pub fn name(self) -> &'static str {
-        match self {
-            TestProtocol::Tonic => "tonic",
-            TestProtocol::Fixed => "fixed",
-        }
-    }
-}
+ncap_core::named!(TestProtocol, "test protocol", {
+    Tonic => "tonic",
+    Fixed => "fixed",
+});
+ncap_core::named_serde!(TestProtocol);
 
 /// One test of a run: what [`test()`] needs besides the policy.
 #[derive(Debug, Clone, Copy)]
