@@ -544,12 +544,25 @@ fn an_interrupted_render_leaves_no_temporary() {
     for signal in [libc::SIGINT, libc::SIGTERM] {
         let dir = Scratch::dir(&format!("render-interrupted-{signal}"));
         let out = dir.join("x.gif");
-        let mut child = Command::new(env!("CARGO_BIN_EXE_ncap"))
+        let mut command = Command::new(env!("CARGO_BIN_EXE_ncap"));
+        command
             .args(["render", "--steps", "20000", "--out", out.to_str().unwrap()])
             .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
+            .stderr(std::process::Stdio::null());
+        // The child starts with the signal's default action: a test run
+        // whose parent ignores it (a background job of a shell without job
+        // control ignores SIGINT) would pass that on, and `ncap` keeps an
+        // ignored signal ignored, as it should; this test is about one that
+        // is not.
+        // SAFETY: runs in the forked child before `exec`, and only calls
+        // `signal`, which is async-signal-safe.
+        unsafe {
+            std::os::unix::process::CommandExt::pre_exec(&mut command, move || {
+                libc::signal(signal, libc::SIG_DFL);
+                Ok(())
+            });
+        }
+        let mut child = command.spawn().unwrap();
         let temporaries = || {
             std::fs::read_dir(&dir)
                 .unwrap()
