@@ -10,7 +10,7 @@
 //! | `ncap-lab` | [`experiment`], [`curves`], [`plot`], [`render`], [`trace`] |
 //! | `ncap-hil` | [`board`], [`bake`], [`hil`] |
 //! | `ncap-train` | [`train`], [`ranks`] |
-//! | `ncap-sim` | [`swimmer`], [`joints`], [`policy`], [`episode`], [`eval`], [`recording`], [`weights_file`], [`atomic`], [`files`], [`limits`], [`parallel`], [`random`] |
+//! | `ncap-sim` | [`swimmer`], [`joints`], [`policy`], [`episode`], [`eval`], [`recording`], [`weights_file`], [`reference`](mod@reference), [`atomic`], [`files`], [`limits`], [`parallel`], [`random`] |
 //! | `ncap-mujoco` | [`mujoco`] |
 //!
 //! Data flows one way: ncap-core (the circuit) → [`swimmer`] → [`policy`]
@@ -23,7 +23,7 @@ pub use ncap_hil::{bake, board, hil};
 pub use ncap_lab::{curves, experiment, plot, render, trace};
 pub use ncap_sim::{
     atomic, episode, eval, files, joints, limits, mujoco, parallel, policy, random, recording,
-    swimmer, weights_file,
+    reference, swimmer, weights_file,
 };
 pub use ncap_train as train;
 pub use ncap_train::ranks;

@@ -5,7 +5,8 @@
 //! ([`policy`]: NCAP from ncap-core, MLPs, the dense circuit), the one
 //! episode loop ([`episode`]), evaluation and zero-shot transfer
 //! ([`eval`]), recording an episode unit by unit ([`recording`]) and the
-//! weights file ([`weights_file`]); with the file, limit and randomness
+//! weights file ([`weights_file`]) and the reference's checkpoints read
+//! into it ([`reference`](mod@reference)); with the file, limit and randomness
 //! helpers they share ([`atomic`], [`files`], [`limits`], [`parallel`],
 //! [`random`]).
 //!
@@ -28,5 +29,6 @@ pub mod parallel;
 pub mod policy;
 pub mod random;
 pub mod recording;
+pub mod reference;
 pub mod swimmer;
 pub mod weights_file;

@@ -1,0 +1,209 @@
+//! Importing the reference's Tonic checkpoints: the fixtures of
+//! `scripts/tonic_fixture.py` (PyTorch, run once) give the reference
+//! module's actions on its recorded episode, and hostile checkpoints are
+//! refused with the key named.
+
+use std::path::{Path, PathBuf};
+
+mod common;
+use common::Scratch;
+
+use host_sim::joints::Joints;
+use host_sim::policy::AnyPolicy;
+use host_sim::reference::tonic::{self, ImportOptions, TonicError};
+use host_sim::reference::torch_file::StateDict;
+use host_sim::weights_file::{PolicySpec, WeightsFile};
+use ncap_core::{Sharing, SignConstraint};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/tonic")
+        .join(name)
+}
+
+fn import(name: &str) -> Result<WeightsFile, TonicError> {
+    tonic::import(&fixture(name), ImportOptions::default())
+}
+
+fn error(name: &str, options: ImportOptions) -> String {
+    match tonic::import(&fixture(name), options) {
+        Ok(_) => panic!("{name} was imported"),
+        Err(e) => e.to_string(),
+    }
+}
+
+/// The largest difference between our actions and the reference module's
+/// over the recorded episode, fed the angles the module read.
+fn largest_action_difference(weights: &WeightsFile, checkpoint: &str) -> f64 {
+    let text = std::fs::read_to_string(fixture("episode.json")).unwrap();
+    let record: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let episode = &record[checkpoint];
+    let mut any = weights.policy().unwrap();
+    assert!(matches!(any, AnyPolicy::Ncap(_)));
+    let policy = any.as_policy();
+    policy.reset();
+    let (angles, actions) = (
+        episode["angles"].as_array().unwrap(),
+        episode["actions"].as_array().unwrap(),
+    );
+    assert_eq!(angles.len(), 300);
+    let mut worst: f64 = 0.0;
+    let mut out = vec![0.0; 5];
+    for (q, a) in angles.iter().zip(actions) {
+        let q: Vec<f64> = q
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        policy.act(&q, &mut out).unwrap();
+        for (ours, theirs) in out.iter().zip(a.as_array().unwrap()) {
+            worst = worst.max((ours - theirs.as_f64().unwrap()).abs());
+        }
+    }
+    worst
+}
+
+#[test]
+fn a_ddpg_agents_shared_circuit_gives_the_reference_modules_actions() {
+    let w = import("ncap-ddpg.pt").unwrap();
+    // The joint count came from the observation normaliser's width.
+    assert_eq!(w.joints, 5);
+    assert_eq!(w.param_names, ["prop", "osc", "ipsi", "contra"]);
+    assert_eq!(w.params, [0.8734, 1.4211, 0.9572, -1.2367]);
+    assert!(matches!(
+        w.policy,
+        PolicySpec::Ncap {
+            sharing: Sharing::Shared,
+            signs: SignConstraint::Constrained,
+            ..
+        }
+    ));
+    let worst = largest_action_difference(&w, "ncap-ddpg.pt");
+    assert!(worst < 1e-6, "actions differ by {worst}");
+}
+
+#[test]
+fn an_unshared_module_maps_every_name_and_clamps_like_the_reference() {
+    let w = import("ncap-unshared.pt").unwrap();
+    assert_eq!((w.joints, w.params.len()), (5, 30));
+    // Some raw values sit on the wrong side of zero and are clamped.
+    assert!(w.params.iter().zip(&w.effective).any(|(r, e)| r != e));
+    let worst = largest_action_difference(&w, "ncap-unshared.pt");
+    assert!(worst < 1e-6, "actions differ by {worst}");
+    // Unconstrained, the same raw values would act differently: the
+    // fixture's actions tell the two apart.
+    let loose = tonic::import(
+        &fixture("ncap-unshared.pt"),
+        ImportOptions {
+            signs: SignConstraint::Unconstrained,
+            ..ImportOptions::default()
+        },
+    )
+    .unwrap();
+    let d = largest_action_difference(&loose, "ncap-unshared.pt");
+    assert!(d > 1e-3, "{d}");
+}
+
+#[test]
+fn the_imported_file_round_trips_through_the_weights_file() {
+    let w = import("ncap-ddpg.pt").unwrap();
+    let dir = Scratch::dir("round-trip");
+    let path = dir.join("w.json");
+    w.write(&path).unwrap();
+    let (read, _) = WeightsFile::load(&path).unwrap();
+    assert_eq!(read, w);
+}
+
+#[test]
+fn the_joint_count_is_checked_against_what_the_checkpoint_says() {
+    let nine = ImportOptions {
+        joints: Some(Joints::new(9).unwrap()),
+        ..ImportOptions::default()
+    };
+    let e = error("ncap-ddpg.pt", nine);
+    assert!(
+        e.contains("normaliser") && e.contains("5 joints") && e.contains("9"),
+        "{e}"
+    );
+    let e = error("ncap-unshared.pt", nine);
+    assert!(e.contains("unshared weights give 5 joints"), "{e}");
+    // A bare shared module does not say its joint count: it must be given.
+    let e = error("ncap-module.pt", ImportOptions::default());
+    assert!(e.contains("--joints"), "{e}");
+    let seven = tonic::import(
+        &fixture("ncap-module.pt"),
+        ImportOptions {
+            joints: Some(Joints::new(7).unwrap()),
+            ..ImportOptions::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        (seven.joints, &seven.params),
+        (7, &import("ncap-ddpg.pt").unwrap().params)
+    );
+    // The agent's other tensors were read too (and ignored).
+    let dict = StateDict::read(&fixture("ncap-ddpg.pt")).unwrap();
+    assert_eq!(
+        dict.get("critic.torso.model.0.weight").unwrap().shape,
+        [16, 29]
+    );
+}
+
+#[test]
+fn hostile_checkpoints_are_refused_with_the_key_named() {
+    let d = ImportOptions::default();
+    let e = error("foreign-mlp.pt", d);
+    assert!(
+        e.contains("not a checkpoint of the reference's NCAP swimmer"),
+        "{e}"
+    );
+    assert!(e.contains("actor.torso.model.0.weight"), "{e}");
+    let e = error("missing.pt", d);
+    assert!(
+        e.contains("`actor.swimmer.params.muscle_contra`: missing"),
+        "{e}"
+    );
+    let e = error("nan.pt", d);
+    assert!(
+        e.contains("`actor.swimmer.params.bneuron_osc`") && e.contains("NaN"),
+        "{e}"
+    );
+    let e = error("shape.pt", d);
+    assert!(
+        e.contains("`actor.swimmer.params.bneuron_prop`: shape [2]"),
+        "{e}"
+    );
+}
+
+#[test]
+fn files_that_are_not_state_dicts_are_errors_that_name_the_file() {
+    let dir = Scratch::dir("not-state-dicts");
+    let bytes = std::fs::read(fixture("ncap-ddpg.pt")).unwrap();
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("empty.pt", Vec::new(), "zip"),
+        ("text.pt", b"not a checkpoint".to_vec(), "zip"),
+        ("legacy.pt", b"\x80\x02}q\x00.".to_vec(), "before 1.6"),
+        ("truncated.pt", bytes[..bytes.len() / 2].to_vec(), "zip"),
+    ];
+    for (name, content, expected) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, content).unwrap();
+        let e = tonic::import(&path, ImportOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(name) && e.contains(expected), "{name}: {e}");
+    }
+    // A flipped byte inside a stored entry fails its CRC; one in the
+    // pickle's opcodes fails the pickle. Either way an error, never a panic.
+    for at in (0..bytes.len()).step_by(97) {
+        let mut b = bytes.clone();
+        b[at] ^= 0x5a;
+        let path = dir.join("flipped.pt");
+        std::fs::write(&path, &b).unwrap();
+        let _ = tonic::import(&path, ImportOptions::default());
+    }
+    let e = error("does-not-exist.pt", ImportOptions::default());
+    assert!(e.contains("does-not-exist.pt"), "{e}");
+}
