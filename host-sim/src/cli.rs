@@ -8,9 +8,10 @@ use clap::{Parser, Subcommand};
 
 use crate::commands::experiment::{CurvesArgs, ExperimentCommand};
 use crate::commands::firmware::{BakeArgs, HilArgs};
+use crate::commands::import::ImportCommand;
 use crate::commands::run::{EvalArgs, MjcfArgs, RenderArgs, TraceArgs, TransferArgs};
 use crate::commands::train::TrainCommand;
-use crate::commands::{experiment, firmware, run, train};
+use crate::commands::{experiment, firmware, import, run, train};
 
 /// NCAP swimmer: simulate, evaluate, transfer, trace, render, train and bake.
 #[derive(Debug, Parser)]
@@ -41,6 +42,9 @@ pub enum Command {
     Train(TrainCommand),
     /// Emit Rust source with the weights as ncap-core constants, for firmware.
     Bake(BakeArgs),
+    /// Read another implementation's file into a weights file (the reference's Tonic checkpoints).
+    #[command(subcommand)]
+    Import(ImportCommand),
     /// Firmware in the loop: MuJoCo here, every action computed by the firmware in QEMU.
     Hil(HilArgs),
     /// Plot the learning curves of training runs (ES, PPO, DDPG) on one env-steps axis.
@@ -106,6 +110,7 @@ pub fn dispatch(
         Command::Train(t) => train::train(t, ranks, out),
         Command::Bake(a) => firmware::bake(a, out),
         Command::Hil(a) => firmware::hil(a, out),
+        Command::Import(c) => import::import(c, out),
         Command::Curves(a) => experiment::curves(a, out),
         Command::Experiment(c) => experiment::experiment(c, ranks, out),
     }

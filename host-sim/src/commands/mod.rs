@@ -9,6 +9,7 @@
 //! | [`run`] | `eval`, `transfer`, `trace`, `render`, `mjcf` |
 //! | [`train`] | `train es`, `train ppo`, `train ddpg` |
 //! | [`firmware`] | `bake`, `hil` |
+//! | [`import`] | `import tonic` |
 //! | [`experiment`] | `experiment run`, `report`, `claims`, `navigate-table`; `curves` |
 
 use std::io::Write;
@@ -22,6 +23,7 @@ use crate::weights_file::WeightsFile;
 
 pub mod experiment;
 pub mod firmware;
+pub mod import;
 pub mod run;
 pub mod train;
 
