@@ -62,6 +62,7 @@ hil: firmware
 		target/release/ncap hil --seed 0 --board $$b || exit 1; \
 	done
 	target/release/ncap hil --seed 0 --firmware firmware-example/target/thumbv7em-none-eabihf/release/server_ppo --weights results/runs/ppo-ncap-n5/weights.json
+	target/release/ncap hil --seed 0 --firmware firmware-example/target/thumbv7em-none-eabihf/release/server_tonic --weights results/runs/tonic-import/weights.json
 	target/release/ncap hil --task navigate --seed 0 --firmware firmware-example/target/thumbv7em-none-eabihf/release/server_nav --weights results/experiments/navigate-swimmer6/quick/ncap/seed-0/weights.json
 
 ## make python: `import ncap` (host-sim/python), built by maturin as a wheel

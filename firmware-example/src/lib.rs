@@ -4,7 +4,8 @@
 //! and the weights baked by `ncap bake`: the ES-trained controller
 //! (`weights`, the default), a PPO-trained one (`weights_ppo`) and an
 //! ES-trained navigator with its steering law (`weights_nav`, the Control
-//! Suite's target-reaching task).
+//! Suite's target-reaching task), and the reference's PyTorch circuit
+//! imported from a Tonic checkpoint (`weights_tonic`, `ncap import tonic`).
 //!
 //! Everything here is panic-free by construction (no indexing that can fail,
 //! no `core::fmt`), so the release build links with `panic-never`: any
@@ -37,6 +38,8 @@ pub mod weights;
 pub mod weights_nav;
 #[allow(missing_docs)]
 pub mod weights_ppo;
+#[allow(missing_docs)]
+pub mod weights_tonic;
 
 /// The board this firmware was built for (a name of `scripts/boards.tsv`).
 pub const BOARD: &str = env!("NCAP_BOARD");
@@ -58,4 +61,10 @@ pub fn nav_controller() -> Controller {
 /// The controller PPO trained (`weights_ppo`), at the same capacity.
 pub fn ppo_controller() -> Controller {
     ncap_core::Controller::new(weights_ppo::WEIGHTS, weights_ppo::OSCILLATOR)
+}
+
+/// The reference's circuit imported from its Tonic checkpoint
+/// (`weights_tonic`), at the same capacity.
+pub fn tonic_controller() -> Controller {
+    ncap_core::Controller::new(weights_tonic::WEIGHTS, weights_tonic::OSCILLATOR)
 }

@@ -25,6 +25,9 @@ mod baked;
 #[path = "../../firmware-example/src/weights_ppo.rs"]
 #[allow(dead_code)]
 mod baked_ppo;
+#[path = "../../firmware-example/src/weights_tonic.rs"]
+#[allow(dead_code)]
+mod baked_tonic;
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -363,6 +366,30 @@ fn baked_ppo_weights_are_not_stale() {
     assert!(
         regenerated == committed,
         "firmware-example/src/weights_ppo.rs is stale: run `{command}` from the repository root"
+    );
+}
+
+#[test]
+fn baked_tonic_import_is_not_stale() {
+    let rs = repo().join("firmware-example/src/weights_tonic.rs");
+    let committed = std::fs::read_to_string(&rs).unwrap();
+    let input = "results/runs/tonic-import/weights.json";
+    let command = format!("ncap bake {input} --out firmware-example/src/weights_tonic.rs");
+    let file = WeightsFile::read(&repo().join(input)).unwrap();
+    let regenerated = host_sim::bake::bake(&file, input, &command, baked_tonic::CAPACITY).unwrap();
+    assert!(
+        regenerated == committed,
+        "firmware-example/src/weights_tonic.rs is stale: run `{command}` from the repository root"
+    );
+    // And the weights file is what importing the fixture gives today.
+    let imported = host_sim::reference::tonic::import(
+        &repo().join("host-sim/tests/fixtures/tonic/ncap-ddpg.pt"),
+        Default::default(),
+    )
+    .unwrap();
+    assert_eq!(
+        (&imported.params, &imported.effective),
+        (&file.params, &file.effective)
     );
 }
 
