@@ -6,7 +6,8 @@
 * :class:`SwimmerVecEnv` — many swimmers stepped on Rust threads without the
   GIL (``gymnasium.make_vec("ncap/Swimmer-v0", num_envs=16)``).
 * :class:`Controller` — a weights file's controller; NCAP runs through
-  ncap-core, so its actions are the firmware's.
+  ncap-core, so its actions are the firmware's. ``Controller.from_tonic``
+  reads the reference's PyTorch checkpoints.
 * :func:`read_weights`, :func:`write_weights`, :func:`bake` — the weights
   file, and ``ncap bake``.
 """

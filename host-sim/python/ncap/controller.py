@@ -37,6 +37,21 @@ class Controller:
         return cls(_native.Controller.load(os.fspath(path)))
 
     @classmethod
+    def from_tonic(
+        cls, path: PathLike, joints: int | None = None, signs: str = "constrained"
+    ) -> Controller:
+        """The reference's NCAP swimmer from a Tonic checkpoint (``.pt``),
+        read without PyTorch, as ``ncap import tonic`` reads it.
+
+        ``joints`` is needed only for a bare ``SwimmerModule`` state dict
+        with shared weights (an agent's checkpoint says it through its
+        observation normaliser); ``signs`` is ``"unconstrained"`` for a
+        module built with ``use_weight_constraints=False``. A foreign or
+        malformed checkpoint raises ``ValueError`` naming the key.
+        """
+        return cls(_native.Controller.from_tonic(os.fspath(path), joints, signs))
+
+    @classmethod
     def initial(cls, joints: int = 5, task: str = "swim") -> Controller:
         """NCAP at its initial weights for ``joints`` joints on ``task``."""
         return cls(_native.Controller.initial(joints, task))
