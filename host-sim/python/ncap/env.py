@@ -75,7 +75,12 @@ class SwimmerEnv(gym.Env[np.ndarray, np.ndarray]):
             ``"navigate"`` (reach the target, the Control Suite's).
         time_feature: append Tonic's time feature (SWIMMER.md §7), which
             the reference's RL policies read.
-        render_mode: only ``None``: drawing frames is ``ncap render``'s.
+        render_mode: ``None``, or ``"rgb_array"``: :meth:`render` returns
+            the body from above as a ``(render_size, render_size, 3)``
+            ``uint8`` array (``ncap render``'s scene: its colours, 0.1 m
+            grid and head trail; the view follows the body, and widens to
+            keep the target in sight when navigating).
+        render_size: the frame's side in pixels (16 to 4096).
 
     Seeds: ``reset(seed=s)`` starts episode ``s``; ``reset()`` without a seed
     starts the next one (``s + 1``), as ``ncap eval --episodes K`` runs
@@ -84,7 +89,7 @@ class SwimmerEnv(gym.Env[np.ndarray, np.ndarray]):
     straight, instead.
     """
 
-    metadata = {"render_modes": [], "render_fps": round(1 / 0.03)}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": round(1 / 0.03)}
 
     def __init__(
         self,
@@ -92,11 +97,15 @@ class SwimmerEnv(gym.Env[np.ndarray, np.ndarray]):
         task: str = "swim",
         time_feature: bool = False,
         render_mode: str | None = None,
+        render_size: int = 360,
     ) -> None:
-        if render_mode is not None:
+        if render_mode not in (None, "rgb_array"):
             raise ValueError(
-                f"render_mode {render_mode!r}: not supported; draw an episode with `ncap render`"
+                f"render_mode {render_mode!r}: only 'rgb_array' (or None) is supported"
             )
+        if not isinstance(render_size, int) or not 16 <= render_size <= 4096:
+            raise ValueError(f"render_size {render_size!r}: a side of 16 to 4096 pixels")
+        self.render_size = render_size
         self._sim = _native.Swimmer(joints, task, time_feature)
         self.joints: int = self._sim.joints
         self.task: str = self._sim.task
@@ -138,6 +147,16 @@ class SwimmerEnv(gym.Env[np.ndarray, np.ndarray]):
         observation, reward = self._sim.step(action.tobytes())
         truncated = self._sim.step_count >= EPISODE_STEPS
         return np.frombuffer(observation, dtype=np.float64).copy(), reward, False, truncated, {}
+
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
+        """The current frame (``render_mode="rgb_array"``); ``None`` without
+        a render mode, as Gymnasium's convention has it."""
+        if self.render_mode is None:
+            gym.logger.warn("render() without a render_mode: make the environment with render_mode='rgb_array'")
+            return None
+        size = self.render_size
+        frame = self._sim.render(size)
+        return np.frombuffer(frame, dtype=np.uint8).reshape(size, size, 3).copy()
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """The body's joint positions and velocities (MuJoCo's qpos, qvel)."""

@@ -45,7 +45,14 @@ pub struct Swimmer {
     broken: Option<String>,
     /// Whether `reset` has been called.
     started: bool,
+    /// The head's positions since the reset, for `render`'s trail.
+    trail: Vec<[f64; 2]>,
 }
+
+/// The most trail points a swimmer keeps (an episode has 1 001); past it
+/// the older half is dropped, so stepping on past the time limit cannot
+/// grow memory without bound.
+const TRAIL_POINTS: usize = 4096;
 
 #[pymethods]
 impl Swimmer {
@@ -62,6 +69,7 @@ impl Swimmer {
             observation: Vec::new(),
             broken: None,
             started: false,
+            trail: Vec::new(),
         })
     }
 
@@ -121,6 +129,8 @@ impl Swimmer {
         self.kind.write(task, 0, &mut self.observation);
         self.broken = None;
         self.started = true;
+        self.trail.clear();
+        self.extend_trail();
         Ok(PyBytes::new(py, &bytes_of(&self.observation)))
     }
 
@@ -153,6 +163,7 @@ impl Swimmer {
         let task = self.task.get_mut().unwrap_or_else(PoisonError::into_inner);
         self.kind
             .write(task, task.step_count(), &mut self.observation);
+        self.extend_trail();
         Ok((PyBytes::new(py, &bytes_of(&self.observation)), reward))
     }
 
@@ -168,6 +179,29 @@ impl Swimmer {
         let [x, y, z] = self.sim().nose();
         (x, y, z)
     }
+
+    /// The body from above as `size` × `size` RGB pixels, rows north to
+    /// south (`ncap_sim::frame`: `ncap render`'s scene, the view following
+    /// the body, widened to the target when navigating).
+    #[pyo3(signature = (size = 360))]
+    fn render<'py>(&self, py: Python<'py>, size: usize) -> PyResult<Bound<'py, PyBytes>> {
+        use ncap_sim::frame::{body_segments, draw, Scene};
+        use ncap_sim::swimmer::navigate::TARGET_SIZE;
+        let sim = self.sim();
+        let segments = body_segments(&sim);
+        let target = (sim.task() == Task::Navigate).then(|| {
+            let [x, y, _] = sim.target();
+            let [dx, dy] = sim.to_target();
+            ([x, y], TARGET_SIZE, dx.hypot(dy) <= TARGET_SIZE)
+        });
+        let scene = Scene {
+            segments: &segments,
+            trail: &self.trail,
+            target,
+        };
+        let pixels = draw(&scene, size).map_err(bad)?;
+        Ok(PyBytes::new(py, &pixels))
+    }
 }
 
 impl Swimmer {
@@ -176,6 +210,19 @@ impl Swimmer {
     }
     fn sim_mut(&mut self) -> &mut SwimTask {
         self.task.get_mut().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Add the head's position to the trail (as `ncap render` traces it).
+    fn extend_trail(&mut self) {
+        let head = ncap_sim::frame::body_segments(self.sim_mut())
+            .first()
+            .copied();
+        if let Some(g) = head {
+            if self.trail.len() >= TRAIL_POINTS {
+                self.trail.drain(..TRAIL_POINTS / 2);
+            }
+            self.trail.push([g[2], g[3]]);
+        }
     }
 }
 

@@ -21,6 +21,30 @@ def test_gymnasiums_checker_passes(task: str, time_feature: bool) -> None:
     check_env(env, skip_render_check=True)
 
 
+@pytest.mark.parametrize("task", ["swim", "navigate"])
+def test_rgb_frames_pass_the_checker_and_show_the_body(task: str) -> None:
+    env = ncap.SwimmerEnv(task=task, render_mode="rgb_array", render_size=200)
+    check_env(env)
+    env.reset(seed=0)
+    first = env.render()
+    assert first.shape == (200, 200, 3) and first.dtype == np.uint8
+    head = np.all(first == (250, 170, 60), axis=-1)
+    assert head.any(), "the head is drawn"
+    if task == "navigate":
+        assert np.all(first == (200, 80, 80), axis=-1).any(), "the target is drawn"
+    for _ in range(30):
+        env.step(np.ones(env.joints))
+    later = env.render()
+    assert not np.array_equal(first, later)
+    # A frame depends only on the state: the same episode draws the same.
+    again = ncap.SwimmerEnv(task=task, render_mode="rgb_array", render_size=200)
+    again.reset(seed=0)
+    for _ in range(30):
+        again.step(np.ones(again.joints))
+    assert np.array_equal(later, again.render())
+    assert ncap.SwimmerEnv().render() is None
+
+
 def test_registered_and_made_by_gymnasium() -> None:
     env = gym.make("ncap/Swimmer-v0", joints=6)
     obs, _ = env.reset(seed=1)

@@ -33,6 +33,9 @@ def test_bad_construction_is_refused() -> None:
         ncap.SwimmerEnv(task="fly")
     with pytest.raises(ValueError, match="render"):
         ncap.SwimmerEnv(render_mode="human")
+    for size in (8, 5000, 2.5):
+        with pytest.raises(ValueError, match="render_size"):
+            ncap.SwimmerEnv(render_mode="rgb_array", render_size=size)
     with pytest.raises(ValueError, match="num_envs"):
         ncap.SwimmerVecEnv(0)
     with pytest.raises(ValueError, match="threads"):

@@ -4,7 +4,8 @@
 //! ([`swimmer`]), the one joint-count type ([`joints`]), the policies
 //! ([`policy`]: NCAP from ncap-core, MLPs, the dense circuit), the one
 //! episode loop ([`episode`]), evaluation and zero-shot transfer
-//! ([`eval`]), recording an episode unit by unit ([`recording`]) and the
+//! ([`eval`]), recording an episode unit by unit ([`recording`]), a
+//! picture of the body as RGB pixels ([`frame`]) and the
 //! weights file ([`weights_file`]) and the reference's checkpoints read
 //! into it ([`reference`](mod@reference)); with the file, limit and randomness
 //! helpers they share ([`atomic`], [`files`], [`limits`], [`parallel`],
@@ -23,6 +24,7 @@ pub mod atomic;
 pub mod episode;
 pub mod eval;
 pub mod files;
+pub mod frame;
 pub mod joints;
 pub mod limits;
 pub mod parallel;

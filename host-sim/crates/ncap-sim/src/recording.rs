@@ -50,25 +50,6 @@ pub struct Recording {
     pub episode_return: f64,
 }
 
-/// Each body's capsule axis: the local y axis (column 1 of the row-major
-/// orientation) through the body origin, ±0.05 m.
-fn segments(task: &SwimTask) -> Vec<[f64; 4]> {
-    let d = task.data();
-    (1..=task.joints() + 1)
-        .filter_map(|b| {
-            let p = d.body_xpos(b)?;
-            let m = d.body_xmat(b)?;
-            let (ux, uy) = (m[1], m[4]);
-            Some([
-                p[0] + 0.05 * ux,
-                p[1] + 0.05 * uy,
-                p[0] - 0.05 * ux,
-                p[1] - 0.05 * uy,
-            ])
-        })
-        .collect()
-}
-
 fn base_record(v: &StepView<'_>) -> StepRecord {
     StepRecord {
         step: v.step,
@@ -79,7 +60,7 @@ fn base_record(v: &StepView<'_>) -> StepRecord {
         actions: v.actions.to_vec(),
         oscillator: None,
         units: Vec::new(),
-        segments: segments(v.task),
+        segments: crate::frame::body_segments(v.task),
         to_target: (v.task.task() == Task::Navigate).then(|| v.task.to_target()),
         commands: None,
     }
