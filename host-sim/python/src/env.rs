@@ -434,23 +434,25 @@ impl VecSwimmer {
         let threads = self.threads.min(n);
         let slots = self.slots.get_mut().unwrap_or_else(PoisonError::into_inner);
         py.detach(|| {
-            let per = n.div_ceil(threads);
-            let run = |chunk: &mut [Slot], acts: &[f64]| {
-                for (slot, a) in chunk.iter_mut().zip(acts.chunks(joints)) {
-                    slot.advance(kind, a, stride, horizon);
+            // Swimmers are handed out one at a time, not in fixed shares: on
+            // a shared machine one core is often taken away for a while, and
+            // with fixed halves the whole step would wait for that core's
+            // half. Each swimmer's step is the same on any thread, so the
+            // result does not depend on who took it.
+            let queue = Mutex::new(slots.iter_mut().zip(actions.chunks(joints)));
+            let run = || loop {
+                let next = queue.lock().unwrap_or_else(PoisonError::into_inner).next();
+                match next {
+                    Some((slot, a)) => slot.advance(kind, a, stride, horizon),
+                    None => break,
                 }
             };
-            let mut chunks = slots.chunks_mut(per).zip(actions.chunks(per * joints));
-            // This thread steps the first share itself: a thread started per
-            // step costs more than a swimmer's step on a busy machine.
-            let first = chunks.next();
+            // This thread steps too: one thread fewer to start per step.
             std::thread::scope(|scope| {
-                for (chunk, acts) in chunks {
-                    scope.spawn(move || run(chunk, acts));
+                for _ in 1..threads {
+                    scope.spawn(run);
                 }
-                if let Some((chunk, acts)) = first {
-                    run(chunk, acts);
-                }
+                run();
             });
         });
         let slots = self.slots.get_mut().unwrap_or_else(PoisonError::into_inner);
