@@ -427,6 +427,17 @@ fn refuse_settings_on_resume<T: Tables>(dir: &Path, a: &TrainArgs<T>) -> Result<
 }
 
 fn print_summary(s: &train::TrainSummary, out: Out) -> Result<()> {
+    if let Some(m) = &s.mpi {
+        say!(
+            out,
+            "MPI: {} ranks, {:.4} s per generation, {:.0} env steps/s; per generation {:.4} s waiting for the slowest rank, {:.6} s exchanging returns",
+            m.ranks,
+            m.seconds_per_generation,
+            m.env_steps_per_second,
+            m.waiting_per_generation,
+            m.exchanging_per_generation,
+        );
+    }
     say!(
         out,
         "trained {} ({} env steps): final test return {:.3}; outputs in {}",

@@ -28,7 +28,7 @@ use crate::es_config::EsConfig;
 use crate::policy::AnyPolicy;
 use crate::ranks::RankFailure;
 use crate::run::{
-    self, derive_seed, git_revision, io, Progress, RunOptions, TrainError, TrainSummary,
+    self, derive_seed, git_revision, io, MpiTiming, Progress, RunOptions, TrainError, TrainSummary,
     EVAL_SEED_BASE,
 };
 use crate::swimmer::{Start, SwimTask, TaskError};
@@ -530,20 +530,20 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
     }
     progress.finish();
     // Under an MPI launcher (any number of ranks, one included), for
-    // scripts/bench-mpi.sh and the scaling model.
-    if crate::ranks::launched_by_mpi() && opts.ranks.is_root() && opts.progress {
-        let generations = (ckpt.generation - first_generation).max(1) as f64;
-        let seconds = session.elapsed().as_secs_f64();
-        let (waiting, exchanging) = crate::ranks::communication_seconds();
-        println!(
-            "MPI: {} ranks, {:.4} s per generation, {:.0} env steps/s; per generation {:.4} s waiting for the slowest rank, {:.6} s exchanging returns",
-            opts.ranks.size(),
-            seconds / generations,
-            generations * config.steps_per_generation() as f64 / seconds,
-            waiting / generations,
-            exchanging / generations,
-        );
-    }
+    // scripts/bench-mpi.sh and the scaling model; the command prints it.
+    let mpi =
+        (crate::ranks::launched_by_mpi() && opts.ranks.is_root() && opts.progress).then(|| {
+            let generations = (ckpt.generation - first_generation).max(1) as f64;
+            let seconds = session.elapsed().as_secs_f64();
+            let (waiting, exchanging) = crate::ranks::communication_seconds();
+            MpiTiming {
+                ranks: opts.ranks.size(),
+                seconds_per_generation: seconds / generations,
+                env_steps_per_second: generations * config.steps_per_generation() as f64 / seconds,
+                waiting_per_generation: waiting / generations,
+                exchanging_per_generation: exchanging / generations,
+            }
+        });
     Ok(TrainSummary {
         dir: dir.to_path_buf(),
         progress: format!("{} generations", ckpt.generation),
@@ -555,6 +555,7 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
             .map(|m| m.eval_return)
             .unwrap_or(f64::NAN),
         theta: ckpt.theta,
+        mpi,
     })
 }
 

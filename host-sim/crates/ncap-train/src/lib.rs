@@ -33,4 +33,4 @@ pub mod run;
 pub use config::{ConfigError, PolicyConfig};
 pub use es::{resume, train, Checkpoint, MetricsRow};
 pub use es_config::EsConfig;
-pub use run::{RunOptions, TrainError, TrainSummary};
+pub use run::{MpiTiming, RunOptions, TrainError, TrainSummary};

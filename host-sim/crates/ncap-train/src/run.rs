@@ -193,6 +193,25 @@ pub struct TrainSummary {
     pub final_return: f64,
     /// The trained raw parameters.
     pub theta: Vec<f32>,
+    /// ES under an MPI launcher, on the root rank and without `--quiet`:
+    /// what the generations cost (the command prints it for
+    /// `scripts/bench-mpi.sh` and the scaling model).
+    pub mpi: Option<MpiTiming>,
+}
+
+/// The cost of an ES run's generations over MPI ranks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MpiTiming {
+    /// Ranks in the job.
+    pub ranks: usize,
+    /// Wall seconds per generation.
+    pub seconds_per_generation: f64,
+    /// Environment steps per wall second.
+    pub env_steps_per_second: f64,
+    /// Seconds per generation spent waiting for the slowest rank.
+    pub waiting_per_generation: f64,
+    /// Seconds per generation spent exchanging returns.
+    pub exchanging_per_generation: f64,
 }
 
 /// Mix a seed with two indices into an independent stream seed.

@@ -539,6 +539,7 @@ fn run_ddpg(
         env_steps: ckpt.env_steps,
         final_return: ckpt.metrics.last().map_or(f64::NAN, |m| m.eval_return),
         theta: ckpt.actor,
+        mpi: None,
     })
 }
 
