@@ -1,0 +1,117 @@
+"""The compute table: core-hours per grid and budget, from the committed runs.
+
+    python3 scripts/compute_table.py [--machines K]
+
+Reads every committed `results/experiments/GRID/BUDGET/CELL/seed-*/final.json`
+(its `wall_seconds`: the run's wall time summed over every session that
+trained it, on one thread) and the grid files `experiments/GRID.json`
+(cells, seeds, budgets). Each runner is one single-threaded process per
+core, so a run's wall seconds are its core-seconds (an upper bound: the
+runners shared the machine with builds and tests).
+
+For each grid and budget it prints the seeds finished, the core-hours they
+took, and the core-hours of the whole grid (every cell of its own, times
+its seeds): measured cells at their mean per seed; a cell without a
+finished seed at this budget scaled from the same cell at another budget
+by the ratio of environment steps (marked ~); a cell never run at the
+same trainer's mean seconds per environment step over every finished run
+(marked ≈, the roughest: network sizes differ); a trainer never run is
+left out (marked ?). Then what the whole grid takes on this 2-core machine, and
+with `--shard` (or ES under MPI) on K such machines.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import os
+import statistics
+from collections import defaultdict
+
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+# Environment steps when a budget leaves them to the trainer's default
+# (ES: the paper's population 256 for 5e7 steps; PPO and DDPG: 5e6).
+DEFAULT_STEPS = {"es": 5e7, "ppo": 5e6, "ddpg": 5e6}
+EPISODE_STEPS = 1000
+
+
+def budget_steps(budget: dict, algorithm: str) -> float:
+    b = budget.get(algorithm, {})
+    if b.get("env_steps"):
+        return float(b["env_steps"])
+    if algorithm == "es" and b.get("generations"):
+        return float(b.get("population", 256) * b["generations"] * EPISODE_STEPS)
+    return DEFAULT_STEPS[algorithm]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--machines", type=int, default=8, help="K for the sharded column")
+    args = parser.parse_args()
+    cores = 2
+    # (grid, budget, cell) -> per-seed wall seconds of finished seeds
+    done: dict[tuple[str, str, str], list[float]] = defaultdict(list)
+    # trainer -> seconds per environment step of every finished run
+    per_step: dict[str, list[float]] = defaultdict(list)
+    for f in glob.glob(os.path.join(ROOT, "results/experiments/*/*/*/seed-*/final.json")):
+        parts = f.split(os.sep)
+        grid, budget, cell = parts[-5], parts[-4], parts[-3]
+        final = json.load(open(f))
+        wall = final.get("wall_seconds")
+        if isinstance(wall, (int, float)) and wall == wall:
+            done[(grid, budget, cell)].append(float(wall))
+            if final.get("env_steps"):
+                per_step[final["algorithm"]].append(float(wall) / final["env_steps"])
+    grids = [json.load(open(g)) for g in sorted(glob.glob(os.path.join(ROOT, "experiments/*.json")))]
+    rows = []
+    for exp in grids:
+        grid, seeds = exp["name"], exp["seeds"]
+        own = [c for c in exp["cells"] if "runs_of" not in c]
+        for budget_name, budget in exp["budgets"].items():
+            n_done, hours_done, total, marks = 0, 0.0, 0.0, set()
+            for c in own:
+                walls = done.get((grid, budget_name, c["name"]), [])
+                n_done += len(walls)
+                hours_done += sum(walls) / 3600
+                steps = budget_steps(budget, c["algorithm"])
+                if walls:
+                    total += statistics.mean(walls) * seeds / 3600
+                    continue
+                others = [
+                    (statistics.mean(w), budget_steps(exp["budgets"][b], c["algorithm"]))
+                    for (gg, b, cc), w in done.items()
+                    if gg == grid and cc == c["name"] and b in exp["budgets"]
+                ]
+                if others:
+                    per_seed, at = max(others, key=lambda o: o[1])
+                    total += per_seed * steps / at * seeds / 3600
+                    marks.add("~")
+                    continue
+                # No run of this cell anywhere: the same trainer's mean
+                # seconds per environment step over every finished run.
+                rates = per_step.get(c["algorithm"], [])
+                if rates:
+                    total += statistics.mean(rates) * steps * seeds / 3600
+                    marks.add("≈")
+                else:
+                    marks.add("?")
+            rows.append((grid, budget_name, n_done, len(own) * seeds, hours_done, total, "".join(sorted(marks))))
+    for name in ("quick", "plateau", "paper"):
+        sel = [r for r in rows if r[1] == name]
+        marks = "".join(sorted(set("".join(r[6] for r in sel))))
+        rows.append(("**all grids**", name, sum(r[2] for r in sel), sum(r[3] for r in sel),
+                     sum(r[4] for r in sel), sum(r[5] for r in sel), marks))
+    print(f"| grid | budget | seeds done | core-h done | whole grid, core-h | on 1 machine ({cores} cores) | on {args.machines} machines |")
+    print("|---|---|---|---|---|---|---|")
+    for grid, budget, n, planned, h, total, marks in rows:
+        m = f" {marks}" if marks else ""
+        fmt = lambda x: f"{x:,.1f}".replace(",", " ")  # noqa: E731
+        print(
+            f"| {grid} | {budget} | {n}/{planned} | {fmt(h)} | {fmt(total)}{m} "
+            f"| {fmt(total / cores)} h{m} | {fmt(total / (cores * args.machines))} h{m} |"
+        )
+
+
+if __name__ == "__main__":
+    main()
