@@ -26,8 +26,14 @@ It writes:
 - `episode.json`: for each, a 300-step closed-loop episode on
   dm_control's 5-joint swimmer: the float32 joint angles the module read
   at each step and the float32 actions it returned;
-- the hostile ones: `foreign-mlp.pt` (Tonic's MLP actor, another
-  architecture), `missing.pt` (no `muscle_contra`), `nan.pt` (a NaN
+- `mlp-ddpg.pt`: a DDPG agent with Tonic's MLP actor (ReLU torso,
+  `DeterministicPolicyHead`: `actor.head.action_layer.0`), and
+  `mlp-ppo.pt`: a PPO agent's (tanh torso, Gaussian head with
+  `actor.head.loc_layer.0` and `log_scale`), both reading the raw
+  observation (joint angles, body velocities, time feature), whose
+  episodes record the whole float32 observation each actor read;
+- the hostile ones: `foreign.pt` (a convolution, no actor at all),
+  `mlp-no-head.pt` (an MLP torso without its head), `missing.pt` (no `muscle_contra`), `nan.pt` (a NaN
   weight), `shape.pt` (a two-element weight).
 """
 
@@ -127,6 +133,28 @@ class MeanStd(nn.Module):
         self._std = nn.Parameter(torch.rand(width, generator=g) + 0.5, requires_grad=False)
 
 
+class MlpActor(nn.Module):
+    """Tonic's `Actor(ObservationEncoder, MLP, head)`, by attribute name."""
+
+    def __init__(self, width: int, hidden: list[int], activation: type, head: str):
+        super().__init__()
+        layers: list[nn.Module] = []
+        for a, b in zip([width] + hidden[:-1], hidden):
+            layers += [nn.Linear(a, b), activation()]
+        self.torso = nn.Module()
+        self.torso.model = nn.Sequential(*layers)
+        self.head = nn.Module()
+        layer = nn.Sequential(nn.Linear(hidden[-1], JOINTS), nn.Tanh())
+        setattr(self.head, head, layer)
+        if head == "loc_layer":
+            self.head.log_scale = nn.Parameter(torch.zeros(1, JOINTS))
+        self.head_name = head
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        # The mean action: what a greedy test and the chip run.
+        return getattr(self.head, self.head_name)(self.torso.model(observation))
+
+
 class Agent(nn.Module):
     """Tonic's ActorCriticWithTargets, by attribute name."""
 
@@ -163,20 +191,28 @@ def unshared_values() -> dict[str, float]:
     return v
 
 
-def episode(module: ReferenceSwimmer) -> dict:
+def short(values: torch.Tensor) -> list[float]:
+    """float32 values as their shortest decimals (which read back exactly)."""
+    return [float(str(np.float32(v))) for v in values.tolist()]
+
+
+def episode(module: nn.Module, observations_too: bool = False) -> dict:
     """Closed loop on dm_control's swimmer: what the module read and did."""
     env = dmc_swimmer.swimmer(n_links=JOINTS + 1, random=EPISODE_SEED)
     ts = env.reset()
-    angles, actions = [], []
+    angles, observations, actions = [], [], []
     for step in range(STEPS):
         o = ts.observation
         flat = np.concatenate([o["joints"], o["body_velocities"], [-1 + 2 * step / 1000]])
         x = torch.as_tensor(flat, dtype=torch.float32)
         with torch.no_grad():
             a = module(x)
-        angles.append([float(v) for v in x[:JOINTS]])
-        actions.append([float(v) for v in a])
+        angles.append(short(x[:JOINTS]))
+        observations.append(short(x))
+        actions.append(short(a))
         ts = env.step(a.numpy().astype(np.float64))
+    if observations_too:
+        return {"observations": observations, "actions": actions}
     return {"angles": angles, "actions": actions}
 
 
@@ -189,6 +225,13 @@ def main() -> None:
     torch.save(shared.state_dict(), out / "ncap-module.pt")
     unshared = ReferenceSwimmer(JOINTS, False, unshared_values())
     torch.save(unshared.state_dict(), out / "ncap-unshared.pt")
+    torch.manual_seed(5)
+    mlp_ddpg = MlpActor(width, [32, 32], nn.ReLU, "action_layer")
+    torch.save(Agent(mlp_ddpg, width).state_dict(), out / "mlp-ddpg.pt")
+    mlp_ppo = MlpActor(width, [16, 16], nn.Tanh, "loc_layer")
+    ppo_agent = Agent(mlp_ppo, width)
+    del ppo_agent.target_actor, ppo_agent.target_critic
+    torch.save(ppo_agent.state_dict(), out / "mlp-ppo.pt")
     record = {
         "made_by": "python scripts/tonic_fixture.py " + sys.argv[1],
         "torch": torch.__version__,
@@ -196,14 +239,17 @@ def main() -> None:
         "episode_seed": EPISODE_SEED,
         "ncap-ddpg.pt": episode(shared),
         "ncap-unshared.pt": episode(unshared),
+        "mlp-ddpg.pt": episode(mlp_ddpg, observations_too=True),
+        "mlp-ppo.pt": episode(mlp_ppo, observations_too=True),
     }
     (out / "episode.json").write_text(json.dumps(record, indent=None) + "\n")
 
-    foreign = nn.Module()
-    foreign.actor = nn.Module()
-    foreign.actor.torso = MLP([width, 8, 8])
-    foreign.observation_normalizer = MeanStd(width)
-    torch.save(foreign.state_dict(), out / "foreign-mlp.pt")
+    torch.save(nn.Conv2d(3, 4, 3).state_dict(), out / "foreign.pt")
+    headless = nn.Module()
+    headless.actor = nn.Module()
+    headless.actor.torso = MLP([width, 8, 8])
+    headless.observation_normalizer = MeanStd(width)
+    torch.save(headless.state_dict(), out / "mlp-no-head.pt")
     for name, change in [
         ("missing.pt", lambda v: v.pop("muscle_contra")),
         ("nan.pt", lambda v: v.__setitem__("bneuron_osc", math.nan)),

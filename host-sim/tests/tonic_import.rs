@@ -1,7 +1,7 @@
 //! Importing the reference's Tonic checkpoints: the fixtures of
 //! `scripts/tonic_fixture.py` (PyTorch, run once) give the reference
-//! module's actions on its recorded episode, and hostile checkpoints are
-//! refused with the key named.
+//! modules' actions (NCAP and MLP actors) on their recorded episodes, and
+//! hostile checkpoints are refused with the key named.
 
 use std::path::{Path, PathBuf};
 
@@ -9,7 +9,7 @@ mod common;
 use common::Scratch;
 
 use host_sim::joints::Joints;
-use host_sim::policy::AnyPolicy;
+use host_sim::policy::{Activation, AnyPolicy, TimeFeature};
 use host_sim::reference::tonic::{self, ImportOptions, TonicError};
 use host_sim::reference::torch_file::StateDict;
 use host_sim::weights_file::{PolicySpec, WeightsFile};
@@ -62,6 +62,82 @@ fn largest_action_difference(weights: &WeightsFile, checkpoint: &str) -> f64 {
         }
     }
     worst
+}
+
+/// The same for an MLP actor, fed the whole observation it read.
+fn largest_mlp_difference(weights: &WeightsFile, checkpoint: &str) -> f64 {
+    let text = std::fs::read_to_string(fixture("episode.json")).unwrap();
+    let record: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let episode = &record[checkpoint];
+    let mut any = weights.policy().unwrap();
+    assert!(matches!(any, AnyPolicy::Mlp(_)));
+    let policy = any.as_policy();
+    let mut worst: f64 = 0.0;
+    let mut out = vec![0.0; 5];
+    let steps = episode["observations"].as_array().unwrap();
+    assert_eq!(steps.len(), 300);
+    for (o, a) in steps.iter().zip(episode["actions"].as_array().unwrap()) {
+        let o: Vec<f64> = o
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        policy.act(&o, &mut out).unwrap();
+        for (ours, theirs) in out.iter().zip(a.as_array().unwrap()) {
+            worst = worst.max((ours - theirs.as_f64().unwrap()).abs());
+        }
+    }
+    worst
+}
+
+#[test]
+fn mlp_actors_of_ddpg_and_ppo_give_the_reference_modules_actions() {
+    for (checkpoint, hidden, activation) in [
+        ("mlp-ddpg.pt", [32, 32], Activation::Relu),
+        ("mlp-ppo.pt", [16, 16], Activation::Tanh),
+    ] {
+        let w = import(checkpoint).unwrap();
+        assert_eq!(w.joints, 5);
+        let PolicySpec::Mlp {
+            inputs,
+            hidden: h,
+            activation: a,
+            time_feature,
+            normaliser,
+        } = &w.policy
+        else {
+            panic!("{checkpoint}: not an MLP");
+        };
+        // Joint angles, body velocities and the time feature, read raw.
+        assert_eq!((*inputs, h.as_slice(), *a), (24, &hidden[..], activation));
+        assert_eq!(
+            (*time_feature, normaliser),
+            (Some(TimeFeature::SWIM), &None)
+        );
+        // float32 matrix products summed in another order: float
+        // tolerance (6e-8 and 9e-8 when the fixture was made).
+        let worst = largest_mlp_difference(&w, checkpoint);
+        assert!(worst < 1e-6, "{checkpoint}: actions differ by {worst}");
+    }
+    // The activation is not in the file: the wrong one acts differently.
+    let relu_ppo = tonic::import(
+        &fixture("mlp-ppo.pt"),
+        ImportOptions {
+            activation: Some(Activation::Relu),
+            ..ImportOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(largest_mlp_difference(&relu_ppo, "mlp-ppo.pt") > 1e-3);
+    let e = error(
+        "mlp-ddpg.pt",
+        ImportOptions {
+            joints: Some(Joints::new(6).unwrap()),
+            ..ImportOptions::default()
+        },
+    );
+    assert!(e.contains("5 actions") && e.contains("6 joints"), "{e}");
 }
 
 #[test]
@@ -154,12 +230,17 @@ fn the_joint_count_is_checked_against_what_the_checkpoint_says() {
 #[test]
 fn hostile_checkpoints_are_refused_with_the_key_named() {
     let d = ImportOptions::default();
-    let e = error("foreign-mlp.pt", d);
+    let e = error("foreign.pt", d);
     assert!(
-        e.contains("not a checkpoint of the reference's NCAP swimmer"),
+        e.contains("not a checkpoint of the reference's actors"),
         "{e}"
     );
-    assert!(e.contains("actor.torso.model.0.weight"), "{e}");
+    assert!(e.contains("weight, bias"), "{e}");
+    let e = error("mlp-no-head.pt", d);
+    assert!(
+        e.contains("`actor.head.loc_layer.0.weight`: missing"),
+        "{e}"
+    );
     let e = error("missing.pt", d);
     assert!(
         e.contains("`actor.swimmer.params.muscle_contra`: missing"),

@@ -38,18 +38,25 @@ class Controller:
 
     @classmethod
     def from_tonic(
-        cls, path: PathLike, joints: int | None = None, signs: str = "constrained"
+        cls,
+        path: PathLike,
+        joints: int | None = None,
+        signs: str = "constrained",
+        activation: str | None = None,
     ) -> Controller:
-        """The reference's NCAP swimmer from a Tonic checkpoint (``.pt``),
-        read without PyTorch, as ``ncap import tonic`` reads it.
+        """The reference's NCAP swimmer or MLP actor from a Tonic checkpoint
+        (``.pt``), read without PyTorch, as ``ncap import tonic`` reads it.
 
         ``joints`` is needed only for a bare ``SwimmerModule`` state dict
         with shared weights (an agent's checkpoint says it through its
         observation normaliser); ``signs`` is ``"unconstrained"`` for a
-        module built with ``use_weight_constraints=False``. A foreign or
-        malformed checkpoint raises ``ValueError`` naming the key.
+        module built with ``use_weight_constraints=False``; ``activation``
+        (``"tanh"`` or ``"relu"``) is an MLP's hidden activation, which a
+        state dict does not record (default: the reference's for the head,
+        relu for DDPG's, tanh for PPO's). A foreign or malformed checkpoint
+        raises ``ValueError`` naming the key.
         """
-        return cls(_native.Controller.from_tonic(os.fspath(path), joints, signs))
+        return cls(_native.Controller.from_tonic(os.fspath(path), joints, signs, activation))
 
     @classmethod
     def initial(cls, joints: int = 5, task: str = "swim") -> Controller:

@@ -39,19 +39,30 @@ impl Controller {
         Ok(Controller::new(policy, file.task, file.provenance))
     }
 
-    /// The reference's NCAP swimmer from a Tonic checkpoint (`.pt`, read
-    /// without PyTorch), as `ncap import tonic` reads it; `save` then
-    /// writes it as a weights file.
+    /// The reference's NCAP swimmer or MLP actor from a Tonic checkpoint
+    /// (`.pt`, read without PyTorch), as `ncap import tonic` reads it;
+    /// `save` then writes it as a weights file.
     #[staticmethod]
-    #[pyo3(signature = (path, joints = None, signs = "constrained"))]
-    fn from_tonic(path: PathBuf, joints: Option<usize>, signs: &str) -> PyResult<Self> {
+    #[pyo3(signature = (path, joints = None, signs = "constrained", activation = None))]
+    fn from_tonic(
+        path: PathBuf,
+        joints: Option<usize>,
+        signs: &str,
+        activation: Option<&str>,
+    ) -> PyResult<Self> {
         use ncap_sim::reference::tonic::{self, ImportOptions, TonicError};
         let joints = joints
             .map(ncap_sim::joints::Joints::new)
             .transpose()
             .map_err(bad)?;
         let signs = signs.parse().map_err(bad)?;
-        let file = tonic::import(&path, ImportOptions { joints, signs }).map_err(|e| match e {
+        let activation = activation.map(str::parse).transpose().map_err(bad)?;
+        let options = ImportOptions {
+            joints,
+            signs,
+            activation,
+        };
+        let file = tonic::import(&path, options).map_err(|e| match e {
             TonicError::File(ref f) if !path.is_file() => io(f),
             other => bad(other),
         })?;

@@ -1,5 +1,6 @@
 """The reference's Tonic checkpoints from Python: `Controller.from_tonic`
-gives the reference module's actions on its recorded episode
+gives the reference modules' actions (NCAP and MLP actors) on their
+recorded episodes
 (`scripts/tonic_fixture.py`, PyTorch, run once), the firmware's return
 through `ncap hil`, and `ValueError`s naming the key for foreign files."""
 
@@ -36,6 +37,19 @@ def test_the_import_acts_as_the_reference_module(checkpoint: str) -> None:
     assert worst < 1e-6
 
 
+@pytest.mark.parametrize("checkpoint", ["mlp-ddpg.pt", "mlp-ppo.pt"])
+def test_an_imported_mlp_actor_acts_as_the_reference_module(checkpoint: str) -> None:
+    episode = json.loads((FIXTURES / "episode.json").read_text())[checkpoint]
+    controller = ncap.Controller.from_tonic(FIXTURES / checkpoint)
+    assert controller.kind == "mlp" and controller.time_feature
+    controller.reset()
+    worst = 0.0
+    for observation, actions in zip(episode["observations"], episode["actions"]):
+        got = controller.act(np.array(observation))
+        worst = max(worst, float(np.max(np.abs(got - actions))))
+    assert worst < 1e-6
+
+
 def test_the_imported_controller_swims_as_the_firmware_does(tmp_path: Path) -> None:
     """`ncap hil` runs the imported weights baked into `server_tonic`, every
     action from the firmware in QEMU; the Python controller matches it."""
@@ -56,7 +70,8 @@ def test_the_imported_controller_swims_as_the_firmware_does(tmp_path: Path) -> N
 @pytest.mark.parametrize(
     ("checkpoint", "message"),
     [
-        ("foreign-mlp.pt", "actor.torso.model.0.weight"),
+        ("foreign.pt", "actor.torso.model.0.weight"),
+        ("mlp-no-head.pt", "actor.head.loc_layer.0.weight"),
         ("missing.pt", "actor.swimmer.params.muscle_contra"),
         ("nan.pt", "actor.swimmer.params.bneuron_osc"),
         ("shape.pt", "actor.swimmer.params.bneuron_prop"),
@@ -73,6 +88,8 @@ def test_bad_arguments_and_files_raise(tmp_path: Path) -> None:
         ncap.Controller.from_tonic(FIXTURES / "ncap-module.pt", joints=0)
     with pytest.raises(ValueError, match="sign"):
         ncap.Controller.from_tonic(FIXTURES / "ncap-ddpg.pt", signs="loose")
+    with pytest.raises(ValueError, match="activation"):
+        ncap.Controller.from_tonic(FIXTURES / "mlp-ppo.pt", activation="sigmoid")
     with pytest.raises(OSError):
         ncap.Controller.from_tonic(tmp_path / "absent.pt")
     junk = tmp_path / "junk.pt"

@@ -1,6 +1,7 @@
-//! `import tonic`: the reference's NCAP swimmer, from a Tonic checkpoint
-//! (PyTorch, `.pt`) to our weights file, so it can be evaluated,
-//! transferred, baked and run on the firmware.
+//! `import tonic`: the reference's actors (its NCAP swimmer, its MLP
+//! baselines), from a Tonic checkpoint (PyTorch, `.pt`) to our weights
+//! file, so they can be evaluated, transferred, baked and run on the
+//! firmware.
 
 use std::path::PathBuf;
 
@@ -14,8 +15,9 @@ use crate::reference::tonic::{self, ImportOptions};
 /// `ncap import …`: files of other implementations.
 #[derive(Debug, Subcommand)]
 pub enum ImportCommand {
-    /// A Tonic checkpoint of the reference's NCAP swimmer (`model.state_dict()`
-    /// of its agent, or a `SwimmerModule`'s), read without PyTorch.
+    /// A Tonic checkpoint of the reference's NCAP swimmer or MLP actor
+    /// (`model.state_dict()` of its agent, or a `SwimmerModule`'s), read
+    /// without PyTorch.
     Tonic(TonicArgs),
 }
 
@@ -39,6 +41,11 @@ pub struct TonicArgs {
         default_value = "constrained"
     )]
     pub signs: SignConstraint,
+    /// MLP: the hidden activation, which a state dict does not record
+    /// (default: the reference's for the head: relu for DDPG's
+    /// deterministic head, tanh for PPO's Gaussian one).
+    #[arg(long, value_name = "tanh|relu")]
+    pub activation: Option<crate::policy::Activation>,
     /// Replace `--out` if it exists.
     #[arg(long)]
     pub force: bool,
@@ -64,11 +71,32 @@ fn import_tonic(a: &TonicArgs, out: Out) -> Result<()> {
         ImportOptions {
             joints,
             signs: a.signs,
+            activation: a.activation,
         },
     )?;
     weights.provenance.command = command_line();
     weights.provenance.git_revision = crate::train::run::git_revision();
     weights.write(&a.out)?;
+    if let crate::weights_file::PolicySpec::Mlp {
+        inputs,
+        hidden,
+        activation,
+        time_feature,
+        ..
+    } = &weights.policy
+    {
+        say!(
+            out,
+            "imported an MLP actor: {inputs} inputs{}, hidden {hidden:?} {activation}, {} actions ({} parameters, task {}) from {} into {}",
+            if time_feature.is_some() { " (with the time feature)" } else { "" },
+            weights.joints,
+            weights.params.len(),
+            weights.task,
+            a.checkpoint.display(),
+            a.out.display()
+        );
+        return Ok(());
+    }
     let named: Vec<String> = weights
         .param_names
         .iter()

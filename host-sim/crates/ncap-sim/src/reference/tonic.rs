@@ -1,4 +1,5 @@
-//! The reference's NCAP swimmer, from a Tonic checkpoint to our weights file.
+//! The reference's actors, from a Tonic checkpoint to our weights file: its
+//! NCAP swimmer and its MLP baselines.
 //!
 //! The reference (`nikhilxb/ncap-swimmer`, on Tonic) trains a PyTorch
 //! `SwimmerModule` whose parameters sit in a `ParameterDict` named
@@ -34,6 +35,23 @@
 //! The reference's navigation inputs (speed, turn) and its ablations
 //! without proprioception or head oscillators have no counterpart in our
 //! circuit's parameters and are refused by name.
+//!
+//! # MLP actors
+//!
+//! Tonic's `Actor(ObservationEncoder(), MLP(sizes, activation), head)`
+//! saves its torso as `actor.torso.model.<2k>.weight` / `.bias` (a
+//! `Sequential` of `Linear` and activation, so the linear layers sit at
+//! even indices) and its head's mean layer as
+//! `actor.head.action_layer.0` (`DeterministicPolicyHead`, DDPG) or
+//! `actor.head.loc_layer.0` (the Gaussian heads of PPO; their scale is not
+//! part of the mean action and is not read), each followed by tanh. A
+//! `Linear` weight is `[out, in]` row-major, our MLP's flat order. The
+//! actor reads the observation raw (only Tonic's critics normalise it), so
+//! the weights file has no normaliser; its input width tells the body's
+//! joint count, the task (`to_target` when navigating) and whether it
+//! reads the time feature. The hidden activation is not in a state dict:
+//! it defaults to the reference's for that head (ReLU for DDPG's, tanh for
+//! PPO's), and [`ImportOptions::activation`] overrides it.
 
 use std::path::Path;
 
@@ -43,8 +61,11 @@ use ncap_core::{
 
 use super::torch_file::{DType, StateDict, TorchFileError};
 use crate::joints::{full_observation_len, Joints};
-use crate::policy::{AnyPolicy, NcapPolicy, HOST_CAPACITY};
+use crate::policy::{
+    Activation, AnyPolicy, NcapPolicy, ObservationKind, TimeFeature, HOST_CAPACITY,
+};
 use crate::swimmer::Task;
+use crate::weights_file::PolicySpec;
 use crate::weights_file::{Provenance, WeightsFile};
 
 /// Where the swimmer's parameters can sit, most specific first: a Tonic
@@ -57,8 +78,8 @@ pub enum TonicError {
     /// The file is not a state dict this can read.
     #[error(transparent)]
     File(#[from] TorchFileError),
-    /// A state dict, but not of the reference's NCAP swimmer.
-    #[error("{path}: not a checkpoint of the reference's NCAP swimmer: no key `{}*`; its {count} keys begin {found}", PREFIXES[0])]
+    /// A state dict, but not of the reference's actors.
+    #[error("{path}: not a checkpoint of the reference's actors: no key `{}*` (NCAP) or `{MLP_FIRST}` (MLP); its {count} keys begin {found}", PREFIXES[0])]
     Foreign {
         /// The file.
         path: String,
@@ -87,14 +108,19 @@ pub enum TonicError {
     },
 }
 
+/// The first key of a Tonic MLP actor.
+pub const MLP_FIRST: &str = "actor.torso.model.0.weight";
+
 /// What the caller says about the checkpoint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ImportOptions {
     /// The body's joint count: required for a shared circuit without an
     /// observation normaliser; otherwise checked against the checkpoint.
     pub joints: Option<Joints>,
-    /// Whether the module was built with `use_weight_constraints`.
+    /// NCAP: whether the module was built with `use_weight_constraints`.
     pub signs: SignConstraint,
+    /// MLP: the hidden activation (default: the reference's for the head).
+    pub activation: Option<Activation>,
 }
 
 impl Default for ImportOptions {
@@ -102,6 +128,7 @@ impl Default for ImportOptions {
         ImportOptions {
             joints: None,
             signs: SignConstraint::Constrained,
+            activation: None,
         }
     }
 }
@@ -142,6 +169,21 @@ pub fn import(path: &Path, options: ImportOptions) -> Result<WeightsFile, TonicE
 
 /// Convert a state dict already read; `path` labels errors and provenance.
 pub fn convert(
+    dict: &StateDict,
+    path: &str,
+    options: ImportOptions,
+) -> Result<WeightsFile, TonicError> {
+    let ncap = PREFIXES
+        .into_iter()
+        .any(|p| dict.names().any(|n| n.starts_with(p)));
+    if !ncap && dict.get(MLP_FIRST).is_some() {
+        return convert_mlp(dict, path, options);
+    }
+    convert_ncap(dict, path, options)
+}
+
+/// The NCAP swimmer.
+fn convert_ncap(
     dict: &StateDict,
     path: &str,
     options: ImportOptions,
@@ -279,6 +321,169 @@ pub fn convert(
         }),
     };
     Ok(WeightsFile::from_policy(&policy, Task::Swim, provenance))
+}
+
+/// One float32 tensor of `shape`, finite, as f32 values.
+fn weights_of(
+    dict: &StateDict,
+    path: &str,
+    key: &str,
+    shape: &[usize],
+) -> Result<Vec<f32>, TonicError> {
+    let fail = |message: String| TonicError::Key {
+        path: path.into(),
+        key: key.into(),
+        message,
+    };
+    let t = dict
+        .get(key)
+        .ok_or_else(|| fail("missing (a different architecture)".into()))?;
+    if t.dtype != DType::F32 {
+        return Err(fail(format!("{}, not float32", t.dtype.name())));
+    }
+    if t.shape != shape {
+        return Err(fail(format!(
+            "shape {:?} where {shape:?} follows from the layers before it",
+            t.shape
+        )));
+    }
+    if let Some(v) = t.values.iter().find(|v| !v.is_finite()) {
+        return Err(fail(format!("a weight is {v}, not finite")));
+    }
+    // Exact: float32 values widened to f64.
+    Ok(t.values.iter().map(|&v| v as f32).collect())
+}
+
+/// Tonic's MLP actor.
+fn convert_mlp(
+    dict: &StateDict,
+    path: &str,
+    options: ImportOptions,
+) -> Result<WeightsFile, TonicError> {
+    let shape_of = |key: &str| dict.get(key).map(|t| t.shape.clone());
+    let Some([_, inputs]) = shape_of(MLP_FIRST).and_then(|s| <[usize; 2]>::try_from(s).ok()) else {
+        return Err(TonicError::Key {
+            path: path.into(),
+            key: MLP_FIRST.into(),
+            message: "not a matrix (a different architecture)".into(),
+        });
+    };
+    let mut params = Vec::new();
+    let mut sizes = vec![inputs];
+    let mut used = Vec::new();
+    let mut layer = 0;
+    loop {
+        let key = format!("actor.torso.model.{}.weight", 2 * layer);
+        let Some(shape) = shape_of(&key) else { break };
+        let out = match shape.as_slice() {
+            [out, _] => *out,
+            _ => 0,
+        };
+        let last = sizes[sizes.len() - 1];
+        params.extend(weights_of(dict, path, &key, &[out, last])?);
+        let bias = format!("actor.torso.model.{}.bias", 2 * layer);
+        params.extend(weights_of(dict, path, &bias, &[out])?);
+        used.extend([key, bias]);
+        sizes.push(out);
+        layer += 1;
+    }
+    let (head, activation) = if dict.get("actor.head.action_layer.0.weight").is_some() {
+        ("actor.head.action_layer.0", Activation::Relu)
+    } else {
+        ("actor.head.loc_layer.0", Activation::Tanh)
+    };
+    let head_weight = format!("{head}.weight");
+    let joints = match shape_of(&head_weight).as_deref() {
+        Some([out, _]) => *out,
+        Some(_) | None => {
+            return Err(TonicError::Key {
+                path: path.into(),
+                key: head_weight,
+                message: "missing or not a matrix: an MLP actor needs its head's mean layer                           (`actor.head.action_layer.0`, DDPG; `actor.head.loc_layer.0`, PPO)"
+                    .into(),
+            })
+        }
+    };
+    let last = sizes[sizes.len() - 1];
+    params.extend(weights_of(dict, path, &head_weight, &[joints, last])?);
+    params.extend(weights_of(dict, path, &format!("{head}.bias"), &[joints])?);
+    used.extend([head_weight.clone(), format!("{head}.bias")]);
+    sizes.push(joints);
+    if let Some(extra) = dict
+        .names()
+        .find(|n| n.starts_with("actor.torso.") && !used.iter().any(|u| u == n))
+    {
+        return Err(TonicError::Key {
+            path: path.into(),
+            key: extra.into(),
+            message: "not a layer of a Linear-and-activation torso (a different architecture)"
+                .into(),
+        });
+    }
+    let fail = |message: String| TonicError::Joints {
+        path: path.into(),
+        message,
+    };
+    let n = Joints::new(joints).map_err(|e| fail(format!("the head's {joints} actions: {e}")))?;
+    if let Some(g) = options.joints {
+        if g != n {
+            return Err(fail(format!(
+                "the head gives {joints} actions, not the {} joints asked for (an MLP's sizes \
+                 are fixed)",
+                g.get()
+            )));
+        }
+    }
+    let layouts = [
+        (Task::Swim, None),
+        (Task::Swim, Some(TimeFeature::SWIM)),
+        (Task::Navigate, None),
+        (Task::Navigate, Some(TimeFeature::SWIM)),
+    ];
+    let Some(&(task, time_feature)) = layouts
+        .iter()
+        .find(|(task, time)| ObservationKind::Full { time: *time }.len(joints, *task) == inputs)
+    else {
+        return Err(fail(format!(
+            "the actor reads {inputs} inputs, which is no {joints}-joint swimmer's observation \
+             (swim: {}, navigate: {}, each one more with the time feature)",
+            ObservationKind::Full { time: None }.len(joints, Task::Swim),
+            ObservationKind::Full { time: None }.len(joints, Task::Navigate),
+        )));
+    };
+    let activation = options.activation.unwrap_or(activation);
+    let file = WeightsFile {
+        format: crate::weights_file::FORMAT.into(),
+        version: crate::weights_file::VERSION,
+        joints,
+        task,
+        policy: PolicySpec::Mlp {
+            inputs,
+            hidden: sizes[1..sizes.len() - 1].to_vec(),
+            activation,
+            time_feature,
+            normaliser: None,
+        },
+        effective: params.clone(),
+        params,
+        param_names: Vec::new(),
+        provenance: Provenance {
+            algorithm: None,
+            command: format!("ncap import tonic {path}"),
+            seed: None,
+            git_revision: None,
+            config: serde_json::json!({
+                "imported_from": "tonic",
+                "checkpoint": path,
+                "head": head,
+                "activation": activation.to_string(),
+                "activation_given": options.activation.is_some(),
+            }),
+        },
+    };
+    // Build it once: every limit of our MLPs (widths, depth) is checked there.
+    file.policy().map_err(|e| fail(e.to_string()))?;
+    Ok(file)
 }
 
 /// The joint count: from the unshared keys or the normaliser's width,
