@@ -3,7 +3,8 @@
 //!
 //! [`torch_file`] reads a PyTorch state dict without PyTorch (and without
 //! running the code a pickle can name); [`tonic`] finds the reference's
-//! NCAP swimmer in one and converts it into our weights file.
+//! actors (NCAP swimmer, MLP baselines) in one and converts them into our
+//! weights file.
 
 pub mod tonic;
 pub mod torch_file;

@@ -161,7 +161,7 @@ pub fn reference_name(info: ParamInfo) -> Option<String> {
     })
 }
 
-/// Read the checkpoint at `path` and convert its NCAP swimmer.
+/// Read the checkpoint at `path` and convert its actor (NCAP or MLP).
 pub fn import(path: &Path, options: ImportOptions) -> Result<WeightsFile, TonicError> {
     let dict = StateDict::read(path)?;
     convert(&dict, &path.display().to_string(), options)
