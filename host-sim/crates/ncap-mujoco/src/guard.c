@@ -91,7 +91,8 @@ int ncap_raise(const char *msg) { GUARDED(mju_error(msg)); }
 /* Compile the MJCF text `xml` (`size` bytes) through a virtual file
  * system freed before returning. Returns 0 with `*out` the model, or NULL
  * with MuJoCo's reason in `error`; 1 on a fatal error; 2 if the file
- * system cannot be allocated; 3 if it is full; 4 for a duplicate name. */
+ * system cannot be allocated; 3 if it is full; 4 for a duplicate name;
+ * 5 if the file just made cannot be found in it. */
 int ncap_load_xml(const char *xml, int size, char *error, int error_len, mjModel **out) {
     static const char name[] = "model.xml";
     *out = NULL;
@@ -110,7 +111,7 @@ int ncap_load_xml(const char *xml, int size, char *error, int error_len, mjModel
     if (i < 0) {
         mj_deleteVFS(vfs);
         free(vfs);
-        return 4;
+        return 5;
     }
     memcpy(vfs->filedata[i], xml, (size_t)size);
 
