@@ -23,8 +23,10 @@ def test_gymnasiums_checker_passes(task: str, time_feature: bool) -> None:
 
 @pytest.mark.parametrize("task", ["swim", "navigate"])
 def test_rgb_frames_pass_the_checker_and_show_the_body(task: str) -> None:
+    # Made by Gymnasium, so the checker also tries the other render mode.
+    made = gym.make("ncap/Swimmer-v0", task=task, render_mode="rgb_array", render_size=200)
+    check_env(made.unwrapped)
     env = ncap.SwimmerEnv(task=task, render_mode="rgb_array", render_size=200)
-    check_env(env)
     env.reset(seed=0)
     first = env.render()
     assert first.shape == (200, 200, 3) and first.dtype == np.uint8
@@ -42,7 +44,8 @@ def test_rgb_frames_pass_the_checker_and_show_the_body(task: str) -> None:
     for _ in range(30):
         again.step(np.ones(again.joints))
     assert np.array_equal(later, again.render())
-    assert ncap.SwimmerEnv().render() is None
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert ncap.SwimmerEnv().render() is None
 
 
 def test_registered_and_made_by_gymnasium() -> None:
