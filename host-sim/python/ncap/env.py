@@ -172,6 +172,8 @@ class SwimmerVecEnv(VectorEnv):
         joints, task, time_feature: as for :class:`SwimmerEnv`.
         threads: threads that step them (default: every core available);
             the result does not depend on it.
+        render_mode, render_size: as for :class:`SwimmerEnv`; with
+            ``"rgb_array"``, :meth:`render` returns one frame per swimmer.
 
     Seeds: ``reset(seed=s)`` starts swimmer ``i`` at episode ``s + i``, the
     single environment's ``reset(seed=s + i)``; each swimmer's next
@@ -185,7 +187,11 @@ class SwimmerVecEnv(VectorEnv):
     neither flag set.
     """
 
-    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata = {
+        "render_modes": ["rgb_array"],
+        "render_fps": round(1 / 0.03),
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
 
     def __init__(
         self,
@@ -195,10 +201,17 @@ class SwimmerVecEnv(VectorEnv):
         time_feature: bool = False,
         threads: int | None = None,
         render_mode: str | None = None,
+        render_size: int = 360,
     ) -> None:
-        if render_mode is not None:
-            raise ValueError(f"render_mode {render_mode!r}: not supported")
-        self._sim = _native.VecSwimmer(num_envs, joints, task, time_feature, threads)
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode {render_mode!r}: only 'rgb_array' (or None) is supported")
+        if not isinstance(render_size, int) or not 16 <= render_size <= 4096:
+            raise ValueError(f"render_size {render_size!r}: a side of 16 to 4096 pixels")
+        self.render_size = render_size
+        # Trails cost a little per step: kept only when frames are asked for.
+        self._sim = _native.VecSwimmer(
+            num_envs, joints, task, time_feature, threads, render_mode is not None
+        )
         self.num_envs = self._sim.num_envs
         self.joints: int = self._sim.joints
         self.layout: list[tuple[str, int, int]] = self._sim.layout
@@ -209,6 +222,17 @@ class SwimmerVecEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.render_mode = render_mode
         self._started = False
+
+    def render(self) -> tuple[np.ndarray, ...] | None:  # type: ignore[override]
+        """Each swimmer's current frame (``render_mode="rgb_array"``), as
+        :meth:`SwimmerEnv.render` draws it; ``None`` without a render mode."""
+        if self.render_mode is None:
+            gym.logger.warn("render() without a render_mode: make the vector with render_mode='rgb_array'")
+            return None
+        size = self.render_size
+        frames = np.frombuffer(self._sim.render(size), dtype=np.uint8)
+        frames = frames.reshape(self.num_envs, size, size, 3).copy()
+        return tuple(frames)
 
     def _observations(self, raw: bytes) -> np.ndarray:
         return np.frombuffer(raw, dtype=np.float64).reshape(self.num_envs, self._obs_len).copy()

@@ -32,6 +32,53 @@ fn layout(kind: ObservationKind, joints: usize, task: Task) -> Vec<(String, usiz
         .collect()
 }
 
+/// The head's positions since the reset, for a frame's trail.
+#[derive(Debug, Default)]
+struct Trail(Vec<[f64; 2]>);
+
+/// The most trail points kept (an episode has 1 001); past it the older
+/// half is dropped, so stepping on past the time limit cannot grow memory
+/// without bound.
+const TRAIL_POINTS: usize = 4096;
+
+impl Trail {
+    /// Start again from the body's current head position.
+    fn restart(&mut self, task: &SwimTask) {
+        self.0.clear();
+        self.extend(task);
+    }
+
+    /// Add the head's position (as `ncap render` traces it).
+    fn extend(&mut self, task: &SwimTask) {
+        if let Some(g) = ncap_sim::frame::body_segments(task).first() {
+            if self.0.len() >= TRAIL_POINTS {
+                self.0.drain(..TRAIL_POINTS / 2);
+            }
+            self.0.push([g[2], g[3]]);
+        }
+    }
+}
+
+/// The body from above as `size` × `size` RGB pixels, rows north to south
+/// (`ncap_sim::frame`: `ncap render`'s scene, the view following the body,
+/// widened to the target when navigating).
+fn frame(task: &SwimTask, trail: &Trail, size: usize) -> PyResult<Vec<u8>> {
+    use ncap_sim::frame::{body_segments, draw, Scene};
+    use ncap_sim::swimmer::navigate::TARGET_SIZE;
+    let segments = body_segments(task);
+    let target = (task.task() == Task::Navigate).then(|| {
+        let [x, y, _] = task.target();
+        let [dx, dy] = task.to_target();
+        ([x, y], TARGET_SIZE, dx.hypot(dy) <= TARGET_SIZE)
+    });
+    let scene = Scene {
+        segments: &segments,
+        trail: &trail.0,
+        target,
+    };
+    draw(&scene, size).map_err(bad)
+}
+
 /// One swimmer: reset to a seeded (or resting) start, step with actions,
 /// read the observation and the reward.
 #[pyclass(module = "ncap._native")]
@@ -46,13 +93,8 @@ pub struct Swimmer {
     /// Whether `reset` has been called.
     started: bool,
     /// The head's positions since the reset, for `render`'s trail.
-    trail: Vec<[f64; 2]>,
+    trail: Trail,
 }
-
-/// The most trail points a swimmer keeps (an episode has 1 001); past it
-/// the older half is dropped, so stepping on past the time limit cannot
-/// grow memory without bound.
-const TRAIL_POINTS: usize = 4096;
 
 #[pymethods]
 impl Swimmer {
@@ -69,7 +111,7 @@ impl Swimmer {
             observation: Vec::new(),
             broken: None,
             started: false,
-            trail: Vec::new(),
+            trail: Trail::default(),
         })
     }
 
@@ -129,8 +171,7 @@ impl Swimmer {
         self.kind.write(task, 0, &mut self.observation);
         self.broken = None;
         self.started = true;
-        self.trail.clear();
-        self.extend_trail();
+        self.trail.restart(task);
         Ok(PyBytes::new(py, &bytes_of(&self.observation)))
     }
 
@@ -163,7 +204,7 @@ impl Swimmer {
         let task = self.task.get_mut().unwrap_or_else(PoisonError::into_inner);
         self.kind
             .write(task, task.step_count(), &mut self.observation);
-        self.extend_trail();
+        self.trail.extend(task);
         Ok((PyBytes::new(py, &bytes_of(&self.observation)), reward))
     }
 
@@ -185,21 +226,7 @@ impl Swimmer {
     /// the body, widened to the target when navigating).
     #[pyo3(signature = (size = 360))]
     fn render<'py>(&self, py: Python<'py>, size: usize) -> PyResult<Bound<'py, PyBytes>> {
-        use ncap_sim::frame::{body_segments, draw, Scene};
-        use ncap_sim::swimmer::navigate::TARGET_SIZE;
-        let sim = self.sim();
-        let segments = body_segments(&sim);
-        let target = (sim.task() == Task::Navigate).then(|| {
-            let [x, y, _] = sim.target();
-            let [dx, dy] = sim.to_target();
-            ([x, y], TARGET_SIZE, dx.hypot(dy) <= TARGET_SIZE)
-        });
-        let scene = Scene {
-            segments: &segments,
-            trail: &self.trail,
-            target,
-        };
-        let pixels = draw(&scene, size).map_err(bad)?;
+        let pixels = frame(&self.sim(), &self.trail, size)?;
         Ok(PyBytes::new(py, &pixels))
     }
 }
@@ -210,19 +237,6 @@ impl Swimmer {
     }
     fn sim_mut(&mut self) -> &mut SwimTask {
         self.task.get_mut().unwrap_or_else(PoisonError::into_inner)
-    }
-
-    /// Add the head's position to the trail (as `ncap render` traces it).
-    fn extend_trail(&mut self) {
-        let head = ncap_sim::frame::body_segments(self.sim_mut())
-            .first()
-            .copied();
-        if let Some(g) = head {
-            if self.trail.len() >= TRAIL_POINTS {
-                self.trail.drain(..TRAIL_POINTS / 2);
-            }
-            self.trail.push([g[2], g[3]]);
-        }
     }
 }
 
@@ -238,6 +252,8 @@ struct Slot {
     truncated: bool,
     /// The error of the last step, raised once the GIL is back.
     error: Option<TaskError>,
+    /// The head's trail, kept only when the vector renders.
+    trail: Option<Trail>,
 }
 
 impl Slot {
@@ -246,6 +262,9 @@ impl Slot {
         self.ended = false;
         self.task.reset(Start::Seed(seed))?;
         kind.write(&self.task, 0, &mut self.observation);
+        if let Some(t) = &mut self.trail {
+            t.restart(&self.task);
+        }
         Ok(())
     }
 
@@ -268,6 +287,9 @@ impl Slot {
                 self.reward = r;
                 let steps = self.task.step_count();
                 kind.write(&self.task, steps, &mut self.observation);
+                if let Some(t) = &mut self.trail {
+                    t.extend(&self.task);
+                }
                 self.truncated = steps >= horizon;
                 self.ended = self.truncated;
             }
@@ -299,13 +321,14 @@ impl VecSwimmer {
     /// `num_envs` swimmers of `joints` joints on `task`, stepped on
     /// `threads` threads (default: every core available).
     #[new]
-    #[pyo3(signature = (num_envs, joints = 5, task = "swim", time_feature = false, threads = None))]
+    #[pyo3(signature = (num_envs, joints = 5, task = "swim", time_feature = false, threads = None, trails = false))]
     fn new(
         num_envs: usize,
         joints: usize,
         task: &str,
         time_feature: bool,
         threads: Option<usize>,
+        trails: bool,
     ) -> PyResult<Self> {
         if !(1..=ncap_sim::limits::MAX_THREADS * 64).contains(&num_envs) {
             return Err(bad(format!(
@@ -338,6 +361,7 @@ impl VecSwimmer {
                     reward: 0.0,
                     truncated: false,
                     error: None,
+                    trail: trails.then(Trail::default),
                 })
             })
             .collect::<PyResult<Vec<_>>>()?;
@@ -394,6 +418,33 @@ impl VecSwimmer {
         self.started = true;
         self.broken = None;
         Ok(PyBytes::new(py, &self.observations()))
+    }
+
+    /// Every swimmer's frame (as `Swimmer.render`), swimmer after swimmer:
+    /// `num_envs` × `size` × `size` × 3 bytes. Trails are drawn when the
+    /// vector was made with `trails=True`.
+    #[pyo3(signature = (size = 360))]
+    fn render<'py>(&self, py: Python<'py>, size: usize) -> PyResult<Bound<'py, PyBytes>> {
+        let slots = self.slots();
+        const LIMIT: usize = 1 << 30;
+        let bytes = slots
+            .len()
+            .checked_mul(size)
+            .and_then(|b| b.checked_mul(size))
+            .and_then(|b| b.checked_mul(3))
+            .filter(|&b| b <= LIMIT)
+            .ok_or_else(|| {
+                bad(format!(
+                    "frames of {} swimmers at {size} pixels exceed {LIMIT} bytes: render fewer or smaller",
+                    slots.len()
+                ))
+            })?;
+        let mut pixels = Vec::with_capacity(bytes);
+        let none = Trail::default();
+        for s in slots.iter() {
+            pixels.extend(frame(&s.task, s.trail.as_ref().unwrap_or(&none), size)?);
+        }
+        Ok(PyBytes::new(py, &pixels))
     }
 
     /// One step of every swimmer with `actions` (f64 bytes, `num_envs` ×

@@ -48,6 +48,25 @@ def test_rgb_frames_pass_the_checker_and_show_the_body(task: str) -> None:
         assert ncap.SwimmerEnv().render() is None
 
 
+def test_the_vectors_frames_are_the_single_environments() -> None:
+    vec = ncap.SwimmerVecEnv(3, render_mode="rgb_array", render_size=64)
+    singles = [ncap.SwimmerEnv(render_mode="rgb_array", render_size=64) for _ in range(3)]
+    vec.reset(seed=4)
+    for i, env in enumerate(singles):
+        env.reset(seed=4 + i)
+    actions = np.random.default_rng(1).uniform(-1, 1, (20, 3, 5))
+    for a in actions:
+        vec.step(a)
+        for env, ai in zip(singles, a):
+            env.step(ai)
+    frames = vec.render()
+    assert len(frames) == 3
+    for frame, env in zip(frames, singles):
+        assert np.array_equal(frame, env.render())
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert ncap.SwimmerVecEnv(2).render() is None
+
+
 def test_registered_and_made_by_gymnasium() -> None:
     env = gym.make("ncap/Swimmer-v0", joints=6)
     obs, _ = env.reset(seed=1)

@@ -36,6 +36,10 @@ def test_bad_construction_is_refused() -> None:
     for size in (8, 5000, 2.5):
         with pytest.raises(ValueError, match="render_size"):
             ncap.SwimmerEnv(render_mode="rgb_array", render_size=size)
+        with pytest.raises(ValueError, match="render_size"):
+            ncap.SwimmerVecEnv(2, render_mode="rgb_array", render_size=size)
+    with pytest.raises(ValueError, match="render"):
+        ncap.SwimmerVecEnv(2, render_mode="human")
     with pytest.raises(ValueError, match="num_envs"):
         ncap.SwimmerVecEnv(0)
     with pytest.raises(ValueError, match="threads"):
