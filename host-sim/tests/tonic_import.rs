@@ -33,59 +33,35 @@ fn error(name: &str, options: ImportOptions) -> String {
 }
 
 /// The largest difference between our actions and the reference module's
-/// over the recorded episode, fed the angles the module read.
-fn largest_action_difference(weights: &WeightsFile, checkpoint: &str) -> f64 {
+/// over the recorded episode of `checkpoint`: an NCAP is fed the joint
+/// angles the module read (`angles`), an MLP the whole observation
+/// (`observations`).
+fn largest_difference(weights: &WeightsFile, checkpoint: &str) -> f64 {
     let text = std::fs::read_to_string(fixture("episode.json")).unwrap();
     let record: serde_json::Value = serde_json::from_str(&text).unwrap();
     let episode = &record[checkpoint];
     let mut any = weights.policy().unwrap();
-    assert!(matches!(any, AnyPolicy::Ncap(_)));
+    let inputs = match any {
+        AnyPolicy::Mlp(_) => "observations",
+        _ => "angles",
+    };
     let policy = any.as_policy();
     policy.reset();
-    let (angles, actions) = (
-        episode["angles"].as_array().unwrap(),
-        episode["actions"].as_array().unwrap(),
-    );
-    assert_eq!(angles.len(), 300);
-    let mut worst: f64 = 0.0;
-    let mut out = vec![0.0; 5];
-    for (q, a) in angles.iter().zip(actions) {
-        let q: Vec<f64> = q
-            .as_array()
+    let numbers = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
             .unwrap()
             .iter()
-            .map(|v| v.as_f64().unwrap())
-            .collect();
-        policy.act(&q, &mut out).unwrap();
-        for (ours, theirs) in out.iter().zip(a.as_array().unwrap()) {
-            worst = worst.max((ours - theirs.as_f64().unwrap()).abs());
-        }
-    }
-    worst
-}
-
-/// The same for an MLP actor, fed the whole observation it read.
-fn largest_mlp_difference(weights: &WeightsFile, checkpoint: &str) -> f64 {
-    let text = std::fs::read_to_string(fixture("episode.json")).unwrap();
-    let record: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let episode = &record[checkpoint];
-    let mut any = weights.policy().unwrap();
-    assert!(matches!(any, AnyPolicy::Mlp(_)));
-    let policy = any.as_policy();
-    let mut worst: f64 = 0.0;
-    let mut out = vec![0.0; 5];
-    let steps = episode["observations"].as_array().unwrap();
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let steps = episode[inputs].as_array().unwrap();
     assert_eq!(steps.len(), 300);
+    let mut worst: f64 = 0.0;
+    let mut out = vec![0.0; 5];
     for (o, a) in steps.iter().zip(episode["actions"].as_array().unwrap()) {
-        let o: Vec<f64> = o
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_f64().unwrap())
-            .collect();
-        policy.act(&o, &mut out).unwrap();
-        for (ours, theirs) in out.iter().zip(a.as_array().unwrap()) {
-            worst = worst.max((ours - theirs.as_f64().unwrap()).abs());
+        policy.act(&numbers(o), &mut out).unwrap();
+        for (ours, theirs) in out.iter().zip(numbers(a)) {
+            worst = worst.max((ours - theirs).abs());
         }
     }
     worst
@@ -117,7 +93,7 @@ fn mlp_actors_of_ddpg_and_ppo_give_the_reference_modules_actions() {
         );
         // float32 matrix products summed in another order: float
         // tolerance (6e-8 and 9e-8 when the fixture was made).
-        let worst = largest_mlp_difference(&w, checkpoint);
+        let worst = largest_difference(&w, checkpoint);
         assert!(worst < 1e-6, "{checkpoint}: actions differ by {worst}");
     }
     // The activation is not in the file: the wrong one acts differently.
@@ -129,7 +105,7 @@ fn mlp_actors_of_ddpg_and_ppo_give_the_reference_modules_actions() {
         },
     )
     .unwrap();
-    assert!(largest_mlp_difference(&relu_ppo, "mlp-ppo.pt") > 1e-3);
+    assert!(largest_difference(&relu_ppo, "mlp-ppo.pt") > 1e-3);
     let e = error(
         "mlp-ddpg.pt",
         ImportOptions {
@@ -155,7 +131,7 @@ fn a_ddpg_agents_shared_circuit_gives_the_reference_modules_actions() {
             ..
         }
     ));
-    let worst = largest_action_difference(&w, "ncap-ddpg.pt");
+    let worst = largest_difference(&w, "ncap-ddpg.pt");
     assert!(worst < 1e-6, "actions differ by {worst}");
 }
 
@@ -165,7 +141,7 @@ fn an_unshared_module_maps_every_name_and_clamps_like_the_reference() {
     assert_eq!((w.joints, w.params.len()), (5, 30));
     // Some raw values sit on the wrong side of zero and are clamped.
     assert!(w.params.iter().zip(&w.effective).any(|(r, e)| r != e));
-    let worst = largest_action_difference(&w, "ncap-unshared.pt");
+    let worst = largest_difference(&w, "ncap-unshared.pt");
     assert!(worst < 1e-6, "actions differ by {worst}");
     // Unconstrained, the same raw values would act differently: the
     // fixture's actions tell the two apart.
@@ -177,7 +153,7 @@ fn an_unshared_module_maps_every_name_and_clamps_like_the_reference() {
         },
     )
     .unwrap();
-    let d = largest_action_difference(&loose, "ncap-unshared.pt");
+    let d = largest_difference(&loose, "ncap-unshared.pt");
     assert!(d > 1e-3, "{d}");
 }
 

@@ -355,31 +355,34 @@ fn a_ppo_trained_controller_runs_on_the_firmware_bit_for_bit() {
     );
 }
 
-#[test]
-fn baked_ppo_weights_are_not_stale() {
-    let rs = repo().join("firmware-example/src/weights_ppo.rs");
-    let committed = std::fs::read_to_string(&rs).unwrap();
-    let input = "results/runs/ppo-ncap-n5/weights.json";
-    let command = format!("ncap bake {input} --out firmware-example/src/weights_ppo.rs");
+/// `ncap bake INPUT --out OUT` today writes exactly the committed `OUT`.
+fn assert_bake_current(input: &str, out: &str, capacity: usize) -> WeightsFile {
+    let committed = std::fs::read_to_string(repo().join(out)).unwrap();
+    let command = format!("ncap bake {input} --out {out}");
     let file = WeightsFile::read(&repo().join(input)).unwrap();
-    let regenerated = host_sim::bake::bake(&file, input, &command, baked_ppo::CAPACITY).unwrap();
+    let regenerated = host_sim::bake::bake(&file, input, &command, capacity).unwrap();
     assert!(
         regenerated == committed,
-        "firmware-example/src/weights_ppo.rs is stale: run `{command}` from the repository root"
+        "{out} is stale: run `{command}` from the repository root"
+    );
+    file
+}
+
+#[test]
+fn baked_ppo_weights_are_not_stale() {
+    assert_bake_current(
+        "results/runs/ppo-ncap-n5/weights.json",
+        "firmware-example/src/weights_ppo.rs",
+        baked_ppo::CAPACITY,
     );
 }
 
 #[test]
 fn baked_tonic_import_is_not_stale() {
-    let rs = repo().join("firmware-example/src/weights_tonic.rs");
-    let committed = std::fs::read_to_string(&rs).unwrap();
-    let input = "results/runs/tonic-import/weights.json";
-    let command = format!("ncap bake {input} --out firmware-example/src/weights_tonic.rs");
-    let file = WeightsFile::read(&repo().join(input)).unwrap();
-    let regenerated = host_sim::bake::bake(&file, input, &command, baked_tonic::CAPACITY).unwrap();
-    assert!(
-        regenerated == committed,
-        "firmware-example/src/weights_tonic.rs is stale: run `{command}` from the repository root"
+    let file = assert_bake_current(
+        "results/runs/tonic-import/weights.json",
+        "firmware-example/src/weights_tonic.rs",
+        baked_tonic::CAPACITY,
     );
     // And the weights file is what importing the fixture gives today.
     let imported = host_sim::reference::tonic::import(

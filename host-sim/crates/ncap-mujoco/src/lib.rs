@@ -291,7 +291,11 @@ impl Model {
             2 => return Err(MjError::Vfs("out of memory for the file system")),
             3 => return Err(MjError::Vfs("VFS full")),
             4 => return Err(MjError::Vfs("duplicate file name")),
-            _ => return Err(MjError::Vfs("the model's file vanished from the file system")),
+            _ => {
+                return Err(MjError::Vfs(
+                    "the model's file vanished from the file system",
+                ))
+            }
         }
         if ptr.is_null() {
             // SAFETY: MuJoCo NUL-terminates the message within the buffer.

@@ -308,19 +308,31 @@ fn convert_ncap(
         .write_params(&raw)
         .map_err(|e| key_error(prefix, e.to_string()))?;
     let policy = AnyPolicy::Ncap(NcapPolicy::new(weights, Oscillator::SWIM));
-    let provenance = Provenance {
+    let provenance = provenance(
+        path,
+        serde_json::json!({
+            "prefix": prefix,
+            "signs": options.signs.to_string(),
+        }),
+    );
+    Ok(WeightsFile::from_policy(&policy, Task::Swim, provenance))
+}
+
+/// Where an imported file came from: the checkpoint and what was read from
+/// it (`details`, an object), for the weights file's provenance; the
+/// command overwrites `command` with its own command line.
+fn provenance(path: &str, details: serde_json::Value) -> Provenance {
+    let mut config = serde_json::json!({ "imported_from": "tonic", "checkpoint": path });
+    if let (Some(c), serde_json::Value::Object(d)) = (config.as_object_mut(), details) {
+        c.extend(d);
+    }
+    Provenance {
         algorithm: None,
         command: format!("ncap import tonic {path}"),
         seed: None,
         git_revision: None,
-        config: serde_json::json!({
-            "imported_from": "tonic",
-            "checkpoint": path,
-            "prefix": prefix,
-            "signs": options.signs.to_string(),
-        }),
-    };
-    Ok(WeightsFile::from_policy(&policy, Task::Swim, provenance))
+        config,
+    }
 }
 
 /// One float32 tensor of `shape`, finite, as f32 values.
@@ -467,19 +479,14 @@ fn convert_mlp(
         effective: params.clone(),
         params,
         param_names: Vec::new(),
-        provenance: Provenance {
-            algorithm: None,
-            command: format!("ncap import tonic {path}"),
-            seed: None,
-            git_revision: None,
-            config: serde_json::json!({
-                "imported_from": "tonic",
-                "checkpoint": path,
+        provenance: provenance(
+            path,
+            serde_json::json!({
                 "head": head,
                 "activation": activation.to_string(),
                 "activation_given": options.activation.is_some(),
             }),
-        },
+        ),
     };
     // Build it once: every limit of our MLPs (widths, depth) is checked there.
     file.policy().map_err(|e| fail(e.to_string()))?;
