@@ -263,4 +263,17 @@ fn files_that_are_not_state_dicts_are_errors_that_name_the_file() {
     }
     let e = error("does-not-exist.pt", ImportOptions::default());
     assert!(e.contains("does-not-exist.pt"), "{e}");
+    // A directory or a FIFO is refused at once (a FIFO would block a read).
+    let e = tonic::import(&dir, ImportOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not a regular file"), "{e}");
+    let fifo = dir.join("fifo.pt");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    if made.is_ok_and(|s| s.success()) {
+        let e = tonic::import(&fifo, ImportOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not a regular file"), "{e}");
+    }
 }

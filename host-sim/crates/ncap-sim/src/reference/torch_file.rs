@@ -99,24 +99,15 @@ pub struct StateDict {
 }
 
 impl StateDict {
-    /// Read the file at `path`.
+    /// Read the file at `path`: a regular file (not a FIFO or device, which
+    /// could hang or never end) of at most [`MAX_FILE_BYTES`].
     pub fn read(path: &Path) -> Result<StateDict, TorchFileError> {
-        let label = path.display().to_string();
         let fail = |message: String| TorchFileError {
-            path: label.clone(),
+            path: path.display().to_string(),
             message,
         };
-        let file = std::fs::File::open(path).map_err(|e| fail(e.to_string()))?;
-        let len = file.metadata().map_err(|e| fail(e.to_string()))?.len();
-        if len > MAX_FILE_BYTES {
-            return Err(fail(format!(
-                "{len} bytes is larger than a state dict this reads ({MAX_FILE_BYTES})"
-            )));
-        }
-        let mut bytes = Vec::new();
-        file.take(MAX_FILE_BYTES)
-            .read_to_end(&mut bytes)
-            .map_err(|e| fail(e.to_string()))?;
+        let bytes =
+            crate::files::read_bytes(path, MAX_FILE_BYTES).map_err(|e| fail(e.to_string()))?;
         StateDict::from_bytes(&bytes).map_err(fail)
     }
 
