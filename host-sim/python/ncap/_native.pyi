@@ -11,7 +11,9 @@ class SimulationError(RuntimeError):
 class Swimmer:
     """One swimmer; arrays are little-endian float64 bytes."""
 
-    def __init__(self, joints: int = 5, task: str = "swim", time_feature: bool = False) -> None: ...
+    def __init__(
+        self, joints: int = 5, task: str = "swim", time_feature: bool = False, trails: bool = False
+    ) -> None: ...
     @property
     def joints(self) -> int: ...
     @property

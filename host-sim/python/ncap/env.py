@@ -106,7 +106,8 @@ class SwimmerEnv(gym.Env[np.ndarray, np.ndarray]):
         if not isinstance(render_size, int) or not 16 <= render_size <= 4096:
             raise ValueError(f"render_size {render_size!r}: a side of 16 to 4096 pixels")
         self.render_size = render_size
-        self._sim = _native.Swimmer(joints, task, time_feature)
+        # The head's trail costs a little per step: kept only when rendering.
+        self._sim = _native.Swimmer(joints, task, time_feature, render_mode is not None)
         self.joints: int = self._sim.joints
         self.task: str = self._sim.task
         self.time_feature = time_feature

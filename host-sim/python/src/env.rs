@@ -5,6 +5,7 @@
 
 use std::sync::{Arc, Mutex, PoisonError};
 
+use ncap_sim::frame::{draw_task, Trail};
 use ncap_sim::policy::{ObservationKind, TimeFeature};
 use ncap_sim::swimmer::{Start, SwimTask, Task, TaskError};
 use pyo3::prelude::*;
@@ -32,53 +33,6 @@ fn layout(kind: ObservationKind, joints: usize, task: Task) -> Vec<(String, usiz
         .collect()
 }
 
-/// The head's positions since the reset, for a frame's trail.
-#[derive(Debug, Default)]
-struct Trail(Vec<[f64; 2]>);
-
-/// The most trail points kept (an episode has 1 001); past it the older
-/// half is dropped, so stepping on past the time limit cannot grow memory
-/// without bound.
-const TRAIL_POINTS: usize = 4096;
-
-impl Trail {
-    /// Start again from the body's current head position.
-    fn restart(&mut self, task: &SwimTask) {
-        self.0.clear();
-        self.extend(task);
-    }
-
-    /// Add the head's position (as `ncap render` traces it).
-    fn extend(&mut self, task: &SwimTask) {
-        if let Some(g) = ncap_sim::frame::body_segments(task).first() {
-            if self.0.len() >= TRAIL_POINTS {
-                self.0.drain(..TRAIL_POINTS / 2);
-            }
-            self.0.push([g[2], g[3]]);
-        }
-    }
-}
-
-/// The body from above as `size` × `size` RGB pixels, rows north to south
-/// (`ncap_sim::frame`: `ncap render`'s scene, the view following the body,
-/// widened to the target when navigating).
-fn frame(task: &SwimTask, trail: &Trail, size: usize) -> PyResult<Vec<u8>> {
-    use ncap_sim::frame::{body_segments, draw, Scene};
-    use ncap_sim::swimmer::navigate::TARGET_SIZE;
-    let segments = body_segments(task);
-    let target = (task.task() == Task::Navigate).then(|| {
-        let [x, y, _] = task.target();
-        let [dx, dy] = task.to_target();
-        ([x, y], TARGET_SIZE, dx.hypot(dy) <= TARGET_SIZE)
-    });
-    let scene = Scene {
-        segments: &segments,
-        trail: &trail.0,
-        target,
-    };
-    draw(&scene, size).map_err(bad)
-}
-
 /// One swimmer: reset to a seeded (or resting) start, step with actions,
 /// read the observation and the reward.
 #[pyclass(module = "ncap._native")]
@@ -92,17 +46,19 @@ pub struct Swimmer {
     broken: Option<String>,
     /// Whether `reset` has been called.
     started: bool,
-    /// The head's positions since the reset, for `render`'s trail.
-    trail: Trail,
+    /// The head's trail, kept only when the swimmer renders (not on the
+    /// stepping path otherwise).
+    trail: Option<Trail>,
 }
 
 #[pymethods]
 impl Swimmer {
     /// A swimmer of `joints` joints set the `task` (`swim` or `navigate`),
-    /// observing with or without the time feature.
+    /// observing with or without the time feature; with `trails`, it keeps
+    /// the head's trail for `render`.
     #[new]
-    #[pyo3(signature = (joints = 5, task = "swim", time_feature = false))]
-    fn new(joints: usize, task: &str, time_feature: bool) -> PyResult<Self> {
+    #[pyo3(signature = (joints = 5, task = "swim", time_feature = false, trails = false))]
+    fn new(joints: usize, task: &str, time_feature: bool, trails: bool) -> PyResult<Self> {
         let t = parse_task(task)?;
         let sim = SwimTask::new(joints).map_err(task_error)?.with_task(t);
         Ok(Swimmer {
@@ -111,7 +67,7 @@ impl Swimmer {
             observation: Vec::new(),
             broken: None,
             started: false,
-            trail: Trail::default(),
+            trail: trails.then(Trail::default),
         })
     }
 
@@ -171,7 +127,9 @@ impl Swimmer {
         self.kind.write(task, 0, &mut self.observation);
         self.broken = None;
         self.started = true;
-        self.trail.restart(task);
+        if let Some(t) = &mut self.trail {
+            t.restart(task);
+        }
         Ok(PyBytes::new(py, &bytes_of(&self.observation)))
     }
 
@@ -204,7 +162,9 @@ impl Swimmer {
         let task = self.task.get_mut().unwrap_or_else(PoisonError::into_inner);
         self.kind
             .write(task, task.step_count(), &mut self.observation);
-        self.trail.extend(task);
+        if let Some(t) = &mut self.trail {
+            t.extend(task);
+        }
         Ok((PyBytes::new(py, &bytes_of(&self.observation)), reward))
     }
 
@@ -223,10 +183,13 @@ impl Swimmer {
 
     /// The body from above as `size` × `size` RGB pixels, rows north to
     /// south (`ncap_sim::frame`: `ncap render`'s scene, the view following
-    /// the body, widened to the target when navigating).
+    /// the body, widened to the target when navigating); the trail is drawn
+    /// when the swimmer was made with `trails=True`.
     #[pyo3(signature = (size = 360))]
     fn render<'py>(&self, py: Python<'py>, size: usize) -> PyResult<Bound<'py, PyBytes>> {
-        let pixels = frame(&self.sim(), &self.trail, size)?;
+        let none = Trail::default();
+        let trail = self.trail.as_ref().unwrap_or(&none);
+        let pixels = draw_task(&self.sim(), trail, size).map_err(bad)?;
         Ok(PyBytes::new(py, &pixels))
     }
 }
@@ -442,7 +405,8 @@ impl VecSwimmer {
         let mut pixels = Vec::with_capacity(bytes);
         let none = Trail::default();
         for s in slots.iter() {
-            pixels.extend(frame(&s.task, s.trail.as_ref().unwrap_or(&none), size)?);
+            let trail = s.trail.as_ref().unwrap_or(&none);
+            pixels.extend(draw_task(&s.task, trail, size).map_err(bad)?);
         }
         Ok(PyBytes::new(py, &pixels))
     }

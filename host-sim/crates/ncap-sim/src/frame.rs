@@ -49,20 +49,75 @@ pub struct Scene<'a> {
 /// tail end to head end, head body first: the body's local y axis through
 /// its origin, ±0.05 m (half a segment).
 pub fn body_segments(task: &SwimTask) -> Vec<[f64; 4]> {
-    let d = task.data();
     (1..=task.joints() + 1)
-        .filter_map(|b| {
-            let p = d.body_xpos(b)?;
-            let m = d.body_xmat(b)?;
-            let (ux, uy) = (m[1], m[4]);
-            Some([
-                p[0] + 0.05 * ux,
-                p[1] + 0.05 * uy,
-                p[0] - 0.05 * ux,
-                p[1] - 0.05 * uy,
-            ])
-        })
+        .filter_map(|b| body_segment(task, b))
         .collect()
+}
+
+/// Body `b`'s capsule axis, as [`body_segments`] gives it.
+fn body_segment(task: &SwimTask, b: usize) -> Option<[f64; 4]> {
+    let d = task.data();
+    let p = d.body_xpos(b)?;
+    let m = d.body_xmat(b)?;
+    let (ux, uy) = (m[1], m[4]);
+    Some([
+        p[0] + 0.05 * ux,
+        p[1] + 0.05 * uy,
+        p[0] - 0.05 * ux,
+        p[1] - 0.05 * uy,
+    ])
+}
+
+/// The most trail points a [`Trail`] keeps (an episode has 1 001); past it
+/// the older half is dropped, so stepping on past the time limit cannot
+/// grow memory without bound.
+pub const TRAIL_POINTS: usize = 4096;
+
+/// The head's positions since a reset: the point `ncap render`'s GIF
+/// traces (the head body's axis end `[x1, y1]`).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Trail(Vec<[f64; 2]>);
+
+impl Trail {
+    /// Start again from the body's current head position.
+    pub fn restart(&mut self, task: &SwimTask) {
+        self.0.clear();
+        self.extend(task);
+    }
+
+    /// Add the head's current position (the head body alone is read).
+    pub fn extend(&mut self, task: &SwimTask) {
+        if let Some(g) = body_segment(task, 1) {
+            if self.0.len() >= TRAIL_POINTS {
+                self.0.drain(..TRAIL_POINTS / 2);
+            }
+            self.0.push([g[2], g[3]]);
+        }
+    }
+
+    /// The positions, oldest first.
+    pub fn points(&self) -> &[[f64; 2]] {
+        &self.0
+    }
+}
+
+/// Draw `task` as it is now, with `trail` (see [`draw`]): its body and,
+/// navigating, its target, green once the nose is inside it.
+pub fn draw_task(task: &SwimTask, trail: &Trail, size: usize) -> Result<Vec<u8>, FrameSizeError> {
+    use crate::swimmer::navigate::TARGET_SIZE;
+    use crate::swimmer::Task;
+    let segments = body_segments(task);
+    let target = (task.task() == Task::Navigate).then(|| {
+        let [x, y, _] = task.target();
+        let [dx, dy] = task.to_target();
+        ([x, y], TARGET_SIZE, dx.hypot(dy) <= TARGET_SIZE)
+    });
+    let scene = Scene {
+        segments: &segments,
+        trail: trail.points(),
+        target,
+    };
+    draw(&scene, size)
 }
 
 /// The world square a frame shows: `(centre x, centre y, half-width)`.
