@@ -9,7 +9,7 @@ use anyhow::{bail, Result};
 use clap::{Args, Subcommand};
 use ncap_core::SignConstraint;
 
-use super::{command_line, say, Out};
+use super::{command_line, joints_arg, say, Out};
 use crate::reference::tonic::{self, ImportOptions};
 
 /// `ncap import …`: files of other implementations.
@@ -62,10 +62,7 @@ fn import_tonic(a: &TonicArgs, out: Out) -> Result<()> {
     if a.out.exists() && !a.force {
         bail!("{} exists; give --force to replace it", a.out.display());
     }
-    let joints = a
-        .joints
-        .map(|n| crate::joints::Joints::new(n).map_err(|e| anyhow::anyhow!("--joints {n}: {e}")))
-        .transpose()?;
+    let joints = a.joints.map(|n| joints_arg(n, "--joints")).transpose()?;
     let mut weights = tonic::import(
         &a.checkpoint,
         ImportOptions {

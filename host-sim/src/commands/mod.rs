@@ -47,9 +47,12 @@ pub(crate) fn unwritable(e: std::io::Error) -> anyhow::Error {
 
 /// Check a joint count for the generator, naming the argument.
 pub fn check_joints(n: usize, arg: &str) -> Result<usize> {
-    crate::joints::Joints::new(n)
-        .map(crate::joints::Joints::get)
-        .map_err(|e| anyhow::anyhow!("{arg} {n}: {e}"))
+    joints_arg(n, arg).map(crate::joints::Joints::get)
+}
+
+/// A joint count from argument `arg`, checked; the error names the argument.
+pub fn joints_arg(n: usize, arg: &str) -> Result<crate::joints::Joints> {
+    crate::joints::Joints::new(n).map_err(|e| anyhow::anyhow!("{arg} {n}: {e}"))
 }
 
 /// Parse `3..13`, `3..=13` (both inclusive) or `3,5,8`.

@@ -173,40 +173,38 @@ pub fn convert(
     path: &str,
     options: ImportOptions,
 ) -> Result<WeightsFile, TonicError> {
-    let ncap = PREFIXES
+    let prefix = PREFIXES
         .into_iter()
-        .any(|p| dict.names().any(|n| n.starts_with(p)));
-    if !ncap && dict.get(MLP_FIRST).is_some() {
-        return convert_mlp(dict, path, options);
+        .find(|p| dict.names().any(|n| n.starts_with(p)));
+    match prefix {
+        Some(prefix) => convert_ncap(dict, path, prefix, options),
+        None if dict.get(MLP_FIRST).is_some() => convert_mlp(dict, path, options),
+        None => {
+            let found: Vec<&str> = dict.names().take(4).collect();
+            Err(TonicError::Foreign {
+                path: path.into(),
+                count: dict.len(),
+                found: if found.is_empty() {
+                    "(none)".into()
+                } else {
+                    found.join(", ")
+                },
+            })
+        }
     }
-    convert_ncap(dict, path, options)
 }
 
-/// The NCAP swimmer.
+/// The NCAP swimmer, whose parameters sit under `prefix`.
 fn convert_ncap(
     dict: &StateDict,
     path: &str,
+    prefix: &str,
     options: ImportOptions,
 ) -> Result<WeightsFile, TonicError> {
     let key_error = |key: &str, message: String| TonicError::Key {
         path: path.into(),
         key: key.into(),
         message,
-    };
-    let Some(prefix) = PREFIXES
-        .into_iter()
-        .find(|p| dict.names().any(|n| n.starts_with(p)))
-    else {
-        let found: Vec<&str> = dict.names().take(4).collect();
-        return Err(TonicError::Foreign {
-            path: path.into(),
-            count: dict.len(),
-            found: if found.is_empty() {
-                "(none)".into()
-            } else {
-                found.join(", ")
-            },
-        });
     };
     let ours: Vec<&str> = dict
         .names()
