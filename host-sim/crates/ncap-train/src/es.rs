@@ -28,10 +28,11 @@ use crate::es_config::EsConfig;
 use crate::policy::AnyPolicy;
 use crate::ranks::RankFailure;
 use crate::run::{
-    self, derive_seed, git_revision, io, MpiTiming, Progress, RunOptions, TrainError, TrainSummary,
+    self, derive_seed, git_revision, MpiTiming, Progress, RunOptions, TrainError, TrainSummary,
     EVAL_SEED_BASE,
 };
 use crate::swimmer::{Start, SwimTask, TaskError};
+use crate::trainer::{self, Curves, Record, Trainer};
 
 /// The `format` field of this trainer's checkpoints.
 pub const CHECKPOINT_FORMAT: &str = "ncap-es-checkpoint";
@@ -123,220 +124,102 @@ pub fn centred_ranks(fitness: &[f64]) -> Vec<f64> {
     shaped
 }
 
-/// How a rank was started: what every rank must share with rank 0.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-struct RankStart {
-    /// `fresh` or `resume`.
-    mode: String,
-    /// The validated configuration of a fresh run (a resumed one takes
-    /// rank 0's checkpoint).
-    config: Option<serde_json::Value>,
-}
+/// OpenAI-ES, as the shared run lifecycle ([`crate::trainer`]) drives it.
+#[derive(Debug, Clone, Copy)]
+pub struct Es;
 
-/// Before any other collective, every rank checks that it runs rank 0's
-/// run: the same kind of start and, for a fresh run, the same validated
-/// configuration. A rank started otherwise (another `--generations`,
-/// `--seed` or `--sigma`, a fresh run beside a resume, another population)
-/// would hang a collective or train weights under another run's label; the
-/// whole job fails instead, the differing rank naming the first field.
-fn agree_with_root(opts: &RunOptions, mine: &RankStart) -> Result<(), TrainError> {
-    let ranks = &opts.ranks;
-    if ranks.size() == 1 {
-        return Ok(());
-    }
-    let text = serde_json::to_vec(mine).map_err(|e| TrainError::Mpi(e.to_string()))?;
-    let root: Option<RankStart> = serde_json::from_slice(&ranks.broadcast(text)).ok();
-    let here = match &root {
-        None => Some("rank 0's start could not be read".to_string()),
-        Some(r) if r.mode != mine.mode => Some(format!(
-            "this rank was started to {} the run, rank 0 to {} it",
-            mine.mode, r.mode
-        )),
-        Some(r) => match (&r.config, &mine.config) {
-            (Some(a), Some(b)) => {
-                crate::config::first_difference(a, b, "").map(|(field, root_value, mine_value)| {
-                    format!("{field} is {mine_value} here and {root_value} on rank 0")
-                })
-            }
-            _ => None,
-        },
-    };
-    let flags = ranks.all_gather(&[f64::from(u8::from(here.is_some()))]);
-    match (here, flags.iter().position(|&f| f != 0.0)) {
-        (Some(why), _) => Err(TrainError::Mpi(format!(
-            "MPI rank {} does not run rank 0's run: {why}",
-            ranks.rank()
-        ))),
-        (None, Some(rank)) => Err(TrainError::Mpi(format!(
-            "MPI rank {rank} does not run rank 0's run (its own error names what differs)"
-        ))),
-        (None, None) => Ok(()),
-    }
-}
+impl Trainer for Es {
+    const NAME: &'static str = "es";
+    const CHECKPOINT_FORMAT: &'static str = CHECKPOINT_FORMAT;
+    type Config = EsConfig;
+    type Checkpoint = Checkpoint;
+    type Row = MetricsRow;
+    /// The initial policy, whose parameters θ replaces.
+    type Nets = AnyPolicy;
 
-/// Start a fresh run in `dir` (which must not already hold one).
-pub fn train(
-    config: Valid<EsConfig>,
-    dir: &Path,
-    command: String,
-    opts: &RunOptions,
-) -> Result<TrainSummary, TrainError> {
-    let config = config.into_inner();
-    agree_with_root(
-        opts,
-        &RankStart {
-            mode: "fresh".into(),
-            config: Some(
-                serde_json::to_value(&config).map_err(|e| TrainError::Mpi(e.to_string()))?,
-            ),
-        },
-    )?;
-    // Rank 0 alone owns the run directory; the others hold everything in
-    // memory (on a cluster they may not even see the directory).
-    let _lock = if opts.ranks.is_root() {
-        Some(run::create_fresh(dir, &[])?)
-    } else {
-        None
-    };
-    let policy = config.initial_policy().map_err(EpisodeError::from)?;
-    let theta = policy.params();
-    let ckpt = Checkpoint {
-        format: CHECKPOINT_FORMAT.into(),
-        adam: Adam::new(theta.len(), config.lr, config.l2),
-        config,
-        command,
-        git_revision: git_revision(),
-        generation: 0,
-        theta,
-        metrics: Vec::new(),
-    };
-    if opts.ranks.is_root() {
-        run::write_checkpoint(dir, &ckpt)?;
-    }
-    run(ckpt, dir, opts)
-}
-
-/// Continue the run in `dir` from its last checkpoint.
-pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
-    agree_with_root(
-        opts,
-        &RankStart {
-            mode: "resume".into(),
-            config: None,
-        },
-    )?;
-    let path = dir.join(run::CHECKPOINT);
-    // Rank 0 reads the checkpoint and sends its text to the others, so a
-    // resume works with any number of ranks, whatever wrote it.
-    let (_lock, text) = if opts.ranks.is_root() {
-        let lock = run::lock(dir)?;
-        let text = crate::files::read_run_text(&path, crate::files::CHECKPOINT_LIMIT)
-            .map_err(|e| io(&path, e))?;
-        (Some(lock), opts.ranks.broadcast(text.into_bytes()))
-    } else {
-        (None, opts.ranks.broadcast(Vec::new()))
-    };
-    let text = String::from_utf8(text).map_err(|_| io(&path, "checkpoint is not UTF-8"))?;
-    let ckpt: Checkpoint =
-        run::parse_checkpoint(&text, &path, CHECKPOINT_FORMAT, |c: &Checkpoint| &c.format)?;
-    ckpt.config.validate()?;
-    if ckpt.theta.len() != ckpt.config.param_count().map_err(EpisodeError::from)?
-        || ckpt.theta.iter().any(|t| !t.is_finite())
-    {
-        return Err(run::inconsistent(
-            &path,
-            "parameters do not fit the configured policy, or are not finite",
-        ));
-    }
-    // The rest must agree with itself: one metrics row per generation done,
-    // optimiser state of the parameters' size that took one step per
-    // generation, and its settings those of the run.
-    let inconsistent = |what: String| Err(run::inconsistent(&path, what));
-    let total = ckpt.config.total_generations();
-    if ckpt.generation > total {
-        return inconsistent(format!(
-            "generation {} of a {total}-generation run",
-            ckpt.generation
-        ));
-    }
-    if ckpt.metrics.len() != ckpt.generation
-        || ckpt
-            .metrics
-            .iter()
-            .enumerate()
-            .any(|(i, m)| m.generation != i + 1)
-    {
-        return inconsistent(format!(
-            "{} metrics rows for {} generations",
-            ckpt.metrics.len(),
-            ckpt.generation
-        ));
-    }
-    let a = &ckpt.adam;
-    if let Err(what) = a.check(ckpt.theta.len(), ckpt.config.lr, ckpt.config.l2) {
-        return inconsistent(format!("the optimiser: {what}"));
-    }
-    if a.t != ckpt.generation as u64 {
-        return inconsistent(format!(
-            "the optimiser took {} steps in {} generations",
-            a.t, ckpt.generation
-        ));
-    }
-    run(ckpt, dir, opts)
-}
-
-const METRICS_HEADER: [&str; 8] = [
-    "generation",
-    "env_steps",
-    "wall_seconds",
-    "eval_return",
-    "population_mean",
-    "population_min",
-    "population_max",
-    "unstable",
-];
-
-fn metrics_rows(rows: &[MetricsRow]) -> Vec<Vec<String>> {
-    rows.iter()
-        .map(|r| {
-            vec![
-                r.generation.to_string(),
-                r.env_steps.to_string(),
-                format!("{:.3}", r.wall_seconds),
-                r.eval_return.to_string(),
-                r.population_mean.to_string(),
-                r.population_min.to_string(),
-                r.population_max.to_string(),
-                r.unstable.to_string(),
-            ]
+    fn fresh(config: EsConfig, command: String) -> Result<Checkpoint, TrainError> {
+        let policy = config.initial_policy().map_err(EpisodeError::from)?;
+        let theta = policy.params();
+        Ok(Checkpoint {
+            format: CHECKPOINT_FORMAT.into(),
+            adam: Adam::new(theta.len(), config.lr, config.l2),
+            config,
+            command,
+            git_revision: git_revision(),
+            generation: 0,
+            theta,
+            metrics: Vec::new(),
         })
-        .collect()
-}
+    }
 
-fn policy_with(base: &AnyPolicy, theta: &[f32]) -> Result<AnyPolicy, EpisodeError> {
-    let mut p = base.clone();
-    p.as_parametric().set_params(theta)?;
-    Ok(p)
-}
+    fn check(ckpt: &Checkpoint, path: &Path) -> Result<(), TrainError> {
+        ckpt.config.validate()?;
+        if ckpt.theta.len() != ckpt.config.param_count().map_err(EpisodeError::from)?
+            || ckpt.theta.iter().any(|t| !t.is_finite())
+        {
+            return Err(run::inconsistent(
+                path,
+                "parameters do not fit the configured policy, or are not finite",
+            ));
+        }
+        // The rest must agree with itself: one metrics row per generation done,
+        // optimiser state of the parameters' size that took one step per
+        // generation, and its settings those of the run.
+        let inconsistent = |what: String| Err(run::inconsistent(path, what));
+        let total = ckpt.config.total_generations();
+        if ckpt.generation > total {
+            return inconsistent(format!(
+                "generation {} of a {total}-generation run",
+                ckpt.generation
+            ));
+        }
+        if ckpt.metrics.len() != ckpt.generation
+            || ckpt
+                .metrics
+                .iter()
+                .enumerate()
+                .any(|(i, m)| m.generation != i + 1)
+        {
+            return inconsistent(format!(
+                "{} metrics rows for {} generations",
+                ckpt.metrics.len(),
+                ckpt.generation
+            ));
+        }
+        let a = &ckpt.adam;
+        if let Err(what) = a.check(ckpt.theta.len(), ckpt.config.lr, ckpt.config.l2) {
+            return inconsistent(format!("the optimiser: {what}"));
+        }
+        if a.t != ckpt.generation as u64 {
+            return inconsistent(format!(
+                "the optimiser took {} steps in {} generations",
+                a.t, ckpt.generation
+            ));
+        }
+        Ok(())
+    }
 
-fn write_outputs(
-    dir: &Path,
-    ckpt: &Checkpoint,
-    base: &AnyPolicy,
-    final_run: bool,
-    curve_plot: Option<run::CurvePlot>,
-) -> Result<(), TrainError> {
-    let policy = policy_with(base, &ckpt.theta)?;
-    let provenance = run::provenance(
-        "es",
-        &ckpt.command,
-        ckpt.config.seed,
-        &ckpt.git_revision,
-        &ckpt.config,
-    );
-    run::write_weights(dir, &policy, ckpt.config.task, provenance)?;
-    run::write_metrics(dir, &METRICS_HEADER, &metrics_rows(&ckpt.metrics))?;
-    if let Some(plot) = curve_plot.filter(|_| final_run || ckpt.generation % 10 == 0) {
+    fn run(ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
+        run(ckpt, dir, opts)
+    }
+
+    fn record(ckpt: &Checkpoint) -> Record<'_, Es> {
+        Record {
+            format: &ckpt.format,
+            command: &ckpt.command,
+            git_revision: &ckpt.git_revision,
+            config: &ckpt.config,
+            seed: ckpt.config.seed,
+            task: ckpt.config.task,
+            metrics: &ckpt.metrics,
+        }
+    }
+
+    fn policy(ckpt: &Checkpoint, base: &AnyPolicy) -> Result<AnyPolicy, TrainError> {
+        Ok(policy_with(base, &ckpt.theta)?)
+    }
+
+    fn curves(ckpt: &Checkpoint, _: &AnyPolicy) -> Curves {
         let curve: Vec<(f64, f64)> = ckpt
             .metrics
             .iter()
@@ -351,14 +234,32 @@ fn write_outputs(
             "ES, N = {} joints, population {}, σ {}",
             ckpt.config.joints, ckpt.config.population, ckpt.config.sigma
         );
-        run::write_curve(
-            plot,
-            dir,
-            &title,
-            &[("mean policy (eval)", curve), ("population mean", pop)],
-        )?;
+        (
+            title,
+            vec![("mean policy (eval)", curve), ("population mean", pop)],
+        )
     }
-    Ok(())
+}
+
+/// Start a fresh run in `dir` (which must not already hold one).
+pub fn train(
+    config: Valid<EsConfig>,
+    dir: &Path,
+    command: String,
+    opts: &RunOptions,
+) -> Result<TrainSummary, TrainError> {
+    trainer::train::<Es>(config, dir, command, opts)
+}
+
+/// Continue the run in `dir` from its last checkpoint.
+pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
+    trainer::resume::<Es>(dir, opts)
+}
+
+fn policy_with(base: &AnyPolicy, theta: &[f32]) -> Result<AnyPolicy, EpisodeError> {
+    let mut p = base.clone();
+    p.as_parametric().set_params(theta)?;
+    Ok(p)
 }
 
 /// Evaluate parameters on the fixed evaluation seeds (`ncap eval --seed
@@ -512,7 +413,8 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
         if opts.ranks.is_root() {
             run::write_checkpoint(dir, &ckpt)?;
             if ckpt.generation < total {
-                write_outputs(dir, &ckpt, &base, false, opts.curve)?;
+                let plot = opts.curve.filter(|_| ckpt.generation % 10 == 0);
+                trainer::write_outputs::<Es>(dir, &ckpt, &base, plot)?;
             }
         }
         let m = &ckpt.metrics[ckpt.metrics.len() - 1];
@@ -526,7 +428,7 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
     // Once, after the last generation, and also when resuming a run whose
     // final checkpoint was written but whose outputs may not have been.
     if opts.ranks.is_root() {
-        write_outputs(dir, &ckpt, &base, true, opts.curve)?;
+        trainer::write_outputs::<Es>(dir, &ckpt, &base, opts.curve)?;
     }
     progress.finish();
     // Under an MPI launcher (any number of ranks, one included), for

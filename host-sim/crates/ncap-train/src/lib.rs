@@ -2,8 +2,11 @@
 //!
 //! OpenAI-ES ([`es`]), PPO and DDPG ([`rl`]), with checkpoints that make
 //! interruption harmless and results independent of the thread count, over
-//! threads or MPI ranks ([`ranks`]). What the run directories share is in
-//! [`run`].
+//! threads or MPI ranks ([`ranks`]). Each algorithm implements
+//! [`trainer::Trainer`]; the lifecycle around its loop (fresh start,
+//! resume, MPI agreement, outputs) is written once in [`trainer`], what
+//! the run directories share in [`run`], and `metrics.csv` comes from each
+//! algorithm's one row type through [`metrics`].
 //!
 //! Above `ncap-sim` (the swimmer, the policies, the episode loop), whose
 //! modules it names at its root as they were named when it was one crate
@@ -25,10 +28,12 @@ pub mod es;
 pub mod es_config;
 pub mod flags;
 pub mod lock;
+pub mod metrics;
 pub mod process;
 pub mod ranks;
 pub mod rl;
 pub mod run;
+pub mod trainer;
 
 pub use config::{ConfigError, PolicyConfig};
 pub use es::{resume, train, Checkpoint, MetricsRow};

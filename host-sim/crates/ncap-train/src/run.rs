@@ -419,18 +419,6 @@ pub fn write_weights(
     Ok(())
 }
 
-/// Write `metrics.csv` from a header and rows of already formatted cells.
-pub fn write_metrics(dir: &Path, header: &[&str], rows: &[Vec<String>]) -> Result<(), TrainError> {
-    let mut s = header.join(",");
-    s.push('\n');
-    for r in rows {
-        s.push_str(&r.join(","));
-        s.push('\n');
-    }
-    let path = dir.join(METRICS);
-    crate::atomic::write(&path, s.as_bytes()).map_err(|e| io(&path, e))
-}
-
 /// Draw `learning_curve.png` with `plot` (a trainer calls this only when
 /// its caller gave one, so it builds the series only then).
 pub fn write_curve(

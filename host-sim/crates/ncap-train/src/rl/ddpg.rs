@@ -48,6 +48,7 @@ use crate::run::{
     self, derive_seed, git_revision, io, Progress, RunOptions, TrainError, TrainSummary,
 };
 use crate::swimmer::SwimTask;
+use crate::trainer::{self, Curves, Record, Trainer};
 
 /// The `format` field of this trainer's checkpoints.
 pub const CHECKPOINT_FORMAT: &str = "ncap-ddpg-checkpoint";
@@ -227,6 +228,139 @@ pub fn initial_policy(config: &DdpgConfig) -> Result<AnyPolicy, TrainError> {
     nets.policy(&actor, &MeanStd::new(nets.dim).frozen())
 }
 
+/// DDPG, as the shared run lifecycle ([`crate::trainer`]) drives it.
+#[derive(Debug, Clone, Copy)]
+pub struct Ddpg;
+
+impl Trainer for Ddpg {
+    const NAME: &'static str = "ddpg";
+    const CHECKPOINT_FORMAT: &'static str = CHECKPOINT_FORMAT;
+    const RUN_FILES: &'static [&'static str] = &[ACTIONS];
+    type Config = DdpgConfig;
+    type Checkpoint = DdpgCheckpoint;
+    type Row = DdpgMetrics;
+    type Nets = Networks;
+
+    fn preflight() -> Result<(), TrainError> {
+        crate::process::check()
+    }
+
+    fn fresh(config: DdpgConfig, command: String) -> Result<DdpgCheckpoint, TrainError> {
+        let (nets, actor, critic) = Networks::new(&config)?;
+        Ok(DdpgCheckpoint {
+            command,
+            git_revision: git_revision(),
+            ..DdpgCheckpoint::fresh(config, nets.dim, actor, critic)
+        })
+    }
+
+    /// A fresh, empty action log.
+    fn create_run_files(dir: &Path) -> Result<(), TrainError> {
+        crate::files::open_run_file(&dir.join(ACTIONS), RunFileMode::CreateNew)
+            .map(|_| ())
+            .map_err(|e| io(&dir.join(ACTIONS), e))
+    }
+
+    fn check(ckpt: &DdpgCheckpoint, path: &Path) -> Result<(), TrainError> {
+        let config = &ckpt.config;
+        config.validate()?;
+        let bad = |what: &str| run::inconsistent(path, what);
+        let (nets, a0, c0) = Networks::new(config)?;
+        for (v, n, what) in [
+            (&ckpt.actor, a0.len(), "actor"),
+            (&ckpt.target_actor, a0.len(), "target actor"),
+            (&ckpt.critic, c0.len(), "critic"),
+            (&ckpt.target_critic, c0.len(), "target critic"),
+        ] {
+            if v.len() != n || v.iter().any(|x| !x.is_finite()) {
+                return Err(bad(&format!(
+                    "{what} parameters that do not fit the configuration"
+                )));
+            }
+        }
+        let steps: Vec<u64> = ckpt.metrics.iter().map(|m| m.env_steps).collect();
+        super::check_checkpoint(
+            [
+                (&ckpt.actor_adam, a0.len(), config.actor_lr, "actor"),
+                (&ckpt.critic_adam, c0.len(), config.critic_lr, "critic"),
+            ],
+            &steps,
+            ckpt.env_steps,
+        )
+        .map_err(|e| bad(&e))?;
+        ckpt.normaliser.validate(nets.dim).map_err(|e| bad(&e))?;
+        if ckpt.env_steps > config.total_steps()
+            || ckpt.episode_starts.first() != Some(&0)
+            || ckpt.episode_starts.windows(2).any(|w| w[0] >= w[1])
+            || ckpt
+                .episode_starts
+                .last()
+                .is_some_and(|&s| s > ckpt.env_steps)
+        {
+            return Err(bad("step counts"));
+        }
+        Ok(())
+    }
+
+    /// A fresh run and a resumed one start alike: the replay and the
+    /// episode in progress are re-simulated from the action log (empty
+    /// for a fresh run), after checking it is the log the checkpoint counted.
+    fn run(
+        mut ckpt: DdpgCheckpoint,
+        dir: &Path,
+        opts: &RunOptions,
+    ) -> Result<TrainSummary, TrainError> {
+        let config = ckpt.config.clone();
+        let (nets, _, _) = Networks::new(&config)?;
+        let (actions, crc) = read_actions(dir, ckpt.env_steps, config.joints)?;
+        match ckpt.actions_crc32 {
+            Some(want) if want != crc => {
+                return Err(io(
+                    &dir.join(ACTIONS),
+                    format!(
+                        "its first {} actions have CRC-32 {crc:08x}, the checkpoint recorded {want:08x}: the log changed since",
+                        ckpt.env_steps
+                    ),
+                ))
+            }
+            _ => ckpt.actions_crc32 = Some(crc),
+        }
+        let model = SwimTask::model(config.joints)?;
+        let (env, replay) = rebuild(&ckpt, &nets, &model, &actions)?;
+        run_ddpg(ckpt, nets, model, env, replay, dir, opts)
+    }
+
+    fn record(ckpt: &DdpgCheckpoint) -> Record<'_, Ddpg> {
+        Record {
+            format: &ckpt.format,
+            command: &ckpt.command,
+            git_revision: &ckpt.git_revision,
+            config: &ckpt.config,
+            seed: ckpt.config.seed,
+            task: ckpt.config.task,
+            metrics: &ckpt.metrics,
+        }
+    }
+
+    fn policy(ckpt: &DdpgCheckpoint, nets: &Networks) -> Result<AnyPolicy, TrainError> {
+        nets.policy(&ckpt.actor, &ckpt.normaliser.frozen())
+    }
+
+    fn curves(ckpt: &DdpgCheckpoint, policy: &AnyPolicy) -> Curves {
+        let title = format!(
+            "DDPG, N = {} joints, {}",
+            ckpt.config.joints,
+            policy.label()
+        );
+        (
+            title,
+            super::test_and_training_curves(&ckpt.metrics, |m| {
+                (m.env_steps, m.eval_return, m.train_return)
+            }),
+        )
+    }
+}
+
 /// Start a fresh run in `dir` (which must not already hold one).
 pub fn train(
     config: crate::config::Valid<DdpgConfig>,
@@ -234,94 +368,12 @@ pub fn train(
     command: String,
     opts: &RunOptions,
 ) -> Result<TrainSummary, TrainError> {
-    let config = config.into_inner();
-    crate::process::check()?;
-    let _lock = run::create_fresh(dir, &[ACTIONS])?;
-    let (nets, actor, critic) = Networks::new(&config)?;
-    // A fresh, empty action log.
-    crate::files::open_run_file(&dir.join(ACTIONS), RunFileMode::CreateNew)
-        .map_err(|e| io(&dir.join(ACTIONS), e))?;
-    let ckpt = DdpgCheckpoint {
-        command,
-        git_revision: git_revision(),
-        ..DdpgCheckpoint::fresh(config, nets.dim, actor, critic)
-    };
-    run::write_checkpoint(dir, &ckpt)?;
-    let replay = Replay::new(ckpt.config.replay_size, nets.dim, ckpt.config.joints);
-    let model = SwimTask::model(ckpt.config.joints)?;
-    let env = TrainEnv::new(
-        &model,
-        ckpt.config.joints,
-        ckpt.config.task,
-        ckpt.config.seed,
-        ckpt.config.episode_steps,
-        TimeFeature {
-            horizon: ckpt.config.episode_steps,
-        },
-    )?;
-    run_ddpg(ckpt, nets, model, env, replay, dir, opts)
+    trainer::train::<Ddpg>(config, dir, command, opts)
 }
 
 /// Continue the run in `dir` from its last checkpoint.
 pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
-    crate::process::check()?;
-    let _lock = run::lock(dir)?;
-    let mut ckpt: DdpgCheckpoint =
-        run::read_checkpoint(dir, CHECKPOINT_FORMAT, |c: &DdpgCheckpoint| &c.format)?;
-    let config = &ckpt.config.clone();
-    config.validate()?;
-    let path = dir.join(run::CHECKPOINT);
-    let bad = |what: &str| run::inconsistent(&path, what);
-    let (nets, a0, c0) = Networks::new(config)?;
-    for (v, n, what) in [
-        (&ckpt.actor, a0.len(), "actor"),
-        (&ckpt.target_actor, a0.len(), "target actor"),
-        (&ckpt.critic, c0.len(), "critic"),
-        (&ckpt.target_critic, c0.len(), "target critic"),
-    ] {
-        if v.len() != n || v.iter().any(|x| !x.is_finite()) {
-            return Err(bad(&format!(
-                "{what} parameters that do not fit the configuration"
-            )));
-        }
-    }
-    let steps: Vec<u64> = ckpt.metrics.iter().map(|m| m.env_steps).collect();
-    super::check_checkpoint(
-        [
-            (&ckpt.actor_adam, a0.len(), config.actor_lr, "actor"),
-            (&ckpt.critic_adam, c0.len(), config.critic_lr, "critic"),
-        ],
-        &steps,
-        ckpt.env_steps,
-    )
-    .map_err(|e| bad(&e))?;
-    ckpt.normaliser.validate(nets.dim).map_err(|e| bad(&e))?;
-    if ckpt.env_steps > config.total_steps()
-        || ckpt.episode_starts.first() != Some(&0)
-        || ckpt.episode_starts.windows(2).any(|w| w[0] >= w[1])
-        || ckpt
-            .episode_starts
-            .last()
-            .is_some_and(|&s| s > ckpt.env_steps)
-    {
-        return Err(bad("step counts"));
-    }
-    let (actions, crc) = read_actions(dir, ckpt.env_steps, config.joints)?;
-    match ckpt.actions_crc32 {
-        Some(want) if want != crc => {
-            return Err(io(
-                &dir.join(ACTIONS),
-                format!(
-                    "its first {} actions have CRC-32 {crc:08x}, the checkpoint recorded {want:08x}: the log changed since",
-                    ckpt.env_steps
-                ),
-            ))
-        }
-        _ => ckpt.actions_crc32 = Some(crc),
-    }
-    let model = SwimTask::model(config.joints)?;
-    let (env, replay) = rebuild(&ckpt, &nets, &model, &actions)?;
-    run_ddpg(ckpt, nets, model, env, replay, dir, opts)
+    trainer::resume::<Ddpg>(dir, opts)
 }
 
 /// The first `steps` actions of the log, which is cut back to them (a run
@@ -520,7 +572,7 @@ fn run_ddpg(
             log.get_ref().sync_data().map_err(|e| io(&log_path, e))?;
             ckpt.actions_crc32 = Some(log_crc.clone().finalize());
             run::write_checkpoint(dir, &ckpt)?;
-            write_outputs(dir, &ckpt, &nets, opts.curve)?;
+            trainer::write_outputs::<Ddpg>(dir, &ckpt, &nets, opts.curve)?;
             let m = &ckpt.metrics[ckpt.metrics.len() - 1];
             progress.update(
                 ckpt.env_steps,
@@ -530,7 +582,7 @@ fn run_ddpg(
             );
         }
     }
-    write_outputs(dir, &ckpt, &nets, opts.curve)?;
+    trainer::write_outputs::<Ddpg>(dir, &ckpt, &nets, opts.curve)?;
     progress.finish();
     Ok(TrainSummary {
         dir: dir.to_path_buf(),
@@ -818,84 +870,6 @@ fn metrics_row(
         q: per_batch(e.q),
         unstable: e.unstable,
     })
-}
-
-const METRICS_HEADER: [&str; 12] = [
-    "env_steps",
-    "wall_seconds",
-    "eval_return",
-    "eval_min",
-    "eval_max",
-    "updates",
-    "train_episodes",
-    "train_return",
-    "critic_loss",
-    "actor_loss",
-    "q",
-    "unstable",
-];
-
-fn write_outputs(
-    dir: &Path,
-    ckpt: &DdpgCheckpoint,
-    nets: &Networks,
-    plot: Option<run::CurvePlot>,
-) -> Result<(), TrainError> {
-    let policy = nets.policy(&ckpt.actor, &ckpt.normaliser.frozen())?;
-    let provenance = run::provenance(
-        "ddpg",
-        &ckpt.command,
-        ckpt.config.seed,
-        &ckpt.git_revision,
-        &ckpt.config,
-    );
-    run::write_weights(dir, &policy, ckpt.config.task, provenance)?;
-    let rows: Vec<Vec<String>> = ckpt
-        .metrics
-        .iter()
-        .map(|r| {
-            vec![
-                r.env_steps.to_string(),
-                format!("{:.3}", r.wall_seconds),
-                r.eval_return.to_string(),
-                r.eval_min.to_string(),
-                r.eval_max.to_string(),
-                r.updates.to_string(),
-                r.train_episodes.to_string(),
-                r.train_return.to_string(),
-                r.critic_loss.to_string(),
-                r.actor_loss.to_string(),
-                r.q.to_string(),
-                r.unstable.to_string(),
-            ]
-        })
-        .collect();
-    run::write_metrics(dir, &METRICS_HEADER, &rows)?;
-    if let Some(plot) = plot {
-        let test: Vec<(f64, f64)> = ckpt
-            .metrics
-            .iter()
-            .map(|m| (m.env_steps as f64, m.eval_return))
-            .collect();
-        let train: Vec<(f64, f64)> = ckpt
-            .metrics
-            .iter()
-            .filter(|m| m.train_return.is_finite())
-            .map(|m| (m.env_steps as f64, m.train_return))
-            .collect();
-        let title = format!(
-            "DDPG, N = {} joints, {}",
-            ckpt.config.joints,
-            policy.label()
-        );
-        run::write_curve(
-            plot,
-            dir,
-            &title,
-            &[("test (deterministic)", test), ("training episodes", train)],
-        )?;
-    }
-    Ok(())
 }
 
 #[cfg(test)]

@@ -151,3 +151,20 @@ fn legacy_mlp_actor_input(config: &mut serde_json::Map<String, serde_json::Value
             .or_insert("normalised".into());
     }
 }
+
+/// The two learning curves of an RL run, from its metrics rows (`point`
+/// gives a row's env steps, test return and training return): the test at
+/// every row, and the training episodes' mean return where any finished.
+pub(crate) fn test_and_training_curves<R>(
+    rows: &[R],
+    point: impl Fn(&R) -> (u64, f64, f64),
+) -> Vec<(&'static str, Vec<(f64, f64)>)> {
+    let points: Vec<(u64, f64, f64)> = rows.iter().map(point).collect();
+    let test = points.iter().map(|&(s, t, _)| (s as f64, t)).collect();
+    let train = points
+        .iter()
+        .filter(|(_, _, r)| r.is_finite())
+        .map(|&(s, _, r)| (s as f64, r))
+        .collect();
+    vec![("test (deterministic)", test), ("training episodes", train)]
+}

@@ -48,6 +48,7 @@ use crate::mujoco::Model;
 use crate::policy::{AnyPolicy, Normaliser, Policy, TimeFeature};
 use crate::run::{self, derive_seed, git_revision, Progress, RunOptions, TrainError, TrainSummary};
 use crate::swimmer::SwimTask;
+use crate::trainer::{self, Curves, Record, Trainer};
 
 /// The `format` field of this trainer's checkpoints.
 pub const CHECKPOINT_FORMAT: &str = "ncap-ppo-checkpoint";
@@ -244,6 +245,112 @@ struct UpdateStats {
     clip_fraction: f64,
 }
 
+/// PPO, as the shared run lifecycle ([`crate::trainer`]) drives it.
+#[derive(Debug, Clone, Copy)]
+pub struct Ppo;
+
+impl Trainer for Ppo {
+    const NAME: &'static str = "ppo";
+    const CHECKPOINT_FORMAT: &'static str = CHECKPOINT_FORMAT;
+    type Config = PpoConfig;
+    type Checkpoint = PpoCheckpoint;
+    type Row = PpoMetrics;
+    type Nets = Networks;
+
+    fn preflight() -> Result<(), TrainError> {
+        crate::process::check()
+    }
+
+    fn fresh(config: PpoConfig, command: String) -> Result<PpoCheckpoint, TrainError> {
+        let (nets, actor, critic) = Networks::new(&config)?;
+        Ok(PpoCheckpoint {
+            format: CHECKPOINT_FORMAT.into(),
+            actor_adam: Adam::new(actor.len(), config.actor_lr, 0.0),
+            critic_adam: Adam::new(critic.len(), config.critic_lr, 0.0),
+            normaliser: MeanStd::new(nets.dim),
+            command,
+            git_revision: git_revision(),
+            env_steps: 0,
+            updates: 0,
+            actor,
+            critic,
+            cursor: EpisodeCursor {
+                episode: 0,
+                actions: Vec::new(),
+                episode_return: 0.0,
+            },
+            metrics: Vec::new(),
+            epoch: EpochSums::default(),
+            wall_seconds: 0.0,
+            pending_critic_loss: None,
+            last_critic_loss: None,
+            config,
+        })
+    }
+
+    fn check(ckpt: &PpoCheckpoint, path: &Path) -> Result<(), TrainError> {
+        ckpt.config.validate()?;
+        let (nets, a0, c0) = Networks::new(&ckpt.config)?;
+        let bad = |what: &str| run::inconsistent(path, what);
+        if ckpt.actor.len() != a0.len() || ckpt.actor.iter().any(|v| !v.is_finite()) {
+            return Err(bad("actor parameters that do not fit the configured actor"));
+        }
+        if ckpt.critic.len() != c0.len() || ckpt.critic.iter().any(|v| !v.is_finite()) {
+            return Err(bad(
+                "critic parameters that do not fit the configured critic",
+            ));
+        }
+        let config = &ckpt.config;
+        let steps: Vec<u64> = ckpt.metrics.iter().map(|m| m.env_steps).collect();
+        super::check_checkpoint(
+            [
+                (&ckpt.actor_adam, a0.len(), config.actor_lr, "actor"),
+                (&ckpt.critic_adam, c0.len(), config.critic_lr, "critic"),
+            ],
+            &steps,
+            ckpt.env_steps,
+        )
+        .map_err(|e| bad(&e))?;
+        ckpt.normaliser.validate(nets.dim).map_err(|e| bad(&e))?;
+        if ckpt.env_steps != ckpt.updates * config.segment as u64
+            || ckpt.updates > config.total_updates()
+        {
+            return Err(bad("step and update counts"));
+        }
+        Ok(())
+    }
+
+    fn run(ckpt: PpoCheckpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
+        run_ppo(ckpt, dir, opts)
+    }
+
+    fn record(ckpt: &PpoCheckpoint) -> Record<'_, Ppo> {
+        Record {
+            format: &ckpt.format,
+            command: &ckpt.command,
+            git_revision: &ckpt.git_revision,
+            config: &ckpt.config,
+            seed: ckpt.config.seed,
+            task: ckpt.config.task,
+            metrics: &ckpt.metrics,
+        }
+    }
+
+    fn policy(ckpt: &PpoCheckpoint, nets: &Networks) -> Result<AnyPolicy, TrainError> {
+        nets.policy(&ckpt.actor, &ckpt.normaliser.frozen())
+    }
+
+    fn curves(ckpt: &PpoCheckpoint, policy: &AnyPolicy) -> Curves {
+        let title = format!("PPO, N = {} joints, {}", ckpt.config.joints, policy.label());
+        (
+            title,
+            super::test_and_training_curves(&ckpt.metrics, |m| {
+                (m.env_steps, m.eval_return, m.train_return)
+            }),
+        )
+    }
+}
+
 /// Start a fresh run in `dir` (which must not already hold one).
 pub fn train(
     config: crate::config::Valid<PpoConfig>,
@@ -251,73 +358,12 @@ pub fn train(
     command: String,
     opts: &RunOptions,
 ) -> Result<TrainSummary, TrainError> {
-    let config = config.into_inner();
-    crate::process::check()?;
-    let _lock = run::create_fresh(dir, &[])?;
-    let (nets, actor, critic) = Networks::new(&config)?;
-    let ckpt = PpoCheckpoint {
-        format: CHECKPOINT_FORMAT.into(),
-        actor_adam: Adam::new(actor.len(), config.actor_lr, 0.0),
-        critic_adam: Adam::new(critic.len(), config.critic_lr, 0.0),
-        normaliser: MeanStd::new(nets.dim),
-        command,
-        git_revision: git_revision(),
-        env_steps: 0,
-        updates: 0,
-        actor,
-        critic,
-        cursor: EpisodeCursor {
-            episode: 0,
-            actions: Vec::new(),
-            episode_return: 0.0,
-        },
-        metrics: Vec::new(),
-        epoch: EpochSums::default(),
-        wall_seconds: 0.0,
-        pending_critic_loss: None,
-        last_critic_loss: None,
-        config,
-    };
-    run::write_checkpoint(dir, &ckpt)?;
-    run_ppo(ckpt, dir, opts)
+    trainer::train::<Ppo>(config, dir, command, opts)
 }
 
 /// Continue the run in `dir` from its last checkpoint.
 pub fn resume(dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
-    crate::process::check()?;
-    let _lock = run::lock(dir)?;
-    let ckpt: PpoCheckpoint =
-        run::read_checkpoint(dir, CHECKPOINT_FORMAT, |c: &PpoCheckpoint| &c.format)?;
-    ckpt.config.validate()?;
-    let path = dir.join(run::CHECKPOINT);
-    let (nets, a0, c0) = Networks::new(&ckpt.config)?;
-    let bad = |what: &str| run::inconsistent(&path, what);
-    if ckpt.actor.len() != a0.len() || ckpt.actor.iter().any(|v| !v.is_finite()) {
-        return Err(bad("actor parameters that do not fit the configured actor"));
-    }
-    if ckpt.critic.len() != c0.len() || ckpt.critic.iter().any(|v| !v.is_finite()) {
-        return Err(bad(
-            "critic parameters that do not fit the configured critic",
-        ));
-    }
-    let config = &ckpt.config;
-    let steps: Vec<u64> = ckpt.metrics.iter().map(|m| m.env_steps).collect();
-    super::check_checkpoint(
-        [
-            (&ckpt.actor_adam, a0.len(), config.actor_lr, "actor"),
-            (&ckpt.critic_adam, c0.len(), config.critic_lr, "critic"),
-        ],
-        &steps,
-        ckpt.env_steps,
-    )
-    .map_err(|e| bad(&e))?;
-    ckpt.normaliser.validate(nets.dim).map_err(|e| bad(&e))?;
-    if ckpt.env_steps != ckpt.updates * config.segment as u64
-        || ckpt.updates > config.total_updates()
-    {
-        return Err(bad("step and update counts"));
-    }
-    run_ppo(ckpt, dir, opts)
+    trainer::resume::<Ppo>(dir, opts)
 }
 
 fn run_ppo(
@@ -423,7 +469,7 @@ fn run_ppo(
         checkpoint(dir, &mut ckpt, &nets, total, wall0, &session, opts.curve)?;
     }
     ckpt.last_critic_loss = None;
-    write_outputs(dir, &ckpt, &nets, opts.curve)?;
+    trainer::write_outputs::<Ppo>(dir, &ckpt, &nets, opts.curve)?;
     progress.finish();
     Ok(TrainSummary {
         dir: dir.to_path_buf(),
@@ -845,90 +891,7 @@ fn checkpoint(
     // Checkpoint first: if we die after it, the outputs are rewritten on resume.
     run::write_checkpoint(dir, s)?;
     let plot = curve.filter(|_| s.updates == total || s.updates % 10 == 0);
-    write_outputs(dir, s, nets, plot)
-}
-
-const METRICS_HEADER: [&str; 16] = [
-    "env_steps",
-    "wall_seconds",
-    "eval_return",
-    "eval_min",
-    "eval_max",
-    "updates",
-    "train_episodes",
-    "train_return",
-    "actor_iterations",
-    "kl",
-    "actor_loss",
-    "critic_loss",
-    "clip_fraction",
-    "entropy",
-    "std",
-    "unstable",
-];
-
-fn metrics_rows(rows: &[PpoMetrics]) -> Vec<Vec<String>> {
-    rows.iter()
-        .map(|r| {
-            vec![
-                r.env_steps.to_string(),
-                format!("{:.3}", r.wall_seconds),
-                r.eval_return.to_string(),
-                r.eval_min.to_string(),
-                r.eval_max.to_string(),
-                r.updates.to_string(),
-                r.train_episodes.to_string(),
-                r.train_return.to_string(),
-                r.actor_iterations.to_string(),
-                r.kl.to_string(),
-                r.actor_loss.to_string(),
-                r.critic_loss.to_string(),
-                r.clip_fraction.to_string(),
-                r.entropy.to_string(),
-                r.std.to_string(),
-                r.unstable.to_string(),
-            ]
-        })
-        .collect()
-}
-
-fn write_outputs(
-    dir: &Path,
-    ckpt: &PpoCheckpoint,
-    nets: &Networks,
-    plot: Option<run::CurvePlot>,
-) -> Result<(), TrainError> {
-    let policy = nets.policy(&ckpt.actor, &ckpt.normaliser.frozen())?;
-    let provenance = run::provenance(
-        "ppo",
-        &ckpt.command,
-        ckpt.config.seed,
-        &ckpt.git_revision,
-        &ckpt.config,
-    );
-    run::write_weights(dir, &policy, ckpt.config.task, provenance)?;
-    run::write_metrics(dir, &METRICS_HEADER, &metrics_rows(&ckpt.metrics))?;
-    if let Some(plot) = plot {
-        let test: Vec<(f64, f64)> = ckpt
-            .metrics
-            .iter()
-            .map(|m| (m.env_steps as f64, m.eval_return))
-            .collect();
-        let train: Vec<(f64, f64)> = ckpt
-            .metrics
-            .iter()
-            .filter(|m| m.train_return.is_finite())
-            .map(|m| (m.env_steps as f64, m.train_return))
-            .collect();
-        let title = format!("PPO, N = {} joints, {}", ckpt.config.joints, policy.label());
-        run::write_curve(
-            plot,
-            dir,
-            &title,
-            &[("test (deterministic)", test), ("training episodes", train)],
-        )?;
-    }
-    Ok(())
+    trainer::write_outputs::<Ppo>(dir, s, nets, plot)
 }
 
 #[cfg(test)]
