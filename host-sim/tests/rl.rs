@@ -316,12 +316,12 @@ fn ppo_learns_writes_every_output_and_evaluates_as_trained() {
             "{name}: ncap eval {report} vs logged {last_logged}"
         );
         if name != "ncap" {
-            let host_sim::weights_file::PolicySpec::Mlp {
+            let host_sim::weights_file::PolicySpec::Mlp(host_sim::weights_file::MlpSpec {
                 inputs,
                 time_feature,
                 normaliser,
                 ..
-            } = &w.policy
+            }) = &w.policy
             else {
                 panic!("MLP expected")
             };
@@ -742,7 +742,9 @@ fn every_actor_trains_on_the_navigate_task_and_evaluates_as_trained() {
     let (dir, _) = ppo_navigate("ppo-navigate", mlp(&[8], Activation::Tanh));
     let w = weights(&dir);
     assert_eq!(w.task, Task::Navigate);
-    let host_sim::weights_file::PolicySpec::Mlp { inputs, .. } = &w.policy else {
+    let host_sim::weights_file::PolicySpec::Mlp(host_sim::weights_file::MlpSpec { inputs, .. }) =
+        &w.policy
+    else {
         panic!("MLP expected")
     };
     // joints 5, to_target 2, body velocities 18, time feature 1.

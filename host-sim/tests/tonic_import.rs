@@ -12,7 +12,7 @@ use host_sim::joints::Joints;
 use host_sim::policy::{Activation, AnyPolicy, TimeFeature};
 use host_sim::reference::tonic::{self, ImportOptions, TonicError};
 use host_sim::reference::torch_file::StateDict;
-use host_sim::weights_file::{PolicySpec, WeightsFile};
+use host_sim::weights_file::{MlpSpec, NcapSpec, PolicySpec, WeightsFile};
 use ncap_core::{Sharing, SignConstraint};
 
 fn fixture(name: &str) -> PathBuf {
@@ -75,13 +75,13 @@ fn mlp_actors_of_ddpg_and_ppo_give_the_reference_modules_actions() {
     ] {
         let w = import(checkpoint).unwrap();
         assert_eq!(w.joints, 5);
-        let PolicySpec::Mlp {
+        let PolicySpec::Mlp(MlpSpec {
             inputs,
             hidden: h,
             activation: a,
             time_feature,
             normaliser,
-        } = &w.policy
+        }) = &w.policy
         else {
             panic!("{checkpoint}: not an MLP");
         };
@@ -125,11 +125,11 @@ fn a_ddpg_agents_shared_circuit_gives_the_reference_modules_actions() {
     assert_eq!(w.params, [0.8734, 1.4211, 0.9572, -1.2367]);
     assert!(matches!(
         w.policy,
-        PolicySpec::Ncap {
+        PolicySpec::Ncap(NcapSpec {
             sharing: Sharing::Shared,
             signs: SignConstraint::Constrained,
             ..
-        }
+        })
     ));
     let worst = largest_difference(&w, "ncap-ddpg.pt");
     assert!(worst < 1e-6, "actions differ by {worst}");

@@ -215,3 +215,67 @@ fn a_navigating_mlp_reads_to_target_and_its_inputs_say_so() {
     let m = message(&w.to_string());
     assert!(m.contains("policy.inputs") && m.contains("23"), "{m}");
 }
+
+/// Every weights file the repository holds (trained runs, imports, the
+/// firmware's sources) loads, and its policy described again is the same
+/// text: the format a family declares is the format the files were
+/// written in, field for field and in order.
+#[test]
+fn every_committed_weights_file_loads_and_writes_back_unchanged() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let mut stack = vec![root.join("results"), root.join("firmware-example")];
+    let (mut seen, mut current) = (0, 0);
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if path.extension().is_some_and(|e| e == "json")
+                && path
+                    .file_name()
+                    .is_some_and(|n| n.to_string_lossy().contains("weights"))
+            {
+                let text = std::fs::read_to_string(&path).unwrap();
+                let (file, policy) = WeightsFile::parse_loaded(&text, &path.display().to_string())
+                    .unwrap_or_else(|e| panic!("{e}"));
+                let mut again =
+                    WeightsFile::from_policy(&policy, file.task, file.provenance.clone());
+                // Files of older versions are read as they are; today's
+                // writer stamps today's version.
+                again.version = file.version;
+                let written = serde_json::to_string_pretty(&again).unwrap();
+                let original = serde_json::to_string_pretty(&file).unwrap();
+                assert_eq!(written, original, "{}", path.display());
+                // A file of today's version is exactly what the writer
+                // writes (older ones lack fields that now have defaults).
+                if file.version == host_sim::weights_file::VERSION {
+                    assert_eq!(
+                        serde_json::from_str::<serde_json::Value>(&written).unwrap(),
+                        serde_json::from_str::<serde_json::Value>(&text).unwrap(),
+                        "{}",
+                        path.display()
+                    );
+                    current += 1;
+                }
+                seen += 1;
+            }
+        }
+    }
+    assert!(
+        seen > 100 && current > 100,
+        "only {seen} weights files found, {current} of this version"
+    );
+}
+
+/// A family's spec refuses fields it does not have, like the file does.
+#[test]
+fn an_unknown_field_in_the_policy_object_is_refused() {
+    let mut v = serde_json::to_value(sample()).unwrap();
+    v["policy"]["hiden"] = serde_json::json!([64]);
+    let e = WeightsFile::parse(&v.to_string(), "w.json").unwrap_err();
+    assert!(e.to_string().contains("hiden"), "{e}");
+    let mut v = serde_json::to_value(sample()).unwrap();
+    v["policy"]["kind"] = "transformer".into();
+    let e = WeightsFile::parse(&v.to_string(), "w.json").unwrap_err();
+    assert!(e.to_string().contains("transformer"), "{e}");
+}

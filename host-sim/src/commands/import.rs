@@ -74,13 +74,13 @@ fn import_tonic(a: &TonicArgs, out: Out) -> Result<()> {
     weights.provenance.command = command_line();
     weights.provenance.git_revision = crate::train::run::git_revision();
     weights.write(&a.out)?;
-    if let crate::weights_file::PolicySpec::Mlp {
+    if let crate::weights_file::PolicySpec::Mlp(crate::weights_file::MlpSpec {
         inputs,
         hidden,
         activation,
         time_feature,
         ..
-    } = &weights.policy
+    }) = &weights.policy
     {
         say!(
             out,

@@ -28,13 +28,13 @@
 
 use std::path::Path;
 
-use ncap_core::{Architecture, Oscillator, Sharing, SignConstraint, Steering, Waveform, Weights};
 use serde::{Deserialize, Serialize};
 
-use crate::policy::{
-    Activation, AnyPolicy, DensePolicy, MlpPolicy, NcapPolicy, Normaliser, ObservationKind,
-    Parametric, Policy, TimeFeature, HOST_CAPACITY,
-};
+use crate::policy::AnyPolicy;
+// The weights-file forms of the policies are declared by their families;
+// they are named here as well, where the format is described.
+pub use crate::policy::ncap::{ncap_param_names, STEERING_NAMES};
+pub use crate::policy::{DenseSpec, MlpSpec, NcapSpec, OscillatorSpec, PolicySpec};
 use crate::swimmer::Task;
 
 /// The `format` field's value.
@@ -72,71 +72,6 @@ pub enum WeightsFileError {
         field: String,
         /// What is wrong.
         message: String,
-    },
-}
-
-/// The oscillator settings as stored.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct OscillatorSpec {
-    /// `"square"` or `"sine"`.
-    pub waveform: Waveform,
-    /// Period in control steps.
-    pub period: u32,
-    /// Width in control steps.
-    pub width: u32,
-}
-
-impl From<&Oscillator> for OscillatorSpec {
-    fn from(o: &Oscillator) -> Self {
-        OscillatorSpec {
-            waveform: o.waveform(),
-            period: o.period(),
-            width: o.width(),
-        }
-    }
-}
-
-/// Which policy the parameters belong to.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
-pub enum PolicySpec {
-    /// The NCAP circuit.
-    Ncap {
-        /// `"shared"` or `"unshared"`.
-        sharing: Sharing,
-        /// `"constrained"` or `"unconstrained"`.
-        signs: SignConstraint,
-        /// Turn inputs present.
-        turn: bool,
-        /// Speed input present.
-        speed: bool,
-        /// Oscillator settings.
-        oscillator: OscillatorSpec,
-        /// A steering law from `to_target` drives the turn and speed inputs
-        /// (navigate); its parameters end `params`.
-        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-        steering: bool,
-    },
-    /// An MLP baseline.
-    Mlp {
-        /// Observation length.
-        inputs: usize,
-        /// Hidden widths.
-        hidden: Vec<usize>,
-        /// Hidden activation.
-        activation: Activation,
-        /// Tonic's time feature as the last input (RL-trained MLPs).
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        time_feature: Option<TimeFeature>,
-        /// Frozen observation normaliser (RL-trained MLPs).
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        normaliser: Option<Normaliser>,
-    },
-    /// The circuit's shape, densely connected (`policy::dense`).
-    Dense {
-        /// `"constrained"` or `"unconstrained"`.
-        signs: SignConstraint,
     },
 }
 
@@ -187,102 +122,18 @@ pub struct WeightsFile {
     pub provenance: Provenance,
 }
 
-/// The names of the steering law's parameters, in `params` order.
-pub const STEERING_NAMES: [&str; 3] = ["steer.turn_gain", "steer.speed_bias", "steer.speed_gain"];
-
-/// A name for each NCAP flat parameter, e.g. `prop`, `ipsi[v]@3`.
-pub fn ncap_param_names(w: &Weights<HOST_CAPACITY>) -> Vec<String> {
-    (0..w.param_count())
-        .map(|i| match w.param_info(i) {
-            Ok(info) => {
-                let mut s = info.synapse.name().to_owned();
-                if let (Some(m), Some(side)) = (info.module, info.side) {
-                    let side = match side {
-                        ncap_core::Side::Dorsal => "d",
-                        ncap_core::Side::Ventral => "v",
-                    };
-                    s.push_str(&format!("[{side}]@{m}"));
-                }
-                s
-            }
-            Err(_) => format!("param{i}"),
-        })
-        .collect()
-}
-
 impl WeightsFile {
     /// Describe a policy made for `task`.
     pub fn from_policy(policy: &AnyPolicy, task: Task, provenance: Provenance) -> WeightsFile {
-        match policy {
-            AnyPolicy::Ncap(p) => Self::from_ncap(p, task, provenance),
-            AnyPolicy::Mlp(p) => Self::from_mlp(p, task, provenance),
-            AnyPolicy::Dense(p) => WeightsFile {
-                format: FORMAT.into(),
-                version: VERSION,
-                joints: p.joints(),
-                task,
-                policy: PolicySpec::Dense { signs: p.signs() },
-                param_names: Vec::new(),
-                params: p.params(),
-                effective: p.effective().to_vec(),
-                provenance,
-            },
-        }
-    }
-
-    fn from_ncap(policy: &NcapPolicy, task: Task, provenance: Provenance) -> WeightsFile {
-        let c = policy.controller();
-        let w = c.weights();
-        let a = w.architecture();
-        let mut params = vec![0.0; w.param_count()];
-        let mut effective = vec![0.0; w.param_count()];
-        // Lengths equal param_count, so these cannot fail.
-        let _ = w.read_params(&mut params);
-        let _ = w.read_effective(&mut effective);
-        let mut param_names = ncap_param_names(w);
-        if let Some(law) = policy.steering() {
-            params.extend_from_slice(&law.params());
-            effective.extend_from_slice(&law.params());
-            param_names.extend(STEERING_NAMES.iter().map(|n| n.to_string()));
-        }
-        WeightsFile {
-            format: FORMAT.into(),
-            version: VERSION,
-            joints: w.modules(),
-            task,
-            policy: PolicySpec::Ncap {
-                sharing: a.sharing,
-                signs: a.signs,
-                turn: a.turn,
-                speed: a.speed,
-                oscillator: OscillatorSpec::from(c.oscillator()),
-                steering: policy.steering().is_some(),
-            },
-            param_names,
-            params,
-            effective,
-            provenance,
-        }
-    }
-
-    fn from_mlp(policy: &MlpPolicy, task: Task, provenance: Provenance) -> WeightsFile {
-        let sizes = policy.sizes();
-        let params = policy.params();
         WeightsFile {
             format: FORMAT.into(),
             version: VERSION,
             joints: policy.joints(),
             task,
-            policy: PolicySpec::Mlp {
-                inputs: sizes[0],
-                hidden: sizes[1..sizes.len() - 1].to_vec(),
-                activation: policy.activation(),
-                time_feature: policy.time_feature(),
-                normaliser: policy.normaliser().cloned(),
-            },
-            param_names: Vec::new(),
-            effective: params.clone(),
-            params,
+            policy: policy.spec(),
+            param_names: policy.param_names(),
+            params: policy.params(),
+            effective: policy.effective(),
             provenance,
         }
     }
@@ -416,194 +267,8 @@ impl WeightsFile {
     }
 
     fn build_policy(&self, path: &str) -> Result<AnyPolicy, WeightsFileError> {
-        let bad = |field: &str, msg: String| Self::invalid(path, field, msg);
-        match &self.policy {
-            PolicySpec::Ncap {
-                sharing,
-                signs,
-                turn,
-                speed,
-                oscillator,
-                steering,
-            } => {
-                match (self.task, *steering) {
-                    (Task::Swim, true) => {
-                        return Err(bad(
-                            "policy.steering",
-                            "a steering law needs the navigate task (`task`)".into(),
-                        ))
-                    }
-                    (Task::Navigate, false) => {
-                        return Err(bad(
-                            "policy.steering",
-                            "an NCAP for the navigate task needs its steering law".into(),
-                        ))
-                    }
-                    _ => {}
-                }
-                if *steering && !(*turn && *speed) {
-                    return Err(bad(
-                        "policy.steering",
-                        "a steering law needs the turn and speed inputs (`turn`, `speed`) on"
-                            .into(),
-                    ));
-                }
-                let arch = Architecture {
-                    sharing: *sharing,
-                    signs: *signs,
-                    turn: *turn,
-                    speed: *speed,
-                };
-                let osc = Oscillator::new(oscillator.waveform, oscillator.period, oscillator.width)
-                    .map_err(|e| bad("policy.oscillator", e.to_string()))?;
-                let mut w = Weights::<HOST_CAPACITY>::constant(arch, self.joints)
-                    .map_err(|e| bad("joints", e.to_string()))?;
-                let need = w.param_count();
-                let law_params = if *steering { Steering::PARAMS } else { 0 };
-                if self.params.len() != need + law_params {
-                    return Err(bad(
-                        "params",
-                        format!(
-                            "{} values, but this architecture at {} joints has {}",
-                            self.params.len(),
-                            self.joints,
-                            need + law_params
-                        ),
-                    ));
-                }
-                let (circuit, law) = self.params.split_at(need);
-                w.write_params(circuit)
-                    .map_err(|e| bad("params", e.to_string()))?;
-                let law = match law {
-                    &[a, b, c] => Some(
-                        Steering::new([a, b, c])
-                            .map_err(|e| bad("params", format!("steering law: {e}")))?,
-                    ),
-                    _ => None,
-                };
-                if let Some(i) = (need..self.params.len())
-                    .find(|&i| self.params[i].to_bits() != self.effective[i].to_bits())
-                {
-                    return Err(bad(
-                        &format!("effective[{i}]"),
-                        "a steering parameter's effective value equals its raw one".into(),
-                    ));
-                }
-                let mut eff = vec![0.0; need];
-                let _ = w.read_effective(&mut eff);
-                for (i, (want, got)) in eff.iter().zip(&self.effective).enumerate() {
-                    let info = w.param_info(i).ok();
-                    if let (Some(info), SignConstraint::Constrained) = (info, signs) {
-                        if !info.synapse.sign().admits(*got) {
-                            return Err(bad(
-                                &format!("effective[{i}]"),
-                                format!(
-                                    "{got} has the wrong sign for an {:?} `{}` synapse",
-                                    info.synapse.sign(),
-                                    info.synapse.name()
-                                ),
-                            ));
-                        }
-                    }
-                    if want.to_bits() != got.to_bits() && !(*want == 0.0 && *got == 0.0) {
-                        return Err(bad(
-                            &format!("effective[{i}]"),
-                            format!("{got} is not the constrained value {want} of params[{i}]"),
-                        ));
-                    }
-                }
-                let p = NcapPolicy::new(w, osc);
-                Ok(AnyPolicy::Ncap(match law {
-                    Some(law) => p
-                        .with_steering(law)
-                        .map_err(|e| bad("policy.steering", e.to_string()))?,
-                    None => p,
-                }))
-            }
-            PolicySpec::Mlp {
-                inputs,
-                hidden,
-                activation,
-                time_feature,
-                normaliser,
-            } => {
-                let observed = ObservationKind::Full {
-                    time: *time_feature,
-                }
-                .len(self.joints, self.task);
-                if *inputs != observed {
-                    return Err(bad(
-                        "policy.inputs",
-                        format!(
-                            "{inputs}, but a {}-joint swimmer's observation has {observed} values",
-                            self.joints
-                        ),
-                    ));
-                }
-                if let Some(t) = time_feature {
-                    if t.horizon == 0 {
-                        return Err(bad(
-                            "policy.time_feature.horizon",
-                            "must be at least 1".into(),
-                        ));
-                    }
-                }
-                // Check the count the shape implies against the values the
-                // file holds before allocating the network: a short file
-                // must not make us reserve memory for a huge one.
-                crate::limits::check_widths(hidden).map_err(|m| bad("policy.hidden", m))?;
-                let mut sizes = vec![*inputs];
-                sizes.extend_from_slice(hidden);
-                sizes.push(self.joints);
-                let expected = MlpPolicy::param_count_for(&sizes);
-                if expected != self.params.len() {
-                    return Err(bad(
-                        "params",
-                        format!(
-                            "{} values, but an MLP {sizes:?} has {expected}",
-                            self.params.len()
-                        ),
-                    ));
-                }
-                let mut p = MlpPolicy::new(*inputs, hidden, self.joints, *activation, 0)
-                    .map_err(|e| bad("policy", e.to_string()))?
-                    .with_time_feature(*time_feature)
-                    .with_normaliser(normaliser.clone())
-                    .map_err(|e| bad("policy.normaliser", e.to_string()))?;
-                p.set_params(&self.params)
-                    .map_err(|e| bad("params", e.to_string()))?;
-                if self.effective != self.params {
-                    return Err(bad(
-                        "effective",
-                        "an MLP's effective values must equal params".into(),
-                    ));
-                }
-                Ok(AnyPolicy::Mlp(p))
-            }
-            PolicySpec::Dense { .. } if self.task != Task::Swim => {
-                Err(bad("task", "the dense circuit swims forward only".into()))
-            }
-            PolicySpec::Dense { signs } => {
-                let mut p = DensePolicy::new(self.joints, *signs, 0)
-                    .map_err(|e| bad("joints", e.to_string()))?;
-                p.set_params(&self.params)
-                    .map_err(|e| bad("params", e.to_string()))?;
-                if let Some(i) = p
-                    .effective()
-                    .iter()
-                    .zip(&self.effective)
-                    .position(|(a, b)| a.to_bits() != b.to_bits() && !(*a == 0.0 && *b == 0.0))
-                {
-                    return Err(bad(
-                        &format!("effective[{i}]"),
-                        format!(
-                            "{} is not the constrained value of params[{i}]",
-                            self.effective[i]
-                        ),
-                    ));
-                }
-                Ok(AnyPolicy::Dense(p))
-            }
-        }
+        self.policy
+            .build(self.joints, self.task, &self.params, &self.effective)
+            .map_err(|e| Self::invalid(path, e.field, e.message))
     }
 }

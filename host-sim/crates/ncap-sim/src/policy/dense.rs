@@ -23,7 +23,11 @@ use ncap_core::observation::{joint_limit, proprioception};
 use ncap_core::rng::SplitMix64;
 use ncap_core::{Oscillator, SignConstraint};
 
+use serde::{Deserialize, Serialize};
+
+use super::family::{check_effective, FieldError, FileParts, PolicyFamily};
 use super::{ObservationKind, Parametric, Policy, PolicyError};
+use crate::swimmer::Task;
 
 /// The dense circuit.
 #[derive(Debug, Clone, PartialEq)]
@@ -244,5 +248,59 @@ mod tests {
         assert!(
             u.effective().iter().any(|&w| w < 0.0) && u.effective()[..120].iter().any(|&w| w < 0.0)
         );
+    }
+}
+
+/// The dense circuit in a weights file: its sign constraint; `params` hold
+/// its two layers as [`DensePolicy`] orders them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DenseSpec {
+    /// `"constrained"` or `"unconstrained"`.
+    pub signs: SignConstraint,
+}
+
+impl PolicyFamily for DensePolicy {
+    type Spec = DenseSpec;
+
+    fn spec(&self) -> DenseSpec {
+        DenseSpec { signs: self.signs }
+    }
+
+    fn effective(&self) -> Vec<f32> {
+        self.effective.clone()
+    }
+
+    fn from_file(file: FileParts<'_, DenseSpec>) -> Result<Self, FieldError> {
+        if file.task != Task::Swim {
+            return Err(FieldError::new(
+                "task",
+                "the dense circuit swims forward only",
+            ));
+        }
+        let mut p = DensePolicy::new(file.joints, file.spec.signs, 0)
+            .map_err(|e| FieldError::new("joints", e.to_string()))?;
+        p.set_params(file.params)
+            .map_err(|e| FieldError::new("params", e.to_string()))?;
+        check_effective(&p.effective, file.effective)?;
+        Ok(p)
+    }
+
+    fn label(&self) -> String {
+        format!("dense circuit {} ({} params)", self.signs, self.raw.len())
+    }
+
+    /// Its layers are sized for the body.
+    fn adapt(&self, joints: usize) -> Result<Self, PolicyError> {
+        if self.joints == joints {
+            Ok(self.clone())
+        } else {
+            Err(PolicyError::Joints {
+                policy: "a dense circuit",
+                trained: self.joints,
+                asked: joints,
+                why: "its layers are sized for the body",
+            })
+        }
     }
 }

@@ -13,6 +13,7 @@
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 
+use super::family::{FieldError, FileParts, PolicyFamily};
 use super::{ObservationKind, Parametric, Policy, PolicyError, TimeFeature};
 
 /// Hidden-layer nonlinearity.
@@ -291,5 +292,125 @@ impl Parametric for MlpPolicy {
         }
         self.params.copy_from_slice(params);
         Ok(())
+    }
+}
+
+/// An MLP in a weights file: its shape and what it reads; `params` hold
+/// its layers as [`MlpPolicy`] orders them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MlpSpec {
+    /// Observation length.
+    pub inputs: usize,
+    /// Hidden widths.
+    pub hidden: Vec<usize>,
+    /// Hidden activation.
+    pub activation: Activation,
+    /// Tonic's time feature as the last input (RL-trained MLPs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_feature: Option<TimeFeature>,
+    /// Frozen observation normaliser (RL-trained MLPs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normaliser: Option<Normaliser>,
+}
+
+impl PolicyFamily for MlpPolicy {
+    type Spec = MlpSpec;
+
+    fn spec(&self) -> MlpSpec {
+        let sizes = &self.sizes;
+        MlpSpec {
+            inputs: sizes[0],
+            hidden: sizes[1..sizes.len() - 1].to_vec(),
+            activation: self.activation,
+            time_feature: self.time,
+            normaliser: self.normaliser.clone(),
+        }
+    }
+
+    fn from_file(file: FileParts<'_, MlpSpec>) -> Result<Self, FieldError> {
+        let MlpSpec {
+            inputs,
+            hidden,
+            activation,
+            time_feature,
+            normaliser,
+        } = file.spec;
+        let observed = ObservationKind::Full {
+            time: *time_feature,
+        }
+        .len(file.joints, file.task);
+        if *inputs != observed {
+            return Err(FieldError::new(
+                "policy.inputs",
+                format!(
+                    "{inputs}, but a {}-joint swimmer's observation has {observed} values",
+                    file.joints
+                ),
+            ));
+        }
+        if let Some(t) = time_feature {
+            if t.horizon == 0 {
+                return Err(FieldError::new(
+                    "policy.time_feature.horizon",
+                    "must be at least 1",
+                ));
+            }
+        }
+        // Check the count the shape implies against the values the file
+        // holds before allocating the network: a short file must not make
+        // us reserve memory for a huge one.
+        crate::limits::check_widths(hidden).map_err(|m| FieldError::new("policy.hidden", m))?;
+        let mut sizes = vec![*inputs];
+        sizes.extend_from_slice(hidden);
+        sizes.push(file.joints);
+        let expected = MlpPolicy::param_count_for(&sizes);
+        if expected != file.params.len() {
+            return Err(FieldError::new(
+                "params",
+                format!(
+                    "{} values, but an MLP {sizes:?} has {expected}",
+                    file.params.len()
+                ),
+            ));
+        }
+        let mut p = MlpPolicy::new(*inputs, hidden, file.joints, *activation, 0)
+            .map_err(|e| FieldError::new("policy", e.to_string()))?
+            .with_time_feature(*time_feature)
+            .with_normaliser(normaliser.clone())
+            .map_err(|e| FieldError::new("policy.normaliser", e.to_string()))?;
+        p.set_params(file.params)
+            .map_err(|e| FieldError::new("params", e.to_string()))?;
+        if file.effective != file.params {
+            return Err(FieldError::new(
+                "effective",
+                "an MLP's effective values must equal params",
+            ));
+        }
+        Ok(p)
+    }
+
+    fn label(&self) -> String {
+        let s = &self.sizes;
+        format!(
+            "MLP {:?} {} ({} params)",
+            &s[1..s.len() - 1],
+            self.activation,
+            self.params.len()
+        )
+    }
+
+    /// An MLP's input and output sizes are fixed by its body.
+    fn adapt(&self, joints: usize) -> Result<Self, PolicyError> {
+        if self.joints == joints {
+            Ok(self.clone())
+        } else {
+            Err(PolicyError::Joints {
+                policy: "an MLP",
+                trained: self.joints,
+                asked: joints,
+                why: "its input and output sizes are fixed",
+            })
+        }
     }
 }

@@ -5,19 +5,23 @@
 //!   firmware in the loop and the trainers' rollouts all drive this.
 //! * [`Parametric`] — a flat raw parameter vector, as ES moves it.
 //!
-//! [`AnyPolicy`] is the one enum of loadable policies (NCAP and MLPs); the
-//! weights file ([`crate::weights_file`]) stores and restores it. The
+//! Each family (NCAP, MLP, the dense circuit) is one module implementing
+//! [`PolicyFamily`] ([`family`]): [`AnyPolicy`], the one enum of loadable
+//! policies, and [`PolicySpec`], its form in the weights file
+//! ([`crate::weights_file`]), are generated from the list of families. The
 //! differentiable forms that PPO and DDPG train live in
 //! the training crate (`ncap-train`), and convert to and from these.
 
 pub mod dense;
+pub mod family;
 pub mod mlp;
 pub mod ncap;
 pub mod observation;
 
-pub use dense::DensePolicy;
-pub use mlp::{Activation, MlpPolicy, Normaliser};
-pub use ncap::{NcapPolicy, HOST_CAPACITY};
+pub use dense::{DensePolicy, DenseSpec};
+pub use family::{FieldError, FileParts, PolicyFamily};
+pub use mlp::{Activation, MlpPolicy, MlpSpec, Normaliser};
+pub use ncap::{NcapPolicy, NcapSpec, OscillatorSpec, HOST_CAPACITY};
 pub use observation::{ObservationKind, TimeFeature};
 
 /// Errors a policy can raise.
@@ -121,118 +125,117 @@ pub trait Parametric {
     fn set_params(&mut self, params: &[f32]) -> Result<(), PolicyError>;
 }
 
-/// Every policy a weights file can hold.
-// NCAP is the large variant (fixed arrays, no heap) and the common one;
-// boxing it would only add an indirection to every step.
-#[allow(clippy::large_enum_variant)]
-#[derive(Debug, Clone)]
-pub enum AnyPolicy {
-    /// The NCAP circuit.
-    Ncap(NcapPolicy),
-    /// An MLP baseline.
-    Mlp(MlpPolicy),
-    /// The circuit's shape, densely connected (the sparsity ablation).
-    Dense(DensePolicy),
+/// Generates, from the list of families ([`crate::policy_families!`]),
+/// [`AnyPolicy`], [`PolicySpec`] and the calls that hand each to its
+/// family.
+macro_rules! any_policy {
+    ($($(#[$doc:meta])* $family:ident($policy:ty) = $kind:literal,)+) => {
+        /// Every policy a weights file can hold: one variant per family.
+        // NCAP is the large variant (fixed arrays, no heap) and the common
+        // one; boxing it would only add an indirection to every step.
+        #[allow(clippy::large_enum_variant)]
+        #[derive(Debug, Clone)]
+        pub enum AnyPolicy {
+            $($(#[$doc])* $family($policy),)+
+        }
+
+        /// Which policy a weights file's parameters belong to: its
+        /// family's spec, tagged by `kind`.
+        #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+        #[serde(tag = "kind")]
+        pub enum PolicySpec {
+            $($(#[$doc])* #[serde(rename = $kind)] $family(<$policy as PolicyFamily>::Spec),)+
+        }
+
+        impl AnyPolicy {
+            /// As an acting policy.
+            pub fn as_policy(&mut self) -> &mut dyn Policy {
+                match self { $(AnyPolicy::$family(p) => p,)+ }
+            }
+
+            /// As a flat parameter vector.
+            pub fn as_parametric(&mut self) -> &mut dyn Parametric {
+                match self { $(AnyPolicy::$family(p) => p,)+ }
+            }
+
+            /// The flat raw parameters.
+            pub fn params(&self) -> Vec<f32> {
+                match self { $(AnyPolicy::$family(p) => Parametric::params(p),)+ }
+            }
+
+            /// The values the forward pass uses, one per raw parameter.
+            pub fn effective(&self) -> Vec<f32> {
+                match self { $(AnyPolicy::$family(p) => PolicyFamily::effective(p),)+ }
+            }
+
+            /// A name per parameter, or none.
+            pub fn param_names(&self) -> Vec<String> {
+                match self { $(AnyPolicy::$family(p) => PolicyFamily::param_names(p),)+ }
+            }
+
+            /// Joints it drives.
+            pub fn joints(&self) -> usize {
+                match self { $(AnyPolicy::$family(p) => Policy::joints(p),)+ }
+            }
+
+            /// Which observation it reads.
+            pub fn observation_kind(&self) -> ObservationKind {
+                match self { $(AnyPolicy::$family(p) => Policy::observation_kind(p),)+ }
+            }
+
+            /// Its family's name in files and flags (`ncap`, `mlp`, `dense`).
+            pub fn kind(&self) -> &'static str {
+                match self { $(AnyPolicy::$family(_) => $kind,)+ }
+            }
+
+            /// How a weights file describes it.
+            pub fn spec(&self) -> PolicySpec {
+                match self { $(AnyPolicy::$family(p) => PolicySpec::$family(p.spec()),)+ }
+            }
+
+            /// A short description for plots and logs, e.g. `NCAP
+            /// shared/constrained (4 params)`, `MLP [64, 64] tanh (6 021
+            /// params)` or `dense circuit constrained (220 params)`.
+            pub fn label(&self) -> String {
+                match self { $(AnyPolicy::$family(p) => PolicyFamily::label(p),)+ }
+            }
+
+            /// The same policy for a body with `joints` joints: NCAP adds or
+            /// removes modules (shared weights unchanged); an MLP's and the
+            /// dense circuit's sizes are fixed.
+            pub fn adapt(&self, joints: usize) -> Result<AnyPolicy, PolicyError> {
+                match self { $(AnyPolicy::$family(p) => p.adapt(joints).map(AnyPolicy::$family),)+ }
+            }
+        }
+
+        impl PolicySpec {
+            /// Its family's name in files and flags.
+            pub fn kind(&self) -> &'static str {
+                match self { $(PolicySpec::$family(_) => $kind,)+ }
+            }
+
+            /// The policy a weights file with this spec describes, checked
+            /// by its family (the file's own fields are checked before).
+            pub fn build(
+                &self,
+                joints: usize,
+                task: crate::swimmer::Task,
+                params: &[f32],
+                effective: &[f32],
+            ) -> Result<AnyPolicy, FieldError> {
+                match self {
+                    $(PolicySpec::$family(spec) => <$policy as PolicyFamily>::from_file(FileParts {
+                        spec,
+                        joints,
+                        task,
+                        params,
+                        effective,
+                    })
+                    .map(AnyPolicy::$family),)+
+                }
+            }
+        }
+    };
 }
 
-impl AnyPolicy {
-    /// As an acting policy.
-    pub fn as_policy(&mut self) -> &mut dyn Policy {
-        match self {
-            AnyPolicy::Ncap(p) => p,
-            AnyPolicy::Mlp(p) => p,
-            AnyPolicy::Dense(p) => p,
-        }
-    }
-
-    /// As a flat parameter vector.
-    pub fn as_parametric(&mut self) -> &mut dyn Parametric {
-        match self {
-            AnyPolicy::Ncap(p) => p,
-            AnyPolicy::Mlp(p) => p,
-            AnyPolicy::Dense(p) => p,
-        }
-    }
-
-    /// The flat raw parameters.
-    pub fn params(&self) -> Vec<f32> {
-        match self {
-            AnyPolicy::Ncap(p) => p.params(),
-            AnyPolicy::Mlp(p) => p.params(),
-            AnyPolicy::Dense(p) => p.params(),
-        }
-    }
-
-    /// Joints it drives.
-    pub fn joints(&self) -> usize {
-        match self {
-            AnyPolicy::Ncap(p) => p.joints(),
-            AnyPolicy::Mlp(p) => p.joints(),
-            AnyPolicy::Dense(p) => p.joints(),
-        }
-    }
-
-    /// Which observation it reads.
-    pub fn observation_kind(&self) -> ObservationKind {
-        match self {
-            AnyPolicy::Ncap(p) => p.observation_kind(),
-            AnyPolicy::Mlp(p) => p.observation_kind(),
-            AnyPolicy::Dense(p) => p.observation_kind(),
-        }
-    }
-
-    /// A short description for plots and logs, e.g. `NCAP shared/constrained
-    /// (4 params)`, `MLP [64, 64] tanh (6 021 params)` or `dense circuit
-    /// constrained (220 params)`.
-    pub fn label(&self) -> String {
-        match self {
-            AnyPolicy::Ncap(p) => {
-                let a = p.controller().weights().architecture();
-                format!(
-                    "NCAP {}/{} ({} params)",
-                    a.sharing,
-                    a.signs,
-                    p.params().len()
-                )
-            }
-            AnyPolicy::Mlp(p) => {
-                let s = p.sizes();
-                format!(
-                    "MLP {:?} {} ({} params)",
-                    &s[1..s.len() - 1],
-                    p.activation(),
-                    p.params().len()
-                )
-            }
-            AnyPolicy::Dense(p) => {
-                format!("dense circuit {} ({} params)", p.signs(), p.params().len())
-            }
-        }
-    }
-
-    /// The same policy for a body with `joints` joints: NCAP adds or removes
-    /// modules (shared weights unchanged); an MLP's sizes are fixed.
-    pub fn adapt(&self, joints: usize) -> Result<AnyPolicy, PolicyError> {
-        match self {
-            AnyPolicy::Ncap(p) => {
-                let mut p = p.clone();
-                p.controller_mut().set_modules(joints)?;
-                Ok(AnyPolicy::Ncap(p))
-            }
-            AnyPolicy::Mlp(p) if p.joints() == joints => Ok(AnyPolicy::Mlp(p.clone())),
-            AnyPolicy::Dense(p) if p.joints() == joints => Ok(AnyPolicy::Dense(p.clone())),
-            AnyPolicy::Dense(p) => Err(PolicyError::Joints {
-                policy: "a dense circuit",
-                trained: p.joints(),
-                asked: joints,
-                why: "its layers are sized for the body",
-            }),
-            AnyPolicy::Mlp(p) => Err(PolicyError::Joints {
-                policy: "an MLP",
-                trained: p.joints(),
-                asked: joints,
-                why: "its input and output sizes are fixed",
-            }),
-        }
-    }
-}
+crate::policy_families!(any_policy);

@@ -1,9 +1,14 @@
 //! NCAP as a policy: ncap-core's controller, f64 observations in, f64 actions
 //! out; for the navigate task with a steering law in front of it.
 
-use ncap_core::{Controller, Oscillator, Steering, Weights};
+use ncap_core::{
+    Architecture, Controller, Oscillator, Sharing, SignConstraint, Steering, Waveform, Weights,
+};
+use serde::{Deserialize, Serialize};
 
+use super::family::{FieldError, FileParts, PolicyFamily};
 use super::{ObservationKind, Parametric, Policy, PolicyError};
+use crate::swimmer::Task;
 
 /// Module capacity of host-side controllers: every joint count there is
 /// ([`crate::joints::MAX`], which is also the MJCF generator's range).
@@ -170,5 +175,224 @@ impl Parametric for NcapPolicy {
             self.steering = law;
         }
         Ok(())
+    }
+}
+
+/// The oscillator settings as a weights file stores them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OscillatorSpec {
+    /// `"square"` or `"sine"`.
+    pub waveform: Waveform,
+    /// Period in control steps.
+    pub period: u32,
+    /// Width in control steps.
+    pub width: u32,
+}
+
+impl From<&Oscillator> for OscillatorSpec {
+    fn from(o: &Oscillator) -> Self {
+        OscillatorSpec {
+            waveform: o.waveform(),
+            period: o.period(),
+            width: o.width(),
+        }
+    }
+}
+
+/// An NCAP circuit in a weights file: its architecture switches and
+/// oscillator; `params` hold its raw weights (then the steering law's).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NcapSpec {
+    /// `"shared"` or `"unshared"`.
+    pub sharing: Sharing,
+    /// `"constrained"` or `"unconstrained"`.
+    pub signs: SignConstraint,
+    /// Turn inputs present.
+    pub turn: bool,
+    /// Speed input present.
+    pub speed: bool,
+    /// Oscillator settings.
+    pub oscillator: OscillatorSpec,
+    /// A steering law from `to_target` drives the turn and speed inputs
+    /// (navigate); its parameters end `params`.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub steering: bool,
+}
+
+/// The names of the steering law's parameters, in `params` order.
+pub const STEERING_NAMES: [&str; 3] = ["steer.turn_gain", "steer.speed_bias", "steer.speed_gain"];
+
+/// A name for each NCAP flat parameter, e.g. `prop`, `ipsi[v]@3`.
+pub fn ncap_param_names(w: &Weights<HOST_CAPACITY>) -> Vec<String> {
+    (0..w.param_count())
+        .map(|i| match w.param_info(i) {
+            Ok(info) => {
+                let mut s = info.synapse.name().to_owned();
+                if let (Some(m), Some(side)) = (info.module, info.side) {
+                    let side = match side {
+                        ncap_core::Side::Dorsal => "d",
+                        ncap_core::Side::Ventral => "v",
+                    };
+                    s.push_str(&format!("[{side}]@{m}"));
+                }
+                s
+            }
+            Err(_) => format!("param{i}"),
+        })
+        .collect()
+}
+
+impl PolicyFamily for NcapPolicy {
+    type Spec = NcapSpec;
+
+    fn spec(&self) -> NcapSpec {
+        let a = self.controller.weights().architecture();
+        NcapSpec {
+            sharing: a.sharing,
+            signs: a.signs,
+            turn: a.turn,
+            speed: a.speed,
+            oscillator: OscillatorSpec::from(self.controller.oscillator()),
+            steering: self.steering.is_some(),
+        }
+    }
+
+    /// The circuit's sign-constrained weights, then the steering law's
+    /// parameters (unconstrained: effective equals raw).
+    fn effective(&self) -> Vec<f32> {
+        let w = self.controller.weights();
+        let mut e = vec![0.0; w.param_count()];
+        // The length equals param_count, so this cannot fail.
+        let _ = w.read_effective(&mut e);
+        if let Some(law) = &self.steering {
+            e.extend_from_slice(&law.params());
+        }
+        e
+    }
+
+    fn param_names(&self) -> Vec<String> {
+        let mut names = ncap_param_names(self.controller.weights());
+        if self.steering.is_some() {
+            names.extend(STEERING_NAMES.iter().map(|n| n.to_string()));
+        }
+        names
+    }
+
+    fn from_file(file: FileParts<'_, NcapSpec>) -> Result<Self, FieldError> {
+        let spec = file.spec;
+        match (file.task, spec.steering) {
+            (Task::Swim, true) => {
+                return Err(FieldError::new(
+                    "policy.steering",
+                    "a steering law needs the navigate task (`task`)",
+                ))
+            }
+            (Task::Navigate, false) => {
+                return Err(FieldError::new(
+                    "policy.steering",
+                    "an NCAP for the navigate task needs its steering law",
+                ))
+            }
+            _ => {}
+        }
+        if spec.steering && !(spec.turn && spec.speed) {
+            return Err(FieldError::new(
+                "policy.steering",
+                "a steering law needs the turn and speed inputs (`turn`, `speed`) on",
+            ));
+        }
+        let arch = Architecture {
+            sharing: spec.sharing,
+            signs: spec.signs,
+            turn: spec.turn,
+            speed: spec.speed,
+        };
+        let o = spec.oscillator;
+        let osc = Oscillator::new(o.waveform, o.period, o.width)
+            .map_err(|e| FieldError::new("policy.oscillator", e.to_string()))?;
+        let mut w = Weights::<HOST_CAPACITY>::constant(arch, file.joints)
+            .map_err(|e| FieldError::new("joints", e.to_string()))?;
+        let need = w.param_count();
+        let law_params = if spec.steering { Steering::PARAMS } else { 0 };
+        let params = file.params;
+        if params.len() != need + law_params {
+            return Err(FieldError::new(
+                "params",
+                format!(
+                    "{} values, but this architecture at {} joints has {}",
+                    params.len(),
+                    file.joints,
+                    need + law_params
+                ),
+            ));
+        }
+        let (circuit, law) = params.split_at(need);
+        w.write_params(circuit)
+            .map_err(|e| FieldError::new("params", e.to_string()))?;
+        let law = match law {
+            &[a, b, c] => Some(
+                Steering::new([a, b, c])
+                    .map_err(|e| FieldError::new("params", format!("steering law: {e}")))?,
+            ),
+            _ => None,
+        };
+        let effective = file.effective;
+        if let Some(i) =
+            (need..params.len()).find(|&i| params[i].to_bits() != effective[i].to_bits())
+        {
+            return Err(FieldError::new(
+                format!("effective[{i}]"),
+                "a steering parameter's effective value equals its raw one",
+            ));
+        }
+        let mut eff = vec![0.0; need];
+        let _ = w.read_effective(&mut eff);
+        for (i, (want, got)) in eff.iter().zip(effective).enumerate() {
+            let info = w.param_info(i).ok();
+            if let (Some(info), SignConstraint::Constrained) = (info, spec.signs) {
+                if !info.synapse.sign().admits(*got) {
+                    return Err(FieldError::new(
+                        format!("effective[{i}]"),
+                        format!(
+                            "{got} has the wrong sign for an {:?} `{}` synapse",
+                            info.synapse.sign(),
+                            info.synapse.name()
+                        ),
+                    ));
+                }
+            }
+            if want.to_bits() != got.to_bits() && !(*want == 0.0 && *got == 0.0) {
+                return Err(FieldError::new(
+                    format!("effective[{i}]"),
+                    format!("{got} is not the constrained value {want} of params[{i}]"),
+                ));
+            }
+        }
+        let p = NcapPolicy::new(w, osc);
+        match law {
+            Some(law) => p
+                .with_steering(law)
+                .map_err(|e| FieldError::new("policy.steering", e.to_string())),
+            None => Ok(p),
+        }
+    }
+
+    fn label(&self) -> String {
+        let a = self.controller.weights().architecture();
+        format!(
+            "NCAP {}/{} ({} params)",
+            a.sharing,
+            a.signs,
+            self.params().len()
+        )
+    }
+
+    /// NCAP adds or removes modules; shared weights are unchanged.
+    fn adapt(&self, joints: usize) -> Result<Self, PolicyError> {
+        let mut p = self.clone();
+        p.controller_mut().set_modules(joints)?;
+        Ok(p)
     }
 }

@@ -65,7 +65,7 @@ use crate::policy::{
     Activation, AnyPolicy, NcapPolicy, ObservationKind, TimeFeature, HOST_CAPACITY,
 };
 use crate::swimmer::Task;
-use crate::weights_file::PolicySpec;
+use crate::weights_file::{MlpSpec, PolicySpec};
 use crate::weights_file::{Provenance, WeightsFile};
 
 /// Where the swimmer's parameters can sit, most specific first: a Tonic
@@ -467,13 +467,13 @@ fn convert_mlp(
         version: crate::weights_file::VERSION,
         joints,
         task,
-        policy: PolicySpec::Mlp {
+        policy: PolicySpec::Mlp(MlpSpec {
             inputs,
             hidden: sizes[1..sizes.len() - 1].to_vec(),
             activation,
             time_feature,
             normaliser: None,
-        },
+        }),
         effective: params.clone(),
         params,
         param_names: Vec::new(),
