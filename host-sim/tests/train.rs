@@ -136,10 +136,7 @@ fn training_moves_the_weights_and_writes_every_output() {
 fn mlp_trains_too() {
     let dir = Scratch::path("mlp");
     let config = EsConfig {
-        policy: train::PolicyConfig::Mlp {
-            hidden: vec![8, 8],
-            activation: host_sim::policy::Activation::Tanh,
-        },
+        policy: train::PolicyConfig::mlp(&[8, 8], host_sim::policy::Activation::Tanh),
         generations: Some(2),
         ..small()
     };

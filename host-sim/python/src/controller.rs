@@ -103,11 +103,7 @@ impl Controller {
     /// The family: `ncap`, `mlp` or `dense`.
     #[getter]
     fn kind(&self) -> &'static str {
-        match self.policy {
-            AnyPolicy::Ncap(_) => "ncap",
-            AnyPolicy::Mlp(_) => "mlp",
-            AnyPolicy::Dense(_) => "dense",
-        }
+        self.policy.kind()
     }
 
     /// A short description, e.g. `NCAP shared/constrained (4 params)`.

@@ -17,6 +17,7 @@ use serde_json::{Map, Value};
 use super::{command_line, say, threads, Out};
 use crate::policy::Activation;
 use crate::train::config::{layered, layered_json, typed, Valid};
+use crate::train::family::Switches;
 use crate::train::flags::{Flag, FlagValue};
 use crate::train::{self, ConfigError, PolicyConfig, RunOptions, TrainError, TrainSummary};
 
@@ -154,22 +155,20 @@ pub struct PolicyFlags {
     pub activation: Option<Activation>,
 }
 
-/// The policy families.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PolicyKind {
-    /// The NCAP circuit.
-    Ncap,
-    /// An MLP.
-    Mlp,
-    /// The circuit's shape, densely connected (ES only).
-    Dense,
+/// Generates [`PolicyKind`] from the list of families.
+macro_rules! policy_kind {
+    ($($(#[$doc:meta])* $family:ident($policy:ty) = $kind:literal,)+) => {
+        /// The policy families, as `--policy` names them.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        pub enum PolicyKind {
+            $($(#[$doc])* $family,)+
+        }
+
+        ncap_core::named!(PolicyKind, "policy", { $($family => $kind,)+ });
+    };
 }
 
-ncap_core::named!(PolicyKind, "policy", {
-    Ncap => "ncap",
-    Mlp => "mlp",
-    Dense => "dense",
-});
+ncap_sim::policy_families!(policy_kind);
 
 /// Layer widths on the command line, e.g. `64,64`.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -204,59 +203,15 @@ impl PolicyFlags {
     /// default) with these flags applied. Switching family starts from that
     /// family's defaults (`default_mlp` for MLPs: each algorithm has its own).
     pub fn apply(&self, base: PolicyConfig, default_mlp: PolicyConfig) -> Result<PolicyConfig> {
-        let ncap_only = self.sharing.is_some() || self.init.is_some();
-        let mlp_flags = self.hidden.is_some() || self.activation.is_some();
-        let kind = self.policy.unwrap_or(match base {
-            PolicyConfig::Ncap { .. } => PolicyKind::Ncap,
-            PolicyConfig::Mlp { .. } => PolicyKind::Mlp,
-            PolicyConfig::Dense { .. } => PolicyKind::Dense,
-        });
-        if kind != PolicyKind::Mlp && mlp_flags {
-            bail!("--hidden/--activation apply to --policy mlp only");
-        }
-        if kind != PolicyKind::Ncap && ncap_only {
-            bail!("--sharing/--init apply to --policy ncap only");
-        }
-        if kind == PolicyKind::Mlp && self.signs.is_some() {
-            bail!("--signs applies to --policy ncap or dense only");
-        }
-        Ok(match kind {
-            PolicyKind::Ncap => {
-                let (sharing, signs, init) = match base {
-                    PolicyConfig::Ncap {
-                        sharing,
-                        signs,
-                        init,
-                    } => (sharing, signs, init),
-                    _ => (Sharing::Shared, SignConstraint::Constrained, Init::Constant),
-                };
-                PolicyConfig::Ncap {
-                    sharing: self.sharing.unwrap_or(sharing),
-                    signs: self.signs.unwrap_or(signs),
-                    init: self.init.unwrap_or(init),
-                }
-            }
-            PolicyKind::Dense => {
-                let signs = match base {
-                    PolicyConfig::Dense { signs } => signs,
-                    _ => SignConstraint::Constrained,
-                };
-                PolicyConfig::Dense {
-                    signs: self.signs.unwrap_or(signs),
-                }
-            }
-            PolicyKind::Mlp => {
-                let (hidden, activation) = match (base, default_mlp) {
-                    (PolicyConfig::Mlp { hidden, activation }, _)
-                    | (_, PolicyConfig::Mlp { hidden, activation }) => (hidden, activation),
-                    _ => (vec![64, 64], Activation::Tanh),
-                };
-                PolicyConfig::Mlp {
-                    hidden: self.hidden.clone().map_or(hidden, |w| w.0),
-                    activation: self.activation.unwrap_or(activation),
-                }
-            }
-        })
+        let switches = Switches {
+            sharing: self.sharing,
+            signs: self.signs,
+            init: self.init,
+            hidden: self.hidden.clone().map(|w| w.0),
+            activation: self.activation,
+        };
+        let kind = self.policy.map(ncap_core::Named::name);
+        PolicyConfig::choose(kind, base, &[default_mlp], &switches).map_err(anyhow::Error::msg)
     }
 }
 

@@ -596,7 +596,7 @@ pub enum HilRunError {
     /// The firmware runs ncap-core's circuit: only an NCAP weights file can
     /// be compared with it.
     #[error("the firmware runs the NCAP circuit; the weights hold {0}, which no firmware here runs (train or load an NCAP policy)")]
-    NotNcap(&'static str),
+    NotNcap(String),
 }
 
 /// Run one episode with the firmware `elf` computing every action, and the
@@ -612,12 +612,8 @@ pub fn compare(
 ) -> Result<HilReport, HilRunError> {
     // Refused before QEMU starts: an MLP would only show up later as a
     // disagreement of every action.
-    match policy {
-        crate::policy::AnyPolicy::Ncap(_) => {}
-        crate::policy::AnyPolicy::Mlp(_) => return Err(HilRunError::NotNcap("an MLP")),
-        crate::policy::AnyPolicy::Dense(_) => {
-            return Err(HilRunError::NotNcap("a densely connected circuit"))
-        }
+    if !matches!(policy, crate::policy::AnyPolicy::Ncap(_)) {
+        return Err(HilRunError::NotNcap(policy.label()));
     }
     let host = crate::recording::record(policy, joints, task, start, steps)?;
     let firmware = Firmware::start_on(board, elf, Timeouts::default())?;

@@ -89,12 +89,10 @@ pub fn record(
             r.commands = Some(p.controller().commands());
             out.push(r);
         })?,
-        AnyPolicy::Dense(p) => {
-            run_episode(&mut task, p, start, steps, |v, _| out.push(base_record(v)))?
-        }
-        AnyPolicy::Mlp(p) => {
-            run_episode(&mut task, p, start, steps, |v, _| out.push(base_record(v)))?
-        }
+        // Other families have no circuit state to show.
+        other => run_episode(&mut task, other.as_policy(), start, steps, |v, _| {
+            out.push(base_record(v))
+        })?,
     };
     let target = (kind == Task::Navigate).then(|| {
         let t = task.target();

@@ -9,16 +9,8 @@
 //! the seed). The result validates itself before anything runs. So a flag,
 //! a config field and a grid field can never mean three things.
 
-use ncap_core::{Architecture, Init, Oscillator, Sharing, SignConstraint, Weights};
 use serde::de::DeserializeOwned;
-use serde::{Deserialize, Serialize};
-
-use crate::swimmer::Task;
-
-use crate::policy::{
-    Activation, AnyPolicy, DensePolicy, MlpPolicy, NcapPolicy, ObservationKind, PolicyError,
-    HOST_CAPACITY,
-};
+use serde::Serialize;
 
 /// A configuration value that cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -116,133 +108,9 @@ pub fn check_joints(joints: usize) -> Result<(), ConfigError> {
         .map_err(|e| bad("joints", format!("= {e}")))
 }
 
-/// Which policy to train, with its switches.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
-pub enum PolicyConfig {
-    /// NCAP with its ablation switches.
-    Ncap {
-        /// Weight sharing.
-        sharing: Sharing,
-        /// Sign constraints.
-        signs: SignConstraint,
-        /// Initialisation.
-        init: Init,
-    },
-    /// An MLP on joint angles and body velocities (and, for RL, the time
-    /// feature, normalised).
-    Mlp {
-        /// Hidden widths.
-        hidden: Vec<usize>,
-        /// Hidden activation.
-        activation: Activation,
-    },
-    /// The circuit's shape densely connected (the sparsity ablation; ES only).
-    Dense {
-        /// Sign constraints by cell type.
-        signs: SignConstraint,
-    },
-}
-
-impl Default for PolicyConfig {
-    fn default() -> Self {
-        PolicyConfig::Ncap {
-            sharing: Sharing::Shared,
-            signs: SignConstraint::Constrained,
-            init: Init::Constant,
-        }
-    }
-}
-
-impl PolicyConfig {
-    /// Parameters of this policy at `joints` joints on `task`, reading the
-    /// full observation (with the time feature when `time`): exact for an
-    /// MLP; the circuit's and the dense circuit's are a few hundred at most.
-    pub fn param_estimate(&self, joints: usize, task: crate::swimmer::Task, time: bool) -> u64 {
-        match self {
-            PolicyConfig::Mlp { hidden, .. } => {
-                let inputs = task.observation_len(joints) + usize::from(time);
-                let mut sizes = vec![inputs];
-                sizes.extend_from_slice(hidden);
-                sizes.push(joints);
-                sizes
-                    .windows(2)
-                    .map(|w| (w[0] as u64) * (w[1] as u64) + w[1] as u64)
-                    .sum()
-            }
-            PolicyConfig::Ncap { .. } | PolicyConfig::Dense { .. } => 1024,
-        }
-    }
-
-    /// An MLP with these widths and activation.
-    pub fn mlp(hidden: &[usize], activation: Activation) -> Self {
-        PolicyConfig::Mlp {
-            hidden: hidden.to_vec(),
-            activation,
-        }
-    }
-
-    /// Check the switches.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        if let PolicyConfig::Mlp { hidden, .. } = self {
-            check_widths("hidden", hidden)?;
-        }
-        Ok(())
-    }
-
-    /// The initial policy for a `joints`-joint swimmer set `task`. NCAP
-    /// reads joint angles (its oscillator counts steps itself) and, to
-    /// navigate, `to_target` through the fixed steering law with its turn and
-    /// speed inputs on; an MLP reads `observation` and is initialised like
-    /// PyTorch's `nn.Linear` from `seed`.
-    pub fn initial_policy(
-        &self,
-        joints: usize,
-        task: Task,
-        observation: ObservationKind,
-        seed: u64,
-    ) -> Result<AnyPolicy, PolicyError> {
-        match self {
-            PolicyConfig::Ncap {
-                sharing,
-                signs,
-                init,
-            } => {
-                let steers = task == Task::Navigate;
-                let arch = Architecture {
-                    sharing: *sharing,
-                    signs: *signs,
-                    turn: steers,
-                    speed: steers,
-                };
-                let w = Weights::<HOST_CAPACITY>::new(arch, joints, *init, seed)?;
-                let p = NcapPolicy::new(w, Oscillator::SWIM);
-                Ok(AnyPolicy::Ncap(if steers {
-                    p.with_steering(ncap_core::Steering::FIXED)?
-                } else {
-                    p
-                }))
-            }
-            PolicyConfig::Mlp { hidden, activation } => {
-                let ObservationKind::Full { time } = observation else {
-                    return Err(PolicyError::Unsupported(
-                        "an MLP reads the full observation",
-                    ));
-                };
-                let inputs = observation.len(joints, task);
-                let p = MlpPolicy::new(inputs, hidden, joints, *activation, seed)?
-                    .with_time_feature(time);
-                Ok(AnyPolicy::Mlp(p))
-            }
-            PolicyConfig::Dense { .. } if task != Task::Swim => Err(PolicyError::Unsupported(
-                "the dense circuit has no turn or speed inputs: it swims forward only",
-            )),
-            PolicyConfig::Dense { signs } => {
-                Ok(AnyPolicy::Dense(DensePolicy::new(joints, *signs, seed)?))
-            }
-        }
-    }
-}
+// Which policy to train: one config per family, generated from the list
+// of families in `crate::family`.
+pub use crate::family::{DenseConfig, MlpConfig, NcapConfig, PolicyConfig};
 
 /// Lay the JSON object `layer` over the JSON object `base`: objects merge
 /// field by field, except `policy`, which a layer replaces whole (a policy
@@ -375,6 +243,9 @@ pub fn check_widths(field: &'static str, widths: &[usize]) -> Result<(), ConfigE
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::policy::Activation;
+    use ncap_core::{Init, Sharing, SignConstraint};
+    use serde::Deserialize;
 
     #[derive(Debug, Deserialize, Serialize, PartialEq)]
     #[serde(deny_unknown_fields)]
@@ -389,11 +260,11 @@ mod tests {
             Demo {
                 a: 1,
                 b: 2.0,
-                policy: PolicyConfig::Ncap {
+                policy: PolicyConfig::Ncap(NcapConfig {
                     sharing: Sharing::Shared,
                     signs: SignConstraint::Constrained,
                     init: Init::Constant,
-                },
+                }),
             }
         }
     }
@@ -410,11 +281,11 @@ mod tests {
         let d: Demo = layered(&[&file, &ncap]).unwrap();
         assert_eq!(
             d.policy,
-            PolicyConfig::Ncap {
+            PolicyConfig::Ncap(NcapConfig {
                 sharing: Sharing::Unshared,
                 signs: SignConstraint::Constrained,
                 init: Init::Uniform
-            }
+            })
         );
         // No layers: the defaults.
         assert_eq!(layered::<Demo>(&[]).unwrap(), Demo::default());

@@ -260,10 +260,7 @@ mod tests {
             }),
             "generations"
         );
-        let mlp = PolicyConfig::Mlp {
-            hidden: vec![],
-            activation: crate::policy::Activation::Tanh,
-        };
+        let mlp = PolicyConfig::mlp(&[], crate::policy::Activation::Tanh);
         assert_eq!(
             field(EsConfig {
                 policy: mlp,

@@ -26,6 +26,7 @@ pub mod adam;
 pub mod config;
 pub mod es;
 pub mod es_config;
+pub mod family;
 pub mod flags;
 pub mod lock;
 pub mod metrics;

@@ -548,7 +548,7 @@ mod tests {
         };
         assert_eq!((c.env_steps, c.segment, c.seed), (8192.0, 256, 7));
         assert_eq!(c.batch_iterations, 80, "the paper's default stays");
-        assert!(matches!(c.policy, crate::train::PolicyConfig::Mlp { .. }));
+        assert!(matches!(c.policy, crate::train::PolicyConfig::Mlp(_)));
         let RunConfig::Es(c) = e.run_config(&e.cells[2], "quick", 1).unwrap() else {
             panic!()
         };

@@ -11,9 +11,9 @@ use candle_core::backprop::GradStore;
 use candle_core::{Tensor, Var};
 
 use super::ncap_actor::{NcapActor, NcapInputs};
-use super::nn::{matrix, MlpLayout, MlpTensors, Output};
+use super::nn::{matrix, MlpLayout, MlpTensors};
 use crate::config::PolicyConfig;
-use crate::policy::{AnyPolicy, MlpPolicy, Normaliser, ObservationKind, TimeFeature};
+use crate::policy::{AnyPolicy, MlpPolicy, Normaliser, TimeFeature};
 use crate::run::TrainError;
 
 /// What an MLP actor reads.
@@ -104,29 +104,7 @@ impl ActorNet {
         mlp_input: MlpActorInput,
         seed: u64,
     ) -> Result<(ActorNet, Vec<f32>), TrainError> {
-        let observation = ObservationKind::Full { time: Some(time) };
-        match config.initial_policy(joints, task, observation, seed)? {
-            AnyPolicy::Ncap(p) => {
-                let params = crate::policy::Parametric::params(&p);
-                Ok((ActorNet::Ncap(NcapActor::new(&p, time)?), params))
-            }
-            AnyPolicy::Dense(_) => Err(TrainError::Config(crate::config::bad(
-                "policy",
-                "the dense circuit trains with ES only (it has no differentiable form here)",
-            ))),
-            AnyPolicy::Mlp(p) => {
-                let params = crate::policy::Parametric::params(&p);
-                let layout = MlpLayout::new(p.sizes().to_vec(), p.activation(), Output::Tanh);
-                Ok((
-                    ActorNet::Mlp {
-                        layout,
-                        time,
-                        input: mlp_input,
-                    },
-                    params,
-                ))
-            }
-        }
+        config.actor(joints, task, time, mlp_input, seed)
     }
 
     /// Number of raw parameters.

@@ -43,7 +43,6 @@ use super::returns::{lambda_returns, normalised_advantages};
 use super::test_protocol::{test, TestSpec};
 use super::EvalStats;
 use crate::adam::Adam;
-use crate::config::PolicyConfig;
 use crate::mujoco::Model;
 use crate::policy::{AnyPolicy, Normaliser, Policy, TimeFeature};
 use crate::run::{self, derive_seed, git_revision, Progress, RunOptions, TrainError, TrainSummary};
@@ -188,11 +187,11 @@ impl Networks {
             config.mlp_actor_input,
             config.seed,
         )?;
-        let scale = match config.policy {
-            PolicyConfig::Ncap { .. } => Scale::Fixed(config.ncap_action_noise as f32),
-            PolicyConfig::Mlp { .. } | PolicyConfig::Dense { .. } => {
-                Scale::Learned(config.mlp_scale_head)
-            }
+        // As in the reference: the circuit explores with a fixed σ, an MLP
+        // with a learned one.
+        let scale = match net {
+            ActorNet::Ncap(_) => Scale::Fixed(config.ncap_action_noise as f32),
+            ActorNet::Mlp { .. } => Scale::Learned(config.mlp_scale_head),
         };
         let actor = GaussianActor {
             net,

@@ -153,11 +153,8 @@ pub fn check_common(
 ) -> Result<(), ConfigError> {
     check_joints(joints)?;
     policy.validate()?;
-    if let PolicyConfig::Dense { .. } = policy {
-        return Err(bad(
-            "policy",
-            "dense trains with ES only (it has no differentiable form here)",
-        ));
+    if !policy.differentiable() {
+        return Err(crate::family::es_only(policy.kind()));
     }
 
     check_widths("critic-hidden", critic_hidden)?;
