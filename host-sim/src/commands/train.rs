@@ -135,8 +135,8 @@ impl<T: Tables> clap::FromArgMatches for Settings<T> {
 /// Policy choice and switches, shared by every trainer.
 #[derive(Debug, Default, Args)]
 pub struct PolicyFlags {
-    /// Policy to train: ncap, mlp or dense (the circuit's shape densely connected; ES only).
-    #[arg(long, value_name = "ncap|mlp|dense")]
+    /// Policy family to train (ES trains every family; PPO and DDPG those with a differentiable form).
+    #[arg(long, value_name = <PolicyKind as ncap_core::Named>::names_str())]
     pub policy: Option<PolicyKind>,
     /// NCAP weight sharing.
     #[arg(long, value_name = "shared|unshared")]

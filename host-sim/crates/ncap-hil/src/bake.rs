@@ -107,9 +107,9 @@ pub fn bake(
     capacity: usize,
 ) -> Result<String, BakeError> {
     file.validate(input)?;
-    let policy = match file.policy()? {
-        AnyPolicy::Ncap(p) => p,
-        AnyPolicy::Mlp(_) | AnyPolicy::Dense(_) => return Err(BakeError::NotNcap(input.into())),
+    // The firmware runs ncap-core's circuit and nothing else.
+    let AnyPolicy::Ncap(policy) = file.policy()? else {
+        return Err(BakeError::NotNcap(input.into()));
     };
     if capacity < file.joints || capacity > HOST_CAPACITY {
         return Err(BakeError::Capacity {

@@ -34,7 +34,7 @@ use crate::policy::AnyPolicy;
 // The weights-file forms of the policies are declared by their families;
 // they are named here as well, where the format is described.
 pub use crate::policy::ncap::{ncap_param_names, STEERING_NAMES};
-pub use crate::policy::{DenseSpec, MlpSpec, NcapSpec, OscillatorSpec, PolicySpec};
+pub use crate::policy::{MlpSpec, NcapSpec, OscillatorSpec, PolicySpec};
 use crate::swimmer::Task;
 
 /// The `format` field's value.

@@ -110,7 +110,7 @@ pub fn check_joints(joints: usize) -> Result<(), ConfigError> {
 
 // Which policy to train: one config per family, generated from the list
 // of families in `crate::family`.
-pub use crate::family::{DenseConfig, MlpConfig, NcapConfig, PolicyConfig};
+pub use crate::family::{MlpConfig, NcapConfig, PolicyConfig};
 
 /// Lay the JSON object `layer` over the JSON object `base`: objects merge
 /// field by field, except `policy`, which a layer replaces whole (a policy

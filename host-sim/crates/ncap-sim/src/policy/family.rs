@@ -101,22 +101,3 @@ pub fn check_effective(want: &[f32], got: &[f32]) -> Result<(), FieldError> {
         None => Ok(()),
     }
 }
-
-/// The one list of policy families, handed to a generator macro: each
-/// entry is the variant's doc, its name, its policy type and its name in
-/// files and flags. `ncap-sim` generates [`AnyPolicy`](crate::policy::AnyPolicy)
-/// and [`PolicySpec`](crate::policy::PolicySpec) from it; the layers above
-/// generate their own enums from it the same way.
-#[macro_export]
-macro_rules! policy_families {
-    ($generate:ident) => {
-        $generate! {
-            /// The NCAP circuit.
-            Ncap($crate::policy::NcapPolicy) = "ncap",
-            /// An MLP baseline.
-            Mlp($crate::policy::MlpPolicy) = "mlp",
-            /// The circuit's shape, densely connected (the sparsity ablation).
-            Dense($crate::policy::DensePolicy) = "dense",
-        }
-    };
-}

@@ -24,6 +24,26 @@ pub use mlp::{Activation, MlpPolicy, MlpSpec, Normaliser};
 pub use ncap::{NcapPolicy, NcapSpec, OscillatorSpec, HOST_CAPACITY};
 pub use observation::{ObservationKind, TimeFeature};
 
+/// The one list of policy families (a family is its module, declared
+/// above, and its line here), handed to a generator macro: each
+/// entry is the variant's doc, its name, its policy type and its name in
+/// files and flags. `ncap-sim` generates [`AnyPolicy`](crate::policy::AnyPolicy)
+/// and [`PolicySpec`](crate::policy::PolicySpec) from it; the layers above
+/// generate their own enums from it the same way.
+#[macro_export]
+macro_rules! policy_families {
+    ($generate:ident) => {
+        $generate! {
+            /// The NCAP circuit.
+            Ncap($crate::policy::ncap::NcapPolicy) = "ncap",
+            /// An MLP baseline.
+            Mlp($crate::policy::mlp::MlpPolicy) = "mlp",
+            /// The circuit's shape, densely connected (the sparsity ablation).
+            Dense($crate::policy::dense::DensePolicy) = "dense",
+        }
+    };
+}
+
 /// Errors a policy can raise.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PolicyError {

@@ -74,7 +74,7 @@ pub fn rollout_observation<'a>(
             let n = crate::policy::Policy::observation_kind(p).len(joints, task);
             observation.get(..n).unwrap_or(observation)
         }
-        AnyPolicy::Mlp(_) | AnyPolicy::Dense(_) => observation,
+        _ => observation,
     }
 }
 
