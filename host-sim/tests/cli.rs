@@ -132,7 +132,8 @@ fn errors_name_the_argument_and_exit_non_zero() {
     );
     assert!(!o.status.success());
     assert!(
-        stderr(&o).contains("an MLP") && !stderr(&o).contains("not found"),
+        stderr(&o).contains("the weights hold MLP [64, 64] tanh")
+            && !stderr(&o).contains("not found"),
         "{}",
         stderr(&o)
     );

@@ -377,29 +377,11 @@ fn committed_runs_were_trained_with_their_grids_configs() {
                     };
                     let stored: serde_json::Value = serde_json::from_str(&text).unwrap();
                     let stored = stored["provenance"]["config"].clone();
-                    let (want, found) = match e.run_config(cell, budget, seed).unwrap() {
-                        RunConfig::Es(c) => (
-                            serde_json::to_value(&*c).unwrap(),
-                            serde_json::to_value(
-                                serde_json::from_value::<train::EsConfig>(stored).unwrap(),
-                            )
-                            .unwrap(),
-                        ),
-                        RunConfig::Ppo(c) => (
-                            serde_json::to_value(&*c).unwrap(),
-                            serde_json::to_value(
-                                train::rl::ppo_config::legacy_checkpoint_config(stored).unwrap(),
-                            )
-                            .unwrap(),
-                        ),
-                        RunConfig::Ddpg(c) => (
-                            serde_json::to_value(&*c).unwrap(),
-                            serde_json::to_value(
-                                train::rl::ddpg_config::legacy_checkpoint_config(stored).unwrap(),
-                            )
-                            .unwrap(),
-                        ),
-                    };
+                    let (want, found) = e
+                        .run_config(cell, budget, seed)
+                        .unwrap()
+                        .beside_stored(stored)
+                        .unwrap();
                     let (want, found) = (unread_removed(want), unread_removed(found));
                     if let Some(d) = train::config::first_difference(&want, &found, "") {
                         differ.push(format!("{}: {d:?}", dir.display()));

@@ -16,21 +16,45 @@ use serde_json::{Map, Value};
 
 use super::{command_line, say, threads, Out};
 use crate::policy::Activation;
-use crate::train::config::{layered, layered_json, typed, Valid};
+use crate::train::config::{layered, layered_json, typed};
 use crate::train::family::Switches;
 use crate::train::flags::{Flag, FlagValue};
-use crate::train::{self, ConfigError, PolicyConfig, RunOptions, TrainError, TrainSummary};
+use crate::train::trainer::{self, Trainer};
+use crate::train::{self, PolicyConfig, RunOptions};
 
-/// Training algorithms.
-#[derive(Debug, Subcommand)]
-pub enum TrainCommand {
-    /// OpenAI-ES as in the paper (population 256, σ 0.02, Adam lr 0.01, L2 0.005).
-    Es(TrainArgs<Es>),
-    /// PPO with Tonic's defaults (segments of 4096 steps, 80 iterations, KL stop 0.015).
-    Ppo(TrainArgs<Ppo>),
-    /// DDPG with Tonic's defaults (replay 1e6, 50 batches of 100 every 50 steps).
-    Ddpg(TrainArgs<Ddpg>),
+/// Generates [`TrainCommand`] (one subcommand per trainer) and its
+/// dispatch from the list of trainers ([`ncap_train::trainers!`]).
+macro_rules! train_commands {
+    ($($(#[$doc:meta])* $name:ident($trainer:ty) = $kind:literal,)+) => {
+        /// Training algorithms.
+        #[derive(Debug, Subcommand)]
+        pub enum TrainCommand {
+            $(
+                $(#[$doc])*
+                #[command(name = $kind, about = <$trainer as Trainer>::ABOUT)]
+                $name(TrainArgs<$trainer>),
+            )+
+        }
+
+        /// `ncap train …`: resume `--resume DIR` (no settings allowed), or
+        /// build the config from defaults, `--config` and flags, validate
+        /// it, and train into `--out DIR`.
+        pub fn train(c: &TrainCommand, ranks: crate::ranks::Ranks, out: Out) -> Result<()> {
+            match c {
+                $(TrainCommand::$name(a) => run_trainer::<$trainer>(a, ranks, out),)+
+            }
+        }
+
+        /// Whether `--mpi` was given to this trainer.
+        pub fn wants_mpi(c: &TrainCommand) -> bool {
+            match c {
+                $(TrainCommand::$name(a) => a.run.mpi,)+
+            }
+        }
+    };
 }
+
+ncap_train::trainers!(train_commands);
 
 /// Arguments of `ncap train …`: the trainer's settings, the policy, the run.
 #[derive(Debug, Args)]
@@ -46,32 +70,11 @@ pub struct TrainArgs<T: Tables> {
     pub run: RunFlags,
 }
 
-/// A trainer's flag tables.
-pub trait Tables: std::fmt::Debug + Send + Sync + 'static {
-    /// The tables, in the order the help lists them.
-    const TABLES: &'static [&'static [Flag]];
-}
+/// A trainer as the command takes it: its flags come from its
+/// [`Trainer::FLAGS`] tables.
+pub trait Tables: Trainer + std::fmt::Debug + Send + Sync + 'static {}
 
-/// ES's flags (`EsConfig`).
-#[derive(Debug)]
-pub enum Es {}
-impl Tables for Es {
-    const TABLES: &'static [&'static [Flag]] = &[train::flags::ES];
-}
-
-/// PPO's flags (`PpoConfig`).
-#[derive(Debug)]
-pub enum Ppo {}
-impl Tables for Ppo {
-    const TABLES: &'static [&'static [Flag]] = &[train::flags::RL, train::flags::PPO];
-}
-
-/// DDPG's flags (`DdpgConfig`).
-#[derive(Debug)]
-pub enum Ddpg {}
-impl Tables for Ddpg {
-    const TABLES: &'static [&'static [Flag]] = &[train::flags::RL, train::flags::DDPG];
-}
+impl<T: Trainer + std::fmt::Debug + Send + Sync + 'static> Tables for T {}
 
 /// The settings flags that were given, as the JSON object laid over the
 /// config (field names, each flag's [`Flag::clears`] set to null).
@@ -83,7 +86,7 @@ pub struct Settings<T> {
 }
 
 fn flags_of<T: Tables>() -> impl Iterator<Item = &'static Flag> {
-    T::TABLES.iter().flat_map(|t| t.iter())
+    T::FLAGS.iter().flat_map(|t| t.iter())
 }
 
 /// One table entry as a flag.
@@ -239,74 +242,7 @@ pub struct RunFlags {
     pub mpi: bool,
 }
 
-/// What `train` needs of one trainer.
-struct Trainer<C> {
-    /// What `--policy mlp` starts from (each algorithm has its own).
-    default_mlp: PolicyConfig,
-    validated: fn(C) -> Result<Valid<C>, ConfigError>,
-    fresh: fn(Valid<C>, &Path, String, &RunOptions) -> Result<TrainSummary, TrainError>,
-    resume: fn(&Path, &RunOptions) -> Result<TrainSummary, TrainError>,
-}
-
-/// `ncap train …`: resume `--resume DIR` (no settings allowed), or build the
-/// config from defaults, `--config` and flags, validate it, and train into
-/// `--out DIR`.
-pub fn train(c: &TrainCommand, ranks: crate::ranks::Ranks, out: Out) -> Result<()> {
-    match c {
-        TrainCommand::Es(a) => run_trainer(
-            a,
-            ranks,
-            out,
-            Trainer {
-                default_mlp: PolicyConfig::mlp(&[64, 64], Activation::Tanh),
-                validated: train::EsConfig::validated,
-                fresh: train::train,
-                resume: train::resume,
-            },
-        ),
-        TrainCommand::Ppo(a) => run_trainer(
-            a,
-            ranks,
-            out,
-            Trainer {
-                default_mlp: PolicyConfig::mlp(&[64, 64], Activation::Tanh),
-                validated: train::rl::PpoConfig::validated,
-                fresh: train::rl::ppo::train,
-                resume: train::rl::ppo::resume,
-            },
-        ),
-        TrainCommand::Ddpg(a) => run_trainer(
-            a,
-            ranks,
-            out,
-            Trainer {
-                default_mlp: PolicyConfig::mlp(&[256, 256], Activation::Relu),
-                validated: train::rl::DdpgConfig::validated,
-                fresh: train::rl::ddpg::train,
-                resume: train::rl::ddpg::resume,
-            },
-        ),
-    }
-}
-
-/// Whether `--mpi` was given to this trainer.
-pub fn wants_mpi(c: &TrainCommand) -> bool {
-    match c {
-        TrainCommand::Es(a) => a.run.mpi,
-        TrainCommand::Ppo(a) => a.run.mpi,
-        TrainCommand::Ddpg(a) => a.run.mpi,
-    }
-}
-
-fn run_trainer<T: Tables, C>(
-    a: &TrainArgs<T>,
-    ranks: crate::ranks::Ranks,
-    out: Out,
-    trainer: Trainer<C>,
-) -> Result<()>
-where
-    C: Default + Serialize + DeserializeOwned,
-{
+fn run_trainer<T: Tables>(a: &TrainArgs<T>, ranks: crate::ranks::Ranks, out: Out) -> Result<()> {
     let opts = RunOptions {
         threads: threads(a.run.threads)?,
         progress: !a.run.quiet,
@@ -316,12 +252,12 @@ where
     let summary = match &a.run.resume {
         Some(dir) => {
             refuse_settings_on_resume(dir, a)?;
-            (trainer.resume)(dir, &opts)?
+            trainer::resume::<T>(dir, &opts)?
         }
         None => {
-            let config: C = config(a, trainer.default_mlp)?;
+            let config: T::Config = config(a, T::default_mlp())?;
             let dir = a.run.out.clone().context("--out DIR is required")?;
-            (trainer.fresh)((trainer.validated)(config)?, &dir, command_line(), &opts)?
+            trainer::train::<T>(T::validated(config)?, &dir, command_line(), &opts)?
         }
     };
     if ranks.is_root() {
@@ -449,10 +385,12 @@ mod tests {
         else {
             unreachable!()
         };
-        let err =
-            config::<Ddpg, train::rl::DdpgConfig>(&a, PolicyConfig::mlp(&[2], Activation::Relu))
-                .unwrap_err()
-                .to_string();
+        let err = config::<train::rl::ddpg::Ddpg, train::rl::DdpgConfig>(
+            &a,
+            PolicyConfig::mlp(&[2], Activation::Relu),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(
             err.contains("--config") && err.contains("batch_sise"),
             "{err}"

@@ -131,11 +131,30 @@ pub struct Es;
 impl Trainer for Es {
     const NAME: &'static str = "es";
     const CHECKPOINT_FORMAT: &'static str = CHECKPOINT_FORMAT;
+    const ABOUT: &'static str =
+        "OpenAI-ES as in the paper (population 256, σ 0.02, Adam lr 0.01, L2 0.005)";
+    const FLAGS: &'static [&'static [crate::flags::Flag]] = &[crate::flags::ES];
     type Config = EsConfig;
     type Checkpoint = Checkpoint;
     type Row = MetricsRow;
     /// The initial policy, whose parameters θ replaces.
     type Nets = AnyPolicy;
+
+    fn validated(config: EsConfig) -> Result<Valid<EsConfig>, crate::config::ConfigError> {
+        config.validated()
+    }
+
+    fn default_mlp() -> crate::config::PolicyConfig {
+        crate::config::PolicyConfig::mlp(&[64, 64], crate::policy::Activation::Tanh)
+    }
+
+    fn initial_policy(config: &EsConfig) -> Result<AnyPolicy, TrainError> {
+        Ok(config.initial_policy().map_err(EpisodeError::from)?)
+    }
+
+    fn test_description(_: &EsConfig) -> String {
+        "ES's test of the updated parameters on fixed episodes after each generation".into()
+    }
 
     fn fresh(config: EsConfig, command: String) -> Result<Checkpoint, TrainError> {
         let policy = config.initial_policy().map_err(EpisodeError::from)?;

@@ -64,8 +64,19 @@ pub trait Trainer {
     /// Files it creates before its first checkpoint ([`run::create_fresh`]).
     const RUN_FILES: &'static [&'static str] = &[];
 
+    /// A line about it for the command's help.
+    const ABOUT: &'static str;
+    /// Its settings flags, table by table ([`crate::flags`]).
+    const FLAGS: &'static [&'static [crate::flags::Flag]];
+
     /// Its configuration (validated before it gets here).
-    type Config: Serialize + 'static;
+    type Config: Serialize
+        + DeserializeOwned
+        + Default
+        + Clone
+        + PartialEq
+        + std::fmt::Debug
+        + 'static;
     /// Everything needed to continue a run exactly.
     type Checkpoint: Serialize + DeserializeOwned + 'static;
     /// One row of `metrics.csv`.
@@ -73,6 +84,26 @@ pub trait Trainer {
     /// What the current policy is built with (networks, the base policy):
     /// made once from the configuration by the loop.
     type Nets;
+
+    /// `config` if it passes its checks.
+    fn validated(config: Self::Config) -> Result<Valid<Self::Config>, crate::config::ConfigError>;
+
+    /// The MLP this algorithm's baseline trains when `--policy mlp` says
+    /// no more (the paper's, which differ by algorithm).
+    fn default_mlp() -> crate::config::PolicyConfig;
+
+    /// The deterministic policy a run of `config` starts from, before any
+    /// update (what a grid's `final.json` reports as the initial return).
+    fn initial_policy(config: &Self::Config) -> Result<AnyPolicy, TrainError>;
+
+    /// A configuration as a checkpoint or a weights file stored it (older
+    /// runs' forms included), typed.
+    fn read_config(stored: serde_json::Value) -> Result<Self::Config, serde_json::Error> {
+        serde_json::from_value(stored)
+    }
+
+    /// How a run of `config` tests the policy that draws its curve.
+    fn test_description(config: &Self::Config) -> String;
 
     /// Checks before anything is created (process-wide settings).
     fn preflight() -> Result<(), TrainError> {
@@ -108,6 +139,26 @@ pub trait Trainer {
 
     /// The learning curve of `ckpt`, whose policy is `policy`.
     fn curves(ckpt: &Self::Checkpoint, policy: &AnyPolicy) -> Curves;
+}
+
+/// The one list of trainers, handed to a generator macro as the policy
+/// families are ([`ncap_sim::policy_families!`]): each entry is its doc,
+/// its name, its [`Trainer`] and its name on the command line and in grids.
+/// The command's `ncap train` subcommands and the grids' `algorithm`,
+/// budgets and run configurations are generated from it, so a trainer is
+/// its algorithm file and its line here.
+#[macro_export]
+macro_rules! trainers {
+    ($generate:ident) => {
+        $generate! {
+            /// OpenAI-ES.
+            Es($crate::es::Es) = "es",
+            /// PPO.
+            Ppo($crate::rl::ppo::Ppo) = "ppo",
+            /// DDPG.
+            Ddpg($crate::rl::ddpg::Ddpg) = "ddpg",
+        }
+    };
 }
 
 /// Start a fresh run of `T` in `dir` (which must not already hold one).

@@ -45,46 +45,126 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use crate::train::config::{layered_json, typed, Valid};
-use crate::train::rl::{DdpgConfig, PpoConfig};
-use crate::train::EsConfig;
+use crate::train::trainer::Trainer;
 
 /// Largest experiment file read.
 const EXPERIMENT_LIMIT: u64 = 1 << 20;
 
-/// A training algorithm.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Algorithm {
-    /// OpenAI-ES.
-    Es,
-    /// PPO.
-    Ppo,
-    /// DDPG.
-    Ddpg,
+/// Generates, from the list of trainers ([`ncap_train::trainers!`]),
+/// [`Algorithm`] and [`RunConfig`] and the calls that hand a run to its
+/// trainer.
+macro_rules! grid_trainers {
+    ($($(#[$doc:meta])* $name:ident($trainer:ty) = $kind:literal,)+) => {
+        /// A training algorithm.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub enum Algorithm {
+            $($(#[$doc])* $name,)+
+        }
+
+        ncap_core::named!(Algorithm, "algorithm", { $($name => $kind,)+ });
+        ncap_core::named_serde!(Algorithm);
+
+        /// A trainer's configuration for one run.
+        #[derive(Debug, Clone, PartialEq)]
+        pub enum RunConfig {
+            $($(#[$doc])* $name(Valid<<$trainer as Trainer>::Config>),)+
+        }
+
+        impl RunConfig {
+            /// The trainer's defaults with `layers` laid over them (JSON).
+            fn layered(algorithm: Algorithm, layers: &[&Value]) -> Result<Value, String> {
+                match algorithm {
+                    $(Algorithm::$name => layered_json::<<$trainer as Trainer>::Config>(layers),)+
+                }
+            }
+
+            /// `value` typed and validated as `algorithm`'s configuration.
+            fn typed(algorithm: Algorithm, value: Value) -> Result<RunConfig, String> {
+                let valid = |e: crate::train::ConfigError| e.to_string();
+                Ok(match algorithm {
+                    $(Algorithm::$name => RunConfig::$name(
+                        <$trainer as Trainer>::validated(
+                            typed::<<$trainer as Trainer>::Config>(value)?,
+                        )
+                        .map_err(valid)?,
+                    ),)+
+                })
+            }
+
+            /// Its algorithm.
+            pub fn algorithm(&self) -> Algorithm {
+                match self { $(RunConfig::$name(_) => Algorithm::$name,)+ }
+            }
+
+            /// The deterministic policy the run starts from, before any update
+            /// (what its `final.json` evaluates as the initial return).
+            pub fn initial_policy(
+                &self,
+            ) -> Result<crate::policy::AnyPolicy, crate::train::TrainError> {
+                match self { $(RunConfig::$name(c) => <$trainer as Trainer>::initial_policy(c),)+ }
+            }
+
+            /// Start the run in `dir`.
+            pub fn train(
+                &self,
+                dir: &Path,
+                command: String,
+                opts: &crate::train::RunOptions,
+            ) -> Result<crate::train::TrainSummary, crate::train::TrainError> {
+                match self {
+                    $(RunConfig::$name(c) => {
+                        crate::train::trainer::train::<$trainer>(c.clone(), dir, command, opts)
+                    })+
+                }
+            }
+
+            /// Continue the run in `dir` (its checkpoint holds the configuration).
+            pub fn resume(
+                &self,
+                dir: &Path,
+                opts: &crate::train::RunOptions,
+            ) -> Result<crate::train::TrainSummary, crate::train::TrainError> {
+                match self {
+                    $(RunConfig::$name(_) => crate::train::trainer::resume::<$trainer>(dir, opts),)+
+                }
+            }
+
+            /// Its JSON form beside the configuration `stored` (a
+            /// checkpoint's or a weights file's, read as its trainer reads
+            /// it): `(this, stored)`, to compare field by field.
+            pub fn beside_stored(&self, stored: Value) -> Result<(Value, Value), String> {
+                let text = |e: serde_json::Error| e.to_string();
+                match self {
+                    $(RunConfig::$name(c) => Ok((
+                        serde_json::to_value(&**c).map_err(text)?,
+                        serde_json::to_value(
+                            <$trainer as Trainer>::read_config(stored).map_err(text)?,
+                        )
+                        .map_err(text)?,
+                    )),)+
+                }
+            }
+
+            /// How the run tests the policy that draws its curve.
+            pub fn test_description(&self) -> String {
+                match self { $(RunConfig::$name(c) => <$trainer as Trainer>::test_description(c),)+ }
+            }
+        }
+    };
 }
 
-ncap_core::named!(Algorithm, "algorithm", {
-    Es => "es",
-    Ppo => "ppo",
-    Ddpg => "ddpg",
-});
-ncap_core::named_serde!(Algorithm);
+ncap_train::trainers!(grid_trainers);
 
 /// One budget: per-trainer config fields laid over the defaults.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct Budget {
     /// What the budget is, for reports (e.g. `1e6 env steps per run`).
     #[serde(default)]
     pub note: String,
-    /// Fields for ES cells.
-    #[serde(default)]
-    pub es: Option<Value>,
-    /// Fields for PPO cells.
-    #[serde(default)]
-    pub ppo: Option<Value>,
-    /// Fields for DDPG cells.
-    #[serde(default)]
-    pub ddpg: Option<Value>,
+    /// Fields for each trainer's cells, by its name (`"es": {…}`); any
+    /// other key is refused, as it is not an algorithm's name.
+    #[serde(flatten)]
+    pub trainers: BTreeMap<Algorithm, Value>,
 }
 
 /// One configuration of the grid.
@@ -149,31 +229,6 @@ fn default_joints() -> usize {
 
 fn default_final_episodes() -> usize {
     10
-}
-
-/// A trainer's configuration for one run.
-#[derive(Debug, Clone, PartialEq)]
-pub enum RunConfig {
-    /// ES.
-    Es(Valid<EsConfig>),
-    /// PPO.
-    Ppo(Valid<PpoConfig>),
-    /// DDPG.
-    Ddpg(Valid<DdpgConfig>),
-}
-
-impl RunConfig {
-    /// The deterministic policy the run starts from, before any update
-    /// (what its `final.json` evaluates as the initial return).
-    pub fn initial_policy(&self) -> Result<crate::policy::AnyPolicy, crate::train::TrainError> {
-        match self {
-            RunConfig::Es(c) => Ok(c
-                .initial_policy()
-                .map_err(crate::episode::EpisodeError::from)?),
-            RunConfig::Ppo(c) => crate::train::rl::ppo::initial_policy(c),
-            RunConfig::Ddpg(c) => crate::train::rl::ddpg::initial_policy(c),
-        }
-    }
 }
 
 /// Why an experiment cannot be used.
@@ -330,11 +385,7 @@ impl Experiment {
         // One layering for every trainer (`ncap_train::config::layered`):
         // the defaults, the budget, the cell, then what the grid fixes.
         let empty = Value::Object(Default::default());
-        let budget_fields = match cell.algorithm {
-            Algorithm::Es => &b.es,
-            Algorithm::Ppo => &b.ppo,
-            Algorithm::Ddpg => &b.ddpg,
-        };
+        let budget_fields = b.trainers.get(&cell.algorithm);
         let fixed = serde_json::json!({"seed": seed, "joints": self.joints});
         // Every trainer's config has a task (its validation refuses what it
         // cannot train, e.g. NCAP navigating under PPO); swim is every
@@ -344,16 +395,12 @@ impl Experiment {
             t => serde_json::json!({ "task": t }),
         };
         let layers = [
-            budget_fields.as_ref().unwrap_or(&empty),
+            budget_fields.unwrap_or(&empty),
             cell.config.as_ref().unwrap_or(&empty),
             &fixed,
             &task,
         ];
-        let v = match cell.algorithm {
-            Algorithm::Es => layered_json::<EsConfig>(&layers),
-            Algorithm::Ppo => layered_json::<PpoConfig>(&layers),
-            Algorithm::Ddpg => layered_json::<DdpgConfig>(&layers),
-        }?;
+        let v = RunConfig::layered(cell.algorithm, &layers)?;
         // Every run is evaluated on the grid's task: a cell or budget that
         // trains another could never finish, so it is refused up front.
         let grid_task = serde_json::to_value(self.task).map_err(|e| e.to_string())?;
@@ -362,12 +409,7 @@ impl Experiment {
                 "task {t}: every cell trains and is evaluated on the grid's task ({grid_task})"
             ));
         }
-        let valid = |e: crate::train::ConfigError| e.to_string();
-        Ok(match cell.algorithm {
-            Algorithm::Es => RunConfig::Es(typed::<EsConfig>(v)?.validated().map_err(valid)?),
-            Algorithm::Ppo => RunConfig::Ppo(typed::<PpoConfig>(v)?.validated().map_err(valid)?),
-            Algorithm::Ddpg => RunConfig::Ddpg(typed::<DdpgConfig>(v)?.validated().map_err(valid)?),
-        })
+        RunConfig::typed(cell.algorithm, v)
     }
 
     /// The run directory of `cell`, `seed` under `budget` in `results`
@@ -602,5 +644,33 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("line 1 column") && !e.contains('?'), "{e}");
+    }
+
+    /// A budget's keys are its note and the trainers' names, generated from
+    /// the list of trainers; anything else is refused by name.
+    #[test]
+    fn a_budget_holds_fields_per_trainer_and_nothing_else() {
+        let b: Budget = serde_json::from_value(serde_json::json!({
+            "note": "1e5 steps",
+            "ppo": {"env_steps": 1e5},
+            "es": {"generations": 3}
+        }))
+        .unwrap();
+        assert_eq!(b.note, "1e5 steps");
+        assert_eq!(
+            b.trainers.keys().copied().collect::<Vec<_>>(),
+            [Algorithm::Es, Algorithm::Ppo]
+        );
+        assert_eq!(
+            b.trainers[&Algorithm::Ppo],
+            serde_json::json!({"env_steps": 1e5})
+        );
+        let bad = serde_json::from_value::<Budget>(serde_json::json!({"sac": {}})).unwrap_err();
+        assert!(bad.to_string().contains("sac"), "{bad}");
+        let back = serde_json::to_value(&b).unwrap();
+        assert_eq!(
+            back,
+            serde_json::json!({"note": "1e5 steps", "es": {"generations": 3}, "ppo": {"env_steps": 1e5}})
+        );
     }
 }

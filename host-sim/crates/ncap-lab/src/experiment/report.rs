@@ -244,27 +244,13 @@ pub fn table_text(s: &str) -> String {
 /// Which test drew each cell's curve, e.g. `NCAP: tonic (PPO samples its
 /// actions)`.
 fn protocols(r: &Report) -> String {
-    use crate::train::rl::TestProtocol;
     let mut out: Vec<String> = Vec::new();
     for c in &r.cells {
         let Some(cell) = r.experiment.cell(&c.name) else {
             continue;
         };
         let what = match r.experiment.run_config(cell, &r.budget, 0) {
-            Ok(super::RunConfig::Es(_)) => {
-                "ES's test of the updated parameters on fixed episodes after each generation"
-                    .to_string()
-            }
-            Ok(super::RunConfig::Ppo(p)) => match p.test_protocol {
-                TestProtocol::Tonic => {
-                    "the tonic test (sampled actions, a continuing test stream)".into()
-                }
-                TestProtocol::Fixed => "the fixed test (the mean action on fixed episodes)".into(),
-            },
-            Ok(super::RunConfig::Ddpg(d)) => match d.test_protocol {
-                TestProtocol::Tonic => "the tonic test (greedy, a continuing test stream)".into(),
-                TestProtocol::Fixed => "the fixed test (greedy on fixed episodes)".into(),
-            },
+            Ok(config) => config.test_description(),
             Err(e) => format!("(configuration unreadable: {e})"),
         };
         out.push(format!("{} — {what}", table_text(&c.label)));

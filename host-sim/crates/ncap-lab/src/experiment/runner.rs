@@ -400,31 +400,10 @@ fn check_resume_config(item: &Item) -> Result<(), ExperimentError> {
     let Some(stored) = value.get("config").cloned() else {
         return Err(refuse("has no `config`".into()));
     };
-    let unreadable = |e: serde_json::Error| refuse(format!("its `config` cannot be read: {e}"));
-    let (want, found) = match &item.config {
-        RunConfig::Es(c) => (
-            serde_json::to_value(&**c),
-            serde_json::to_value(
-                serde_json::from_value::<train::EsConfig>(stored).map_err(unreadable)?,
-            ),
-        ),
-        RunConfig::Ppo(c) => (
-            serde_json::to_value(&**c),
-            serde_json::to_value(
-                train::rl::ppo_config::legacy_checkpoint_config(stored).map_err(unreadable)?,
-            ),
-        ),
-        RunConfig::Ddpg(c) => (
-            serde_json::to_value(&**c),
-            serde_json::to_value(
-                train::rl::ddpg_config::legacy_checkpoint_config(stored).map_err(unreadable)?,
-            ),
-        ),
-    };
-    let (want, found) = (
-        want.map_err(|e| refuse(e.to_string()))?,
-        found.map_err(|e| refuse(e.to_string()))?,
-    );
+    let (want, found) = item
+        .config
+        .beside_stored(stored)
+        .map_err(|e| refuse(format!("its `config` cannot be read: {e}")))?;
     match train::config::first_difference(&want, &found, "") {
         None => Ok(()),
         Some((field, w, f)) => Err(refuse(format!(
@@ -462,13 +441,10 @@ fn run_item(
         seed: item.seed,
         source,
     };
-    let summary = match (&item.config, resuming) {
-        (RunConfig::Es(_), true) => train::resume(&item.dir, &opts),
-        (RunConfig::Es(c), false) => train::train(c.clone(), &item.dir, command, &opts),
-        (RunConfig::Ppo(_), true) => train::rl::ppo::resume(&item.dir, &opts),
-        (RunConfig::Ppo(c), false) => train::rl::ppo::train(c.clone(), &item.dir, command, &opts),
-        (RunConfig::Ddpg(_), true) => train::rl::ddpg::resume(&item.dir, &opts),
-        (RunConfig::Ddpg(c), false) => train::rl::ddpg::train(c.clone(), &item.dir, command, &opts),
+    let summary = if resuming {
+        item.config.resume(&item.dir, &opts)
+    } else {
+        item.config.train(&item.dir, command, &opts)
     }
     .map_err(train_err)?;
     let (_, policy) = WeightsFile::load(&item.dir.join(train::run::WEIGHTS))

@@ -236,10 +236,40 @@ impl Trainer for Ddpg {
     const NAME: &'static str = "ddpg";
     const CHECKPOINT_FORMAT: &'static str = CHECKPOINT_FORMAT;
     const RUN_FILES: &'static [&'static str] = &[ACTIONS];
+    const ABOUT: &'static str =
+        "DDPG with Tonic's defaults (replay 1e6, 50 batches of 100 every 50 steps)";
+    const FLAGS: &'static [&'static [crate::flags::Flag]] = &[crate::flags::RL, crate::flags::DDPG];
     type Config = DdpgConfig;
     type Checkpoint = DdpgCheckpoint;
     type Row = DdpgMetrics;
     type Nets = Networks;
+
+    fn validated(
+        config: DdpgConfig,
+    ) -> Result<crate::config::Valid<DdpgConfig>, crate::config::ConfigError> {
+        config.validated()
+    }
+
+    fn default_mlp() -> crate::config::PolicyConfig {
+        crate::config::PolicyConfig::mlp(&[256, 256], crate::policy::Activation::Relu)
+    }
+
+    fn initial_policy(config: &DdpgConfig) -> Result<AnyPolicy, TrainError> {
+        initial_policy(config)
+    }
+
+    fn read_config(stored: serde_json::Value) -> Result<DdpgConfig, serde_json::Error> {
+        super::ddpg_config::legacy_checkpoint_config(stored)
+    }
+
+    fn test_description(config: &DdpgConfig) -> String {
+        match config.test_protocol {
+            super::TestProtocol::Tonic => {
+                "the tonic test (greedy, a continuing test stream)".into()
+            }
+            super::TestProtocol::Fixed => "the fixed test (greedy on fixed episodes)".into(),
+        }
+    }
 
     fn preflight() -> Result<(), TrainError> {
         crate::process::check()

@@ -251,10 +251,42 @@ pub struct Ppo;
 impl Trainer for Ppo {
     const NAME: &'static str = "ppo";
     const CHECKPOINT_FORMAT: &'static str = CHECKPOINT_FORMAT;
+    const ABOUT: &'static str =
+        "PPO with Tonic's defaults (segments of 4096 steps, 80 iterations, KL stop 0.015)";
+    const FLAGS: &'static [&'static [crate::flags::Flag]] = &[crate::flags::RL, crate::flags::PPO];
     type Config = PpoConfig;
     type Checkpoint = PpoCheckpoint;
     type Row = PpoMetrics;
     type Nets = Networks;
+
+    fn validated(
+        config: PpoConfig,
+    ) -> Result<crate::config::Valid<PpoConfig>, crate::config::ConfigError> {
+        config.validated()
+    }
+
+    fn default_mlp() -> crate::config::PolicyConfig {
+        crate::config::PolicyConfig::mlp(&[64, 64], crate::policy::Activation::Tanh)
+    }
+
+    fn initial_policy(config: &PpoConfig) -> Result<AnyPolicy, TrainError> {
+        initial_policy(config)
+    }
+
+    fn read_config(stored: serde_json::Value) -> Result<PpoConfig, serde_json::Error> {
+        super::ppo_config::legacy_checkpoint_config(stored)
+    }
+
+    fn test_description(config: &PpoConfig) -> String {
+        match config.test_protocol {
+            super::TestProtocol::Tonic => {
+                "the tonic test (sampled actions, a continuing test stream)".into()
+            }
+            super::TestProtocol::Fixed => {
+                "the fixed test (the mean action on fixed episodes)".into()
+            }
+        }
+    }
 
     fn preflight() -> Result<(), TrainError> {
         crate::process::check()
