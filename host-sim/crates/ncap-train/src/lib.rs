@@ -36,6 +36,27 @@ pub mod rl;
 pub mod run;
 pub mod trainer;
 
+/// The one list of trainers (a trainer is its module, declared above,
+/// and its line here), handed to a generator macro as the policy families
+/// are ([`ncap_sim::policy_families!`]): each entry is its doc,
+/// its name, its [`trainer::Trainer`] and its name on the command line and in grids.
+/// The command's `ncap train` subcommands and the grids' `algorithm`,
+/// budgets and run configurations are generated from it, so a trainer is
+/// its algorithm file and its line here.
+#[macro_export]
+macro_rules! trainers {
+    ($generate:ident) => {
+        $generate! {
+            /// OpenAI-ES.
+            Es($crate::es::Es) = "es",
+            /// PPO.
+            Ppo($crate::rl::ppo::Ppo) = "ppo",
+            /// DDPG.
+            Ddpg($crate::rl::ddpg::Ddpg) = "ddpg",
+        }
+    };
+}
+
 pub use config::{ConfigError, PolicyConfig};
 pub use es::{resume, train, Checkpoint, MetricsRow};
 pub use es_config::EsConfig;

@@ -141,26 +141,6 @@ pub trait Trainer {
     fn curves(ckpt: &Self::Checkpoint, policy: &AnyPolicy) -> Curves;
 }
 
-/// The one list of trainers, handed to a generator macro as the policy
-/// families are ([`ncap_sim::policy_families!`]): each entry is its doc,
-/// its name, its [`Trainer`] and its name on the command line and in grids.
-/// The command's `ncap train` subcommands and the grids' `algorithm`,
-/// budgets and run configurations are generated from it, so a trainer is
-/// its algorithm file and its line here.
-#[macro_export]
-macro_rules! trainers {
-    ($generate:ident) => {
-        $generate! {
-            /// OpenAI-ES.
-            Es($crate::es::Es) = "es",
-            /// PPO.
-            Ppo($crate::rl::ppo::Ppo) = "ppo",
-            /// DDPG.
-            Ddpg($crate::rl::ddpg::Ddpg) = "ddpg",
-        }
-    };
-}
-
 /// Start a fresh run of `T` in `dir` (which must not already hold one).
 pub fn train<T: Trainer>(
     config: Valid<T::Config>,
