@@ -90,6 +90,16 @@ impl<'de> Deserializer<'de> for &mut FieldNames {
     }
 }
 
+/// Serializer methods that refuse what they are given, saying what it was
+/// through `$refusal`.
+macro_rules! refuse {
+    ($refusal:ident -> $ok:ty; $($method:ident($($arg:ty),*) $what:literal;)*) => {
+        $(fn $method(self, $(_: $arg),*) -> Result<$ok, RowError> {
+            $refusal($what)
+        })*
+    };
+}
+
 /// Collects a struct's cells.
 struct Row(Vec<String>);
 
@@ -133,67 +143,29 @@ impl<'a> Serializer for &'a mut Row {
         Ok(self)
     }
 
-    fn serialize_bool(self, _: bool) -> Result<(), RowError> {
-        not_a_struct("a bool")
-    }
-    fn serialize_i8(self, _: i8) -> Result<(), RowError> {
-        not_a_struct("a number")
-    }
-    fn serialize_i16(self, _: i16) -> Result<(), RowError> {
-        not_a_struct("a number")
-    }
-    fn serialize_i32(self, _: i32) -> Result<(), RowError> {
-        not_a_struct("a number")
-    }
-    fn serialize_i64(self, _: i64) -> Result<(), RowError> {
-        not_a_struct("a number")
-    }
-    fn serialize_u8(self, _: u8) -> Result<(), RowError> {
-        not_a_struct("a number")
-    }
-    fn serialize_u16(self, _: u16) -> Result<(), RowError> {
-        not_a_struct("a number")
-    }
-    fn serialize_u32(self, _: u32) -> Result<(), RowError> {
-        not_a_struct("a number")
-    }
-    fn serialize_u64(self, _: u64) -> Result<(), RowError> {
-        not_a_struct("a number")
-    }
-    fn serialize_f32(self, _: f32) -> Result<(), RowError> {
-        not_a_struct("a number")
-    }
-    fn serialize_f64(self, _: f64) -> Result<(), RowError> {
-        not_a_struct("a number")
-    }
-    fn serialize_char(self, _: char) -> Result<(), RowError> {
-        not_a_struct("a char")
-    }
-    fn serialize_str(self, _: &str) -> Result<(), RowError> {
-        not_a_struct("a string")
-    }
-    fn serialize_bytes(self, _: &[u8]) -> Result<(), RowError> {
-        not_a_struct("bytes")
-    }
-    fn serialize_none(self) -> Result<(), RowError> {
-        not_a_struct("an option")
+    refuse! {
+        not_a_struct -> ();
+        serialize_bool(bool) "a bool";
+        serialize_i8(i8) "a number";
+        serialize_i16(i16) "a number";
+        serialize_i32(i32) "a number";
+        serialize_i64(i64) "a number";
+        serialize_u8(u8) "a number";
+        serialize_u16(u16) "a number";
+        serialize_u32(u32) "a number";
+        serialize_u64(u64) "a number";
+        serialize_f32(f32) "a number";
+        serialize_f64(f64) "a number";
+        serialize_char(char) "a char";
+        serialize_str(&str) "a string";
+        serialize_bytes(&[u8]) "bytes";
+        serialize_none() "an option";
+        serialize_unit() "a unit";
+        serialize_unit_struct(&'static str) "a unit struct";
+        serialize_unit_variant(&'static str, u32, &'static str) "an enum";
     }
     fn serialize_some<T: ?Sized + Serialize>(self, _: &T) -> Result<(), RowError> {
         not_a_struct("an option")
-    }
-    fn serialize_unit(self) -> Result<(), RowError> {
-        not_a_struct("a unit")
-    }
-    fn serialize_unit_struct(self, _: &'static str) -> Result<(), RowError> {
-        not_a_struct("a unit struct")
-    }
-    fn serialize_unit_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        _: &'static str,
-    ) -> Result<(), RowError> {
-        not_a_struct("an enum")
     }
     fn serialize_newtype_struct<T: ?Sized + Serialize>(
         self,
@@ -317,31 +289,15 @@ impl Serializer for Cell {
     ) -> Result<String, RowError> {
         value.serialize(self)
     }
-    fn serialize_bool(self, _: bool) -> Result<String, RowError> {
-        not_a_number("a bool")
-    }
-    fn serialize_char(self, _: char) -> Result<String, RowError> {
-        not_a_number("a char")
-    }
-    fn serialize_str(self, _: &str) -> Result<String, RowError> {
-        not_a_number("a string")
-    }
-    fn serialize_bytes(self, _: &[u8]) -> Result<String, RowError> {
-        not_a_number("bytes")
-    }
-    fn serialize_unit(self) -> Result<String, RowError> {
-        not_a_number("a unit")
-    }
-    fn serialize_unit_struct(self, _: &'static str) -> Result<String, RowError> {
-        not_a_number("a unit struct")
-    }
-    fn serialize_unit_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        _: &'static str,
-    ) -> Result<String, RowError> {
-        not_a_number("an enum")
+    refuse! {
+        not_a_number -> String;
+        serialize_bool(bool) "a bool";
+        serialize_char(char) "a char";
+        serialize_str(&str) "a string";
+        serialize_bytes(&[u8]) "bytes";
+        serialize_unit() "a unit";
+        serialize_unit_struct(&'static str) "a unit struct";
+        serialize_unit_variant(&'static str, u32, &'static str) "an enum";
     }
     fn serialize_newtype_variant<T: ?Sized + Serialize>(
         self,
