@@ -82,12 +82,19 @@ pub fn run(cli: Cli) -> Result<()> {
 fn mpi_session(command: &Command) -> Result<Option<crate::ranks::Session>> {
     let launched = crate::ranks::launched_by_mpi();
     let (wants, allowed) = match command {
-        Command::Train(t) => (train::wants_mpi(t), matches!(t, TrainCommand::Es(_))),
+        Command::Train(t) => (train::wants_mpi(t), train::spreads_over_mpi(t)),
         Command::Experiment(ExperimentCommand::Run(a)) => (a.mpi, true),
         _ => (false, true),
     };
     if !allowed && (wants || launched) {
-        bail!("PPO and DDPG train in one process; MPI spreads ES runs (`train es`) and experiment grids (`experiment run`)");
+        let spread: Vec<String> = train::mpi_trainers()
+            .iter()
+            .map(|t| format!("`train {t}`"))
+            .collect();
+        bail!(
+            "this trainer trains in one process; MPI spreads the runs of {} and experiment grids (`experiment run`)",
+            spread.join(", ")
+        );
     }
     if !(wants || launched) || !allowed {
         return Ok(None);

@@ -588,3 +588,19 @@ fn an_interrupted_render_leaves_no_temporary() {
         assert!(!out.exists());
     }
 }
+
+/// A trainer that trains in one process refuses `--mpi` before anything
+/// starts, naming the trainers that do spread over ranks.
+#[test]
+fn mpi_is_refused_by_the_trainers_that_train_in_one_process() {
+    for trainer in ["ppo", "ddpg"] {
+        let o = ncap(&["train", trainer, "--mpi", "--out", "/nonexistent/run"]);
+        assert!(!o.status.success());
+        assert!(
+            stderr(&o).contains("this trainer trains in one process")
+                && stderr(&o).contains("`train es`"),
+            "{}",
+            stderr(&o)
+        );
+    }
+}

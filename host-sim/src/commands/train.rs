@@ -51,6 +51,22 @@ macro_rules! train_commands {
                 $(TrainCommand::$name(a) => a.run.mpi,)+
             }
         }
+
+        /// Whether this trainer spreads one run over MPI ranks.
+        pub fn spreads_over_mpi(c: &TrainCommand) -> bool {
+            match c {
+                $(TrainCommand::$name(_) => <$trainer as Trainer>::MPI,)+
+            }
+        }
+
+        /// The trainers that spread a run over MPI ranks, by name.
+        pub fn mpi_trainers() -> Vec<&'static str> {
+            let mut names = Vec::new();
+            $(if <$trainer as Trainer>::MPI {
+                names.push($kind);
+            })+
+            names
+        }
     };
 }
 

@@ -131,6 +131,8 @@ pub struct Es;
 impl Trainer for Es {
     const NAME: &'static str = "es";
     const CHECKPOINT_FORMAT: &'static str = CHECKPOINT_FORMAT;
+    /// The population's episodes are shared out over the ranks.
+    const MPI: bool = true;
     const ABOUT: &'static str =
         "OpenAI-ES as in the paper (population 256, σ 0.02, Adam lr 0.01, L2 0.005)";
     const FLAGS: &'static [&'static [crate::flags::Flag]] = &[crate::flags::ES];

@@ -63,6 +63,9 @@ pub trait Trainer {
     const CHECKPOINT_FORMAT: &'static str;
     /// Files it creates before its first checkpoint ([`run::create_fresh`]).
     const RUN_FILES: &'static [&'static str] = &[];
+    /// Whether one run spreads over MPI ranks ([`RunOptions::ranks`]);
+    /// a trainer that does not trains in one process.
+    const MPI: bool = false;
 
     /// A line about it for the command's help.
     const ABOUT: &'static str;
