@@ -100,6 +100,15 @@ macro_rules! refuse {
     };
 }
 
+/// Serializer methods that write a number as Rust's `Display` does.
+macro_rules! displayed {
+    ($($method:ident($ty:ty))*) => {
+        $(fn $method(self, v: $ty) -> Result<String, RowError> {
+            Ok(v.to_string())
+        })*
+    };
+}
+
 /// Collects a struct's cells.
 struct Row(Vec<String>);
 
@@ -248,32 +257,10 @@ impl Serializer for Cell {
             v.to_string()
         })
     }
-    fn serialize_f32(self, v: f32) -> Result<String, RowError> {
-        Ok(v.to_string())
-    }
-    fn serialize_u64(self, v: u64) -> Result<String, RowError> {
-        Ok(v.to_string())
-    }
-    fn serialize_u32(self, v: u32) -> Result<String, RowError> {
-        Ok(v.to_string())
-    }
-    fn serialize_u16(self, v: u16) -> Result<String, RowError> {
-        Ok(v.to_string())
-    }
-    fn serialize_u8(self, v: u8) -> Result<String, RowError> {
-        Ok(v.to_string())
-    }
-    fn serialize_i64(self, v: i64) -> Result<String, RowError> {
-        Ok(v.to_string())
-    }
-    fn serialize_i32(self, v: i32) -> Result<String, RowError> {
-        Ok(v.to_string())
-    }
-    fn serialize_i16(self, v: i16) -> Result<String, RowError> {
-        Ok(v.to_string())
-    }
-    fn serialize_i8(self, v: i8) -> Result<String, RowError> {
-        Ok(v.to_string())
+    displayed! {
+        serialize_f32(f32) serialize_u64(u64) serialize_u32(u32) serialize_u16(u16)
+        serialize_u8(u8) serialize_i64(i64) serialize_i32(i32) serialize_i16(i16)
+        serialize_i8(i8)
     }
     /// `run::nan_as_null` writes NaN as none.
     fn serialize_none(self) -> Result<String, RowError> {
