@@ -12,7 +12,7 @@
 
 use std::time::Instant;
 
-use host_sim::swimmer::{SwimTask, EPISODE_STEPS};
+use host_sim::swimmer::EPISODE_STEPS;
 use host_sim::train::{self, EsConfig, RunOptions};
 
 mod common;
@@ -28,7 +28,10 @@ fn main() {
     let cores = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1);
-    let model = SwimTask::model(5).expect("model");
+    let model = host_sim::swimmer::Scenario::swim(5)
+        .expect("joints")
+        .model()
+        .expect("model");
     println!(
         "ES throughput vs bare physics: N = 5, population {population}, {generations} generations x 1000-step episodes, {cores} cores, {rounds} rounds"
     );

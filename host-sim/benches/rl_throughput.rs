@@ -25,7 +25,6 @@ use std::path::Path;
 use std::time::Instant;
 
 use host_sim::policy::Activation;
-use host_sim::swimmer::SwimTask;
 use host_sim::train::rl::{ddpg, ppo, DdpgConfig, PpoConfig};
 use host_sim::train::{PolicyConfig, RunOptions};
 
@@ -152,7 +151,10 @@ fn main() {
         ddpg_batches(ncap(), ddpg_mlp());
         return;
     }
-    let model = SwimTask::model(5).expect("model");
+    let model = host_sim::swimmer::Scenario::swim(5)
+        .expect("joints")
+        .model()
+        .expect("model");
     let cores = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1);

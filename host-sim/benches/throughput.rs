@@ -18,7 +18,7 @@ use std::time::Instant;
 use host_sim::episode::{episode_return, run_episode};
 use host_sim::mujoco::{Data, Model};
 use host_sim::policy::NcapPolicy;
-use host_sim::swimmer::{Start, SwimTask, EPISODE_STEPS, PHYSICS_STEPS_PER_CONTROL};
+use host_sim::swimmer::{Scenario, Start, SwimTask, EPISODE_STEPS, PHYSICS_STEPS_PER_CONTROL};
 
 struct Opts {
     joints: usize,
@@ -60,9 +60,9 @@ struct Replay {
     actions: Vec<Vec<Vec<f64>>>,
 }
 
-fn record(model: &Arc<Model>, joints: usize, episodes: usize) -> Replay {
-    let mut task = SwimTask::with_model(model, joints).expect("task");
-    let mut policy = NcapPolicy::swim(joints).expect("policy");
+fn record(model: &Arc<Model>, scenario: Scenario, episodes: usize) -> Replay {
+    let mut task = SwimTask::with_model(model, scenario).expect("task");
+    let mut policy = NcapPolicy::swim(scenario.joints()).expect("policy");
     let mut replay = Replay {
         qpos0: vec![],
         actions: vec![],
@@ -104,9 +104,9 @@ fn bare(model: &Arc<Model>, replay: &Replay) -> f64 {
 
 /// Control steps per second of full NCAP episodes.
 #[inline(never)]
-fn ncap(model: &Arc<Model>, joints: usize, episodes: usize) -> f64 {
-    let mut task = SwimTask::with_model(model, joints).expect("task");
-    let mut policy = NcapPolicy::swim(joints).expect("policy");
+fn ncap(model: &Arc<Model>, scenario: Scenario, episodes: usize) -> f64 {
+    let mut task = SwimTask::with_model(model, scenario).expect("task");
+    let mut policy = NcapPolicy::swim(scenario.joints()).expect("policy");
     let t = Instant::now();
     let mut total = 0.0;
     for k in 0..episodes {
@@ -143,17 +143,18 @@ fn main() {
     let threads = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1);
-    let model = SwimTask::model(o.joints).expect("model");
+    let scenario = Scenario::swim(o.joints).expect("--joints");
+    let model = scenario.model().expect("model");
     println!(
         "closed-loop throughput, N = {}, {} episodes x {} control steps per measurement, {} rounds, {} cores",
         o.joints, o.episodes, EPISODE_STEPS, o.rounds, threads
     );
-    let replay = record(&model, o.joints, o.episodes);
+    let replay = record(&model, scenario, o.episodes);
     if let Some(only) = &o.only {
         // Start and stop markers for instruction counting are the calls below.
         let rate = match only.as_str() {
             "bare" => bare(&model, &replay),
-            "ncap" => ncap(&model, o.joints, o.episodes),
+            "ncap" => ncap(&model, scenario, o.episodes),
             other => {
                 eprintln!("--only {other}: expected bare or ncap");
                 std::process::exit(2);
@@ -166,9 +167,9 @@ fn main() {
     let (mut r1, mut rt) = (vec![], vec![]);
     for _ in 0..o.rounds {
         let b = bare(&model, &replay);
-        let n = ncap(&model, o.joints, o.episodes);
+        let n = ncap(&model, scenario, o.episodes);
         let bp = parallel(threads, o.episodes, || bare(&model, &replay));
-        let np = parallel(threads, o.episodes, || ncap(&model, o.joints, o.episodes));
+        let np = parallel(threads, o.episodes, || ncap(&model, scenario, o.episodes));
         r1.push(n / b);
         rt.push(np / bp);
         b1.push(b);

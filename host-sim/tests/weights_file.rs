@@ -65,7 +65,10 @@ fn every_policy_kind_round_trips() {
         let back = WeightsFile::parse(&text, "mem").unwrap();
         assert_eq!(back, f);
         let (mut a, mut b) = (policy.clone(), back.policy().unwrap());
-        let obs: Vec<f64> = (0..a.as_policy().observation_kind().len(5, Task::Swim))
+        let obs: Vec<f64> = (0..a
+            .as_policy()
+            .observation_kind()
+            .len(host_sim::swimmer::Scenario::swim(5).unwrap()))
             .map(|i| (i as f64 * 0.37).sin())
             .collect();
         let (mut x, mut y) = ([0.0; 5], [0.0; 5]);

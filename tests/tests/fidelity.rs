@@ -49,9 +49,14 @@ fn repo(path: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(path)
 }
 
+fn swim5() -> host_sim::swimmer::Scenario {
+    host_sim::swimmer::Scenario::swim(5).unwrap()
+}
+
 fn zero_state_return(policy: &AnyPolicy, joints: usize) -> f64 {
-    let mut policy = policy.adapt(joints).expect("adapts");
-    let mut task = SwimTask::new(joints).expect("task");
+    let scenario = host_sim::swimmer::Scenario::swim(joints).expect("joints");
+    let mut policy = policy.adapt(scenario.body()).expect("adapts");
+    let mut task = SwimTask::new(scenario).expect("task");
     episode_return(&mut task, policy.as_policy(), Start::Zero, EPISODE_STEPS).expect("episode")
 }
 
@@ -103,8 +108,7 @@ fn first_50_steps_of_the_n5_zero_state_trace_are_pinned() {
     let fixture =
         std::fs::read_to_string(repo("tests/tests/data/zero-state-n5-trace.csv")).unwrap();
     let policy = AnyPolicy::Ncap(NcapPolicy::swim(5).unwrap());
-    let rec =
-        recording::record(&policy, 5, host_sim::swimmer::Task::Swim, Start::Zero, 50).unwrap();
+    let rec = recording::record(&policy, swim5(), Start::Zero, 50).unwrap();
     let fresh = trace::csv(&rec);
     let (mut want, mut got) = (fixture.lines(), fresh.lines());
     assert_eq!(want.next(), got.next(), "header");

@@ -91,8 +91,7 @@ fn recorded_with(weights: &str, joints: usize, seeds: &[u64], steps: usize) -> V
         .map(|&seed| {
             let rec = host_sim::recording::record(
                 &policy,
-                joints,
-                host_sim::swimmer::Task::Swim,
+                host_sim::swimmer::Scenario::swim(joints).unwrap(),
                 Start::Seed(seed),
                 steps,
             )
@@ -297,7 +296,7 @@ fn hil_episode_with(elf: &Path, weights: &str, joints: usize, start: Start) -> (
     };
     let mut host_policy: NcapPolicy = host_policy;
     host_policy.controller_mut().set_modules(joints).unwrap();
-    let mut task = SwimTask::new(joints).unwrap();
+    let mut task = SwimTask::new(host_sim::swimmer::Scenario::swim(joints).unwrap()).unwrap();
     let host = run_episode(&mut task, &mut host_policy, start, 1000, |_, _| {}).unwrap();
     let mut fw = FirmwarePolicy::new(Firmware::start(elf).unwrap(), joints).unwrap();
     let firm = run_episode(&mut task, &mut fw, start, 1000, |_, _| {}).unwrap();
@@ -436,8 +435,8 @@ fn the_firmware_navigates_in_the_loop_with_exactly_the_host_return() {
             board,
             &elf,
             &policy,
-            joints,
-            host_sim::swimmer::Task::Navigate,
+            host_sim::swimmer::Scenario::checked(host_sim::swimmer::Task::Navigate, joints)
+                .unwrap(),
             start,
             1000,
         )
@@ -460,8 +459,7 @@ fn the_firmware_navigates_in_the_loop_with_exactly_the_host_return() {
         board,
         firmware(),
         &policy,
-        5,
-        host_sim::swimmer::Task::Navigate,
+        host_sim::swimmer::Scenario::checked(host_sim::swimmer::Task::Navigate, 5).unwrap(),
         Start::Seed(0),
         10,
     );

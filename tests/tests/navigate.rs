@@ -8,10 +8,16 @@ use host_sim::episode::{episode_return, EpisodeError};
 use host_sim::eval::{evaluate, EvalConfig};
 use host_sim::policy::{AnyPolicy, NcapPolicy, Parametric};
 use host_sim::recording;
-use host_sim::swimmer::{navigate, Start, SwimTask, Task, TaskError, EPISODE_STEPS};
+use host_sim::swimmer::{
+    navigate as target, Scenario, Start, SwimTask, Task, TaskError, EPISODE_STEPS,
+};
+
+fn navigate(joints: usize) -> Scenario {
+    Scenario::checked(Task::Navigate, joints).unwrap()
+}
 
 fn navigate_task(joints: usize) -> SwimTask {
-    SwimTask::new(joints).unwrap().with_task(Task::Navigate)
+    SwimTask::new(navigate(joints)).unwrap()
 }
 
 /// The long-tail reward by hand: `1 / ((x · 3)² + 1)` with
@@ -52,7 +58,7 @@ fn observations_and_reward_at_the_zero_state_by_hand() {
     assert_eq!(obs.len(), 5 + 2 + 18);
     assert_eq!(&obs[5..7], &v);
     // The swim task over the same state reads no target.
-    let mut swim = SwimTask::new(5).unwrap();
+    let mut swim = SwimTask::new(Scenario::swim(5).unwrap()).unwrap();
     swim.reset(Start::Zero).unwrap();
     swim.full_observation(&mut obs);
     assert_eq!(obs.len(), 23);
@@ -93,7 +99,7 @@ fn to_target_turns_with_the_head() {
 #[test]
 fn seeded_resets_draw_the_target_after_the_body_in_its_boxes() {
     let mut nav = navigate_task(5);
-    let mut swim = SwimTask::new(5).unwrap();
+    let mut swim = SwimTask::new(Scenario::swim(5).unwrap()).unwrap();
     let (mut close, n) = (0, 500);
     for seed in 0..n {
         nav.reset(Start::Seed(seed)).unwrap();
@@ -102,7 +108,7 @@ fn seeded_resets_draw_the_target_after_the_body_in_its_boxes() {
         assert_eq!(nav.joint_angles(), swim.joint_angles());
         assert_eq!(nav.heading(), swim.heading());
         let [x, y, z] = nav.target();
-        assert_eq!(z, navigate::TARGET_HEIGHT);
+        assert_eq!(z, target::TARGET_HEIGHT);
         assert!(x.abs() <= 2.0 && y.abs() <= 2.0, "{x} {y}");
         if x.abs() <= 0.3 && y.abs() <= 0.3 {
             close += 1;
@@ -130,8 +136,7 @@ const CROSSCHECK: [(usize, f64, f64); 2] =
 fn the_zero_state_episode_reproduces_the_crosschecked_returns() {
     for (joints, ours, dm_control) in CROSSCHECK {
         let policy = AnyPolicy::Ncap(NcapPolicy::navigate(joints).unwrap());
-        let rec =
-            recording::record(&policy, joints, Task::Navigate, Start::Zero, EPISODE_STEPS).unwrap();
+        let rec = recording::record(&policy, navigate(joints), Start::Zero, EPISODE_STEPS).unwrap();
         let r = rec.episode_return;
         // Ours to the printed digits, and dm_control's within the two
         // engine versions' drift (the script's CLOSE verdict: 1e-5).
@@ -153,10 +158,11 @@ fn mean_return(policy: &AnyPolicy, joints: usize) -> f64 {
     let config = EvalConfig {
         episodes: 10,
         threads: 2,
-        task: Task::Navigate,
         ..EvalConfig::default()
     };
-    evaluate(policy, joints, &config).unwrap().mean_return
+    evaluate(policy, navigate(joints), &config)
+        .unwrap()
+        .mean_return
 }
 
 fn with_law(law: [f32; 3]) -> AnyPolicy {
@@ -180,7 +186,7 @@ fn the_steering_law_turns_the_body_towards_the_target() {
 
 #[test]
 fn a_steering_policy_refuses_the_swim_task() {
-    let mut task = SwimTask::new(5).unwrap();
+    let mut task = SwimTask::new(Scenario::swim(5).unwrap()).unwrap();
     let mut p = NcapPolicy::navigate(5).unwrap();
     match episode_return(&mut task, &mut p, Start::Zero, 10) {
         Err(EpisodeError::WrongTask { policy, task }) => {

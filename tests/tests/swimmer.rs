@@ -6,8 +6,13 @@ use host_sim::mujoco::{self, MjError, Model, Warning};
 use host_sim::policy::{
     Activation, AnyPolicy, MlpPolicy, NcapPolicy, ObservationKind, Parametric, Policy, PolicyError,
 };
-use host_sim::swimmer::{mjcf, Start, SwimTask, Task, TaskError, EPISODE_STEPS};
+use host_sim::swimmer::{mjcf, Scenario, Start, SwimTask, Task, TaskError, EPISODE_STEPS};
 use ncap_core::rng::SplitMix64;
+
+/// The swim task on `joints` joints.
+fn swim(joints: usize) -> Scenario {
+    Scenario::swim(joints).unwrap()
+}
 
 /// Uniformly random actions in [−1, 1]: the "random actions" baseline.
 struct RandomPolicy {
@@ -59,7 +64,7 @@ impl Policy for NanAt {
 }
 
 fn ncap_return(joints: usize, start: Start) -> f64 {
-    let mut task = SwimTask::new(joints).unwrap();
+    let mut task = SwimTask::new(swim(joints)).unwrap();
     let mut policy = NcapPolicy::swim(joints).unwrap();
     episode_return(&mut task, &mut policy, start, EPISODE_STEPS).unwrap()
 }
@@ -82,7 +87,7 @@ fn same_seed_same_return_to_the_bit() {
 
 #[test]
 fn reset_is_seeded_and_within_limits() {
-    let mut task = SwimTask::new(5).unwrap();
+    let mut task = SwimTask::new(swim(5)).unwrap();
     task.reset(Start::Seed(7)).unwrap();
     let first: Vec<f64> = task.joint_angles().to_vec();
     let heading = task.heading();
@@ -103,7 +108,7 @@ fn reset_is_seeded_and_within_limits() {
 #[test]
 fn initial_ncap_swims_at_n5_far_above_random_actions() {
     let ncap = ncap_return(5, Start::Seed(0));
-    let mut task = SwimTask::new(5).unwrap();
+    let mut task = SwimTask::new(swim(5)).unwrap();
     let mut random = RandomPolicy {
         joints: 5,
         rng: SplitMix64::new(1),
@@ -129,7 +134,7 @@ fn initial_ncap_swims_forward_at_every_n_from_3_to_13() {
     };
     let policy = AnyPolicy::Ncap(NcapPolicy::swim(5).unwrap());
     for n in 3..=13 {
-        let r = evaluate(&policy, n, &config).unwrap();
+        let r = evaluate(&policy, swim(n), &config).unwrap();
         // Measured here: 339 at N = 3 rising to 917 at N = 13.
         assert!(r.mean_return > 250.0, "N = {n}: {}", r.mean_return);
     }
@@ -146,15 +151,15 @@ fn evaluation_is_identical_for_any_thread_count() {
     };
     let two = EvalConfig { threads: 2, ..one };
     let three = EvalConfig { threads: 3, ..one };
-    let a = evaluate(&policy, 5, &one).unwrap();
-    assert_eq!(a, evaluate(&policy, 5, &two).unwrap());
-    assert_eq!(a, evaluate(&policy, 5, &three).unwrap());
+    let a = evaluate(&policy, swim(5), &one).unwrap();
+    assert_eq!(a, evaluate(&policy, swim(5), &two).unwrap());
+    assert_eq!(a, evaluate(&policy, swim(5), &three).unwrap());
 }
 
 #[test]
 fn joint_limits_compile_to_two_pi_over_bodies() {
     for n in [2, 3, 5, 8, 13, 21, 32] {
-        let task = SwimTask::new(n).unwrap();
+        let task = SwimTask::new(swim(n)).unwrap();
         let want = 2.0 * std::f64::consts::PI / (n + 1) as f64;
         for &(lo, hi) in task.joint_ranges() {
             assert!(
@@ -169,7 +174,7 @@ fn joint_limits_compile_to_two_pi_over_bodies() {
 
 #[test]
 fn model_matches_the_control_suite_body() {
-    let model = SwimTask::model(5).unwrap();
+    let model = swim(5).model().unwrap();
     assert_eq!(model.timestep(), 0.002);
     assert_eq!(model.density(), 3000.0);
     assert_eq!((model.nq(), model.nv(), model.nu()), (8, 8, 5));
@@ -178,10 +183,11 @@ fn model_matches_the_control_suite_body() {
     assert_eq!(model.nbody(), 8);
     assert_eq!(model.nmocap(), 1);
     assert_eq!(model.nsensordata(), 6 * 6);
-    let task = SwimTask::with_model(&model, 5).unwrap();
+    let task = SwimTask::with_model(&model, swim(5)).unwrap();
     assert_eq!(task.full_observation_len(), 23);
     assert_eq!(task.target_size(), 0.1);
-    let task = task.with_task(Task::Navigate);
+    let navigate = Scenario::checked(Task::Navigate, 5).unwrap();
+    let task = SwimTask::with_model(&model, navigate).unwrap();
     // joints, to_target, body velocities.
     assert_eq!(task.full_observation_len(), 25);
 }
@@ -206,14 +212,12 @@ fn bad_mjcf_gives_mujocos_message() {
     // A valid model that is not a swimmer is refused by the task.
     let other = Model::from_xml("<mujoco><worldbody><body><joint type=\"hinge\"/><geom size=\".1\"/></body></worldbody></mujoco>").unwrap();
     assert!(matches!(
-        SwimTask::with_model(&other, 5),
+        SwimTask::with_model(&other, swim(5)),
         Err(TaskError::NotASwimmer { .. })
     ));
-    assert!(matches!(SwimTask::new(0), Err(TaskError::Joints(0))));
-    assert!(matches!(
-        SwimTask::new(mjcf::MAX_JOINTS + 1),
-        Err(TaskError::Joints(_))
-    ));
+    // Joint counts the generator does not build never become a scenario.
+    assert!(Scenario::swim(0).is_err());
+    assert!(Scenario::swim(mjcf::MAX_JOINTS + 1).is_err());
 }
 
 #[test]
@@ -272,7 +276,7 @@ fn fatal_mujoco_errors_become_rust_errors() {
 
 #[test]
 fn unstable_simulation_is_reported_not_scored() {
-    let mut task = SwimTask::new(5).unwrap();
+    let mut task = SwimTask::new(swim(5)).unwrap();
     task.reset(Start::Zero).unwrap();
     let qpos = task.data().qpos().to_vec();
     let mut qvel = vec![0.0; qpos.len()];
@@ -292,7 +296,7 @@ fn unstable_simulation_is_reported_not_scored() {
 
 #[test]
 fn non_finite_actions_are_errors() {
-    let mut task = SwimTask::new(5).unwrap();
+    let mut task = SwimTask::new(swim(5)).unwrap();
     let mut p = NanAt {
         joints: 5,
         at: 10,
@@ -322,7 +326,7 @@ fn non_finite_actions_are_errors() {
 /// stale), they would differ from a fresh `mj_forward` at the same state.
 #[test]
 fn sensors_are_read_at_the_post_step_state() {
-    let mut task = SwimTask::new(5).unwrap();
+    let mut task = SwimTask::new(swim(5)).unwrap();
     task.reset(Start::Seed(3)).unwrap();
     let mut policy = NcapPolicy::swim(5).unwrap();
     let mut actions = [0.0; 5];
@@ -342,7 +346,7 @@ fn sensors_are_read_at_the_post_step_state() {
 
 #[test]
 fn reward_is_the_linear_ramp() {
-    let mut task = SwimTask::new(5).unwrap();
+    let mut task = SwimTask::new(swim(5)).unwrap();
     let mut policy = NcapPolicy::swim(5).unwrap();
     run_episode(&mut task, &mut policy, Start::Seed(0), 300, |v, _| {
         let speed = v.task.forward_speed();
@@ -355,7 +359,7 @@ fn reward_is_the_linear_ramp() {
 
 #[test]
 fn mlp_policy_reads_full_observations() {
-    let mut task = SwimTask::new(5).unwrap();
+    let mut task = SwimTask::new(swim(5)).unwrap();
     let mut mlp = MlpPolicy::new(23, &[8, 8], 5, Activation::Tanh, 1).unwrap();
     assert_eq!(
         mlp.params().len(),
@@ -373,7 +377,7 @@ fn mlp_policy_reads_full_observations() {
 
 #[test]
 fn policy_and_task_must_agree_on_joints() {
-    let mut task = SwimTask::new(5).unwrap();
+    let mut task = SwimTask::new(swim(5)).unwrap();
     let mut p = NcapPolicy::swim(4).unwrap();
     assert!(matches!(
         episode_return(&mut task, &mut p, Start::Zero, 10),

@@ -24,7 +24,8 @@ pub fn bare_physics_rate(
     if threads == 0 || threads > ncap_sim::limits::MAX_THREADS || control_steps == 0 {
         return Err(bad("threads and control_steps must be positive"));
     }
-    let model = SwimTask::model(joints).map_err(task_error)?;
+    let body = ncap_sim::joints::Joints::new(joints).map_err(bad)?;
+    let model = SwimTask::model(body).map_err(task_error)?;
     let data = (0..threads)
         .map(|_| Data::new(&model).map_err(|e| bad(e.to_string())))
         .collect::<PyResult<Vec<_>>>()?;

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use ncap_sim::policy::{AnyPolicy, NcapPolicy, ObservationKind, TimeFeature};
-use ncap_sim::swimmer::Task;
+use ncap_sim::swimmer::{Scenario, Task};
 use ncap_sim::weights_file::{Provenance, WeightsFile};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
@@ -127,8 +127,8 @@ impl Controller {
     /// Values of the observation it reads itself (NCAP: the joint angles,
     /// and `to_target` when navigating; an MLP: the full observation).
     #[getter]
-    fn observation_len(&self) -> usize {
-        self.own_kind().len(self.policy.joints(), self.task)
+    fn observation_len(&self) -> PyResult<usize> {
+        Ok(self.own_kind().len(self.scenario()?))
     }
 
     /// Start of an episode (NCAP's oscillator back to step 0).
@@ -142,11 +142,12 @@ impl Controller {
     /// leading joint angles (and `to_target`) of it, which is where the
     /// Control Suite puts them.
     fn act<'py>(&mut self, py: Python<'py>, observation: &[u8]) -> PyResult<Bound<'py, PyBytes>> {
-        let joints = self.policy.joints();
+        let scenario = self.scenario()?;
+        let joints = scenario.joints();
         let own = self.own_kind();
-        let need = own.len(joints, self.task);
+        let need = own.len(scenario);
         let found = observation.len() / 8;
-        let full = |time| ObservationKind::Full { time }.len(joints, self.task);
+        let full = |time| ObservationKind::Full { time }.len(scenario);
         let accepted = match own {
             ObservationKind::Full { .. } => vec![need],
             _ => vec![need, full(None), full(Some(TimeFeature::SWIM))],
@@ -187,6 +188,7 @@ impl Controller {
     /// The same controller for a body of `joints` joints (NCAP adds or
     /// removes modules; an MLP's or the dense circuit's sizes are fixed).
     fn adapt(&self, joints: usize) -> PyResult<Controller> {
+        let joints = ncap_sim::joints::Joints::new(joints).map_err(bad)?;
         let policy = self.policy.adapt(joints).map_err(bad)?;
         Ok(Controller::new(policy, self.task, self.provenance.clone()))
     }
@@ -211,6 +213,12 @@ impl Controller {
 
     fn own_kind(&self) -> ObservationKind {
         self.policy.observation_kind()
+    }
+
+    /// Its task on the body it drives (a policy's joint count is always
+    /// in range; the check turns a broken invariant into an error).
+    fn scenario(&self) -> PyResult<Scenario> {
+        Scenario::checked(self.task, self.policy.joints()).map_err(bad)
     }
 }
 

@@ -7,7 +7,7 @@ use std::sync::{Arc, Mutex, PoisonError};
 
 use ncap_sim::frame::{draw_task, Trail};
 use ncap_sim::policy::{ObservationKind, TimeFeature};
-use ncap_sim::swimmer::{Start, SwimTask, Task, TaskError};
+use ncap_sim::swimmer::{Scenario, Start, SwimTask, Task, TaskError};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 
@@ -22,12 +22,14 @@ fn observation_kind(time_feature: bool) -> ObservationKind {
     }
 }
 
-fn parse_task(task: &str) -> PyResult<Task> {
-    task.parse::<Task>().map_err(bad)
+/// `task` on a swimmer of `joints` joints, both checked.
+fn scenario(joints: usize, task: &str) -> PyResult<Scenario> {
+    let task = task.parse::<Task>().map_err(bad)?;
+    Scenario::checked(task, joints).map_err(bad)
 }
 
-fn layout(kind: ObservationKind, joints: usize, task: Task) -> Vec<(String, usize, usize)> {
-    kind.layout(joints, task)
+fn layout(kind: ObservationKind, scenario: Scenario) -> Vec<(String, usize, usize)> {
+    kind.layout(scenario)
         .into_iter()
         .map(|s| (s.name.to_owned(), s.range.start, s.range.end))
         .collect()
@@ -59,8 +61,7 @@ impl Swimmer {
     #[new]
     #[pyo3(signature = (joints = 5, task = "swim", time_feature = false, trails = false))]
     fn new(joints: usize, task: &str, time_feature: bool, trails: bool) -> PyResult<Self> {
-        let t = parse_task(task)?;
-        let sim = SwimTask::new(joints).map_err(task_error)?.with_task(t);
+        let sim = SwimTask::new(scenario(joints, task)?).map_err(task_error)?;
         Ok(Swimmer {
             task: Mutex::new(sim),
             kind: observation_kind(time_feature),
@@ -86,15 +87,13 @@ impl Swimmer {
     /// Values in an observation.
     #[getter]
     fn observation_len(&self) -> usize {
-        let sim = self.sim();
-        self.kind.len(sim.joints(), sim.task())
+        self.kind.len(self.sim().scenario())
     }
 
     /// The observation's parts as `(name, start, end)`.
     #[getter]
     fn layout(&self) -> Vec<(String, usize, usize)> {
-        let sim = self.sim();
-        layout(self.kind, sim.joints(), sim.task())
+        layout(self.kind, self.sim().scenario())
     }
 
     /// Control steps since the reset.
@@ -310,14 +309,12 @@ impl VecSwimmer {
             Some(t) => t,
             None => ncap_sim::parallel::available_threads(),
         };
-        let t = parse_task(task)?;
-        let model: Arc<_> = SwimTask::model(joints).map_err(task_error)?;
+        let scenario = scenario(joints, task)?;
+        let model: Arc<_> = scenario.model().map_err(task_error)?;
         let slots = (0..num_envs)
             .map(|_| {
                 Ok(Slot {
-                    task: SwimTask::with_model(&model, joints)
-                        .map_err(task_error)?
-                        .with_task(t),
+                    task: SwimTask::with_model(&model, scenario).map_err(task_error)?,
                     seed: 0,
                     ended: false,
                     observation: Vec::new(),
@@ -353,15 +350,13 @@ impl VecSwimmer {
     /// Values in one swimmer's observation.
     #[getter]
     fn observation_len(&self) -> usize {
-        let s = &self.slots()[0].task;
-        self.kind.len(s.joints(), s.task())
+        self.kind.len(self.slots()[0].task.scenario())
     }
 
     /// The observation's parts as `(name, start, end)`.
     #[getter]
     fn layout(&self) -> Vec<(String, usize, usize)> {
-        let s = &self.slots()[0].task;
-        layout(self.kind, s.joints(), s.task())
+        layout(self.kind, self.slots()[0].task.scenario())
     }
 
     /// Each swimmer's current episode seed.

@@ -79,7 +79,8 @@ pub fn bake(a: &BakeArgs, out: Out) -> Result<()> {
 /// the host's ncap-core; an error unless the two agree to the bit.
 pub fn hil(a: &HilArgs, out: Out) -> Result<()> {
     let board = crate::board::Board::named(&a.board)?;
-    let (policy, joints, task) = load_policy(Some(&a.weights), a.joints, a.task)?;
+    let (policy, scenario) = load_policy(Some(&a.weights), a.joints, a.task)?;
+    let task = scenario.task();
     // The navigate task needs a firmware with a steering law: by default
     // the board's `server_nav` (the baked navigator).
     let server = match task {
@@ -94,8 +95,7 @@ pub fn hil(a: &HilArgs, out: Out) -> Result<()> {
         board,
         &elf,
         &policy,
-        joints,
-        task,
+        scenario,
         start(a.seed, a.zero_state),
         a.steps,
     )
@@ -118,9 +118,10 @@ pub fn hil(a: &HilArgs, out: Out) -> Result<()> {
     } else {
         say!(
             out,
-            "firmware in the loop on {} ({}), N = {joints}, {} control steps ({:.2} s)",
+            "firmware in the loop on {} ({}), N = {}, {} control steps ({:.2} s)",
             board.name,
             board.machine,
+            scenario.joints(),
             a.steps,
             report.seconds
         );

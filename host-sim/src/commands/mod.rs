@@ -18,7 +18,7 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 
 use crate::policy::{AnyPolicy, NcapPolicy};
-use crate::swimmer::{Start, Task};
+use crate::swimmer::{Scenario, Start, Task};
 use crate::weights_file::WeightsFile;
 
 pub mod experiment;
@@ -56,21 +56,23 @@ pub fn joints_arg(n: usize, arg: &str) -> Result<crate::joints::Joints> {
 }
 
 /// Parse `3..13`, `3..=13` (both inclusive) or `3,5,8`.
-pub fn parse_joint_list(s: &str) -> Result<Vec<usize>> {
+pub fn parse_joint_list(s: &str) -> Result<Vec<crate::joints::Joints>> {
     let s = s.trim();
-    let num = |t: &str| -> Result<usize> {
+    let num = |t: &str| -> Result<crate::joints::Joints> {
         let n = t
             .trim()
             .parse::<usize>()
             .with_context(|| format!("--joints {s:?}: {t:?} is not a joint count"))?;
-        check_joints(n, "--joints")
+        joints_arg(n, "--joints")
     };
     let list = if let Some((a, b)) = s.split_once("..") {
         let (a, b) = (num(a)?, num(b.trim_start_matches('='))?);
         if a > b {
             bail!("--joints {s:?}: empty range");
         }
-        (a..=b).collect()
+        (a.get()..=b.get())
+            .map(|n| joints_arg(n, "--joints"))
+            .collect::<Result<_>>()?
     } else {
         s.split(',').map(num).collect::<Result<Vec<_>>>()?
     };
@@ -80,13 +82,14 @@ pub fn parse_joint_list(s: &str) -> Result<Vec<usize>> {
     Ok(list)
 }
 
-/// Load the policy and its task: from a weights file (whose task `task`
-/// must match if given), or NCAP's initial controller for `task` at `joints`.
+/// Load the policy and the scenario it runs in: from a weights file (whose
+/// task `task` must match if given; `joints` moves it to another body), or
+/// NCAP's initial controller for `task` at `joints`.
 pub fn load_policy(
     weights: Option<&Path>,
     joints: Option<usize>,
     task: Option<Task>,
-) -> Result<(AnyPolicy, usize, Task)> {
+) -> Result<(AnyPolicy, Scenario)> {
     match weights {
         Some(path) => {
             let (file, policy) = WeightsFile::load(path)?;
@@ -97,20 +100,21 @@ pub fn load_policy(
                     file.task
                 );
             }
-            let joints = match joints {
-                Some(n) => check_joints(n, "--joints")?,
-                None => file.joints,
+            let scenario = file.scenario()?;
+            let scenario = match joints {
+                Some(n) => scenario.with_body(joints_arg(n, "--joints")?),
+                None => scenario,
             };
-            Ok((policy, joints, file.task))
+            Ok((policy, scenario))
         }
         None => {
-            let n = check_joints(joints.unwrap_or(5), "--joints")?;
-            let task = task.unwrap_or_default();
-            let policy = match task {
-                Task::Swim => NcapPolicy::swim(n)?,
-                Task::Navigate => NcapPolicy::navigate(n)?,
+            let n = joints_arg(joints.unwrap_or(5), "--joints")?;
+            let scenario = Scenario::new(task.unwrap_or_default(), n);
+            let policy = match scenario.task() {
+                Task::Swim => NcapPolicy::swim(n.get())?,
+                Task::Navigate => NcapPolicy::navigate(n.get())?,
             };
-            Ok((AnyPolicy::Ncap(policy), n, task))
+            Ok((AnyPolicy::Ncap(policy), scenario))
         }
     }
 }
@@ -148,9 +152,16 @@ mod tests {
 
     #[test]
     fn joint_lists_are_ranges_or_lists_of_buildable_bodies() {
-        assert_eq!(parse_joint_list("3..6").unwrap(), vec![3, 4, 5, 6]);
-        assert_eq!(parse_joint_list("3..=4").unwrap(), vec![3, 4]);
-        assert_eq!(parse_joint_list(" 5, 8 ").unwrap(), vec![5, 8]);
+        let counts = |s: &str| -> Vec<usize> {
+            parse_joint_list(s)
+                .unwrap()
+                .into_iter()
+                .map(crate::joints::Joints::get)
+                .collect()
+        };
+        assert_eq!(counts("3..6"), vec![3, 4, 5, 6]);
+        assert_eq!(counts("3..=4"), vec![3, 4]);
+        assert_eq!(counts(" 5, 8 "), vec![5, 8]);
         assert!(parse_joint_list("6..3")
             .unwrap_err()
             .to_string()
@@ -172,12 +183,12 @@ mod tests {
 
     #[test]
     fn a_weights_file_of_another_task_is_refused() {
-        let (_, n, task) = load_policy(None, None, None).unwrap();
-        assert_eq!((n, task), (5, Task::Swim));
+        let (_, s) = load_policy(None, None, None).unwrap();
+        assert_eq!((s.joints(), s.task()), (5, Task::Swim));
         let weights = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../results/experiments/navigate-swimmer15/quick/ncap/seed-7/weights.json");
-        let (_, n, task) = load_policy(Some(&weights), None, None).unwrap();
-        assert_eq!((n, task), (14, Task::Navigate));
+        let (_, s) = load_policy(Some(&weights), None, None).unwrap();
+        assert_eq!((s.joints(), s.task()), (14, Task::Navigate));
         let err = load_policy(Some(&weights), None, Some(Task::Swim)).unwrap_err();
         assert!(err.to_string().contains("navigate task"), "{err}");
     }

@@ -151,16 +151,16 @@ pub fn eval(a: &EvalArgs, out: Out) -> Result<()> {
     if a.episodes == 0 {
         bail!("--episodes 0: need at least one episode");
     }
-    let (policy, joints, task) = load_policy(a.policy.weights.as_deref(), a.joints, a.policy.task)?;
+    let (policy, scenario) = load_policy(a.policy.weights.as_deref(), a.joints, a.policy.task)?;
     let config = EvalConfig {
         episodes: a.episodes,
         seed: a.seed,
         zero_state: a.zero_state,
         steps: a.steps,
         threads: threads(a.threads)?,
-        task,
     };
-    let report = eval::evaluate(&policy, joints, &config)?;
+    let report = eval::evaluate(&policy, scenario, &config)?;
+    let (joints, task) = (scenario.joints(), scenario.task());
     if a.json {
         say!(out, "{}", serde_json::to_string(&report)?);
         return Ok(());
@@ -189,16 +189,16 @@ pub fn transfer(a: &TransferArgs, out: Out) -> Result<()> {
         bail!("--episodes 0: need at least one episode");
     }
     let list = parse_joint_list(&a.joints)?;
-    let (policy, trained, task) = load_policy(a.policy.weights.as_deref(), None, a.policy.task)?;
+    let (policy, scenario) = load_policy(a.policy.weights.as_deref(), None, a.policy.task)?;
+    let trained = scenario.joints();
     let config = EvalConfig {
         episodes: a.episodes,
         seed: a.seed,
         zero_state: a.zero_state,
         steps: EPISODE_STEPS,
         threads: threads(a.threads)?,
-        task,
     };
-    let rows = eval::transfer(&policy, list, &config)?;
+    let rows = eval::transfer(&policy, scenario.task(), list, &config)?;
     let title = match &a.policy.weights {
         Some(w) => format!(
             "zero-shot transfer of {} (trained N = {trained})",
@@ -244,8 +244,8 @@ pub fn render(a: &RenderArgs, out: Out) -> Result<()> {
     if a.size < 64 {
         bail!("--size {}: frames need at least 64 pixels", a.size);
     }
-    let (policy, joints, task) = load_policy(e.policy.weights.as_deref(), e.joints, e.policy.task)?;
-    let rec = recording::record(&policy, joints, task, start(e.seed, e.zero_state), a.steps)?;
+    let (policy, scenario) = load_policy(e.policy.weights.as_deref(), e.joints, e.policy.task)?;
+    let rec = recording::record(&policy, scenario, start(e.seed, e.zero_state), a.steps)?;
     let config = GifConfig {
         size: a.size,
         ..GifConfig::default()
@@ -284,8 +284,8 @@ pub fn render(a: &RenderArgs, out: Out) -> Result<()> {
 /// `ncap trace`: every step of one episode as CSV.
 pub fn trace(a: &TraceArgs, out: Out) -> Result<()> {
     let e = &a.episode;
-    let (policy, joints, task) = load_policy(e.policy.weights.as_deref(), e.joints, e.policy.task)?;
-    let rec = recording::record(&policy, joints, task, start(e.seed, e.zero_state), a.steps)?;
+    let (policy, scenario) = load_policy(e.policy.weights.as_deref(), e.joints, e.policy.task)?;
+    let rec = recording::record(&policy, scenario, start(e.seed, e.zero_state), a.steps)?;
     crate::atomic::write(&a.out, crate::trace::csv(&rec).as_bytes())
         .with_context(|| format!("--out {}", a.out.display()))?;
     say!(

@@ -605,8 +605,7 @@ pub fn compare(
     board: &Board,
     elf: &Path,
     policy: &crate::policy::AnyPolicy,
-    joints: usize,
-    task: crate::swimmer::Task,
+    scenario: crate::swimmer::Scenario,
     start: crate::swimmer::Start,
     steps: usize,
 ) -> Result<HilReport, HilRunError> {
@@ -615,16 +614,15 @@ pub fn compare(
     if !matches!(policy, crate::policy::AnyPolicy::Ncap(_)) {
         return Err(HilRunError::NotNcap(policy.label()));
     }
-    let host = crate::recording::record(policy, joints, task, start, steps)?;
+    let host = crate::recording::record(policy, scenario, start, steps)?;
     let firmware = Firmware::start_on(board, elf, Timeouts::default())?;
     let capacity = firmware.capacity();
-    let mut fw = FirmwarePolicy::new(firmware, joints)?;
-    if task == crate::swimmer::Task::Navigate {
+    let mut fw = FirmwarePolicy::new(firmware, scenario.joints())?;
+    if scenario.task() == crate::swimmer::Task::Navigate {
         fw = fw.steering();
     }
-    let mut task = crate::swimmer::SwimTask::new(joints)
-        .map_err(crate::episode::EpisodeError::from)?
-        .with_task(task);
+    let mut task =
+        crate::swimmer::SwimTask::new(scenario).map_err(crate::episode::EpisodeError::from)?;
     let t = std::time::Instant::now();
     let mut fw_actions: Vec<Vec<f64>> = Vec::with_capacity(steps);
     let episode = crate::episode::run_episode(&mut task, &mut fw, start, steps, |v, _| {
@@ -640,7 +638,7 @@ pub fn compare(
                 .all(|(x, y)| x.to_bits() == y.to_bits())
         });
     Ok(HilReport {
-        joints,
+        joints: scenario.joints(),
         steps,
         firmware_return: episode.episode_return,
         host_return: host.episode_return,

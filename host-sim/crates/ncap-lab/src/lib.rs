@@ -11,7 +11,7 @@
 #![deny(missing_docs)]
 
 // The layers below, as this crate's code names them.
-use ncap_sim::{atomic, episode, eval, files, policy, recording, swimmer, weights_file};
+use ncap_sim::{atomic, episode, eval, files, joints, policy, recording, swimmer, weights_file};
 use ncap_train as train;
 use ncap_train::ranks;
 

@@ -170,7 +170,9 @@ pub fn gif(rec: &Recording, config: &GifConfig, path: &Path) -> Result<(), PlotE
                 ),
                 None => format!(
                     "t = {:5.2} s   v = {:+.3} m/s   N = {}",
-                    s.time, s.forward_speed, rec.joints
+                    s.time,
+                    s.forward_speed,
+                    rec.scenario.joints()
                 ),
             };
             root.draw(&Text::new(
@@ -197,7 +199,7 @@ type RowValue = Box<dyn Fn(&crate::recording::StepRecord, usize) -> f64>;
 pub fn activity_png(rec: &Recording, path: &Path) -> Result<(), PlotError> {
     crate::plot::atomically(path, |path| {
         ensure_font().map_err(|e| err(path, e))?;
-        let n = rec.joints;
+        let n = rec.scenario.joints();
         let root = BitMapBackend::new(path, (1000, 700)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(path, e))?;
         let ncap = rec.steps.first().is_some_and(|s| s.oscillator.is_some());

@@ -12,7 +12,7 @@ use crate::recording::Recording;
 /// written in Rust's shortest round-trip form, so the file reproduces the
 /// run exactly.
 pub fn csv(rec: &Recording) -> String {
-    let n = rec.joints;
+    let n = rec.scenario.joints();
     let ncap = rec.steps.first().is_some_and(|s| s.oscillator.is_some());
     let navigate = rec.target.is_some();
     let steered = navigate && ncap;

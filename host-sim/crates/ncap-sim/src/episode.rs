@@ -85,7 +85,7 @@ pub fn run_episode<P: Policy + ?Sized>(
             task: task.task(),
         });
     }
-    let mut observation = Vec::with_capacity(kind.len(task.joints(), task.task()));
+    let mut observation = Vec::with_capacity(kind.len(task.scenario()));
     let mut actions = vec![0.0; task.joints()];
     let mut episode_return = 0.0;
     for step in 0..steps {

@@ -8,10 +8,11 @@ use std::sync::Arc;
 use serde::Serialize;
 
 use crate::episode::{episode_return, EpisodeError};
+use crate::joints::Joints;
 use crate::mujoco::Model;
 use crate::parallel::map_indexed;
 use crate::policy::AnyPolicy;
-use crate::swimmer::{Start, SwimTask, Task, EPISODE_STEPS};
+use crate::swimmer::{EpisodeStarts, Scenario, SwimTask, Task, EPISODE_STEPS};
 
 /// How to run an evaluation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -26,8 +27,17 @@ pub struct EvalConfig {
     pub steps: usize,
     /// Worker threads.
     pub threads: usize,
-    /// The task the episodes are set.
-    pub task: Task,
+}
+
+impl EvalConfig {
+    /// How episode `k` starts: from seed `seed + k`, or from the zero state.
+    pub fn starts(&self) -> EpisodeStarts {
+        if self.zero_state {
+            EpisodeStarts::Zero
+        } else {
+            EpisodeStarts::Consecutive { first: self.seed }
+        }
+    }
 }
 
 impl Default for EvalConfig {
@@ -38,7 +48,6 @@ impl Default for EvalConfig {
             zero_state: false,
             steps: EPISODE_STEPS,
             threads: crate::parallel::available_threads(),
-            task: Task::Swim,
         }
     }
 }
@@ -75,24 +84,24 @@ pub fn mean_std(xs: &[f64]) -> (f64, f64) {
     (mean, var.sqrt())
 }
 
-/// Evaluate `policy` on the `joints`-joint swimmer.
+/// Evaluate `policy` in `scenario` (adapted to its body first).
 pub fn evaluate(
     policy: &AnyPolicy,
-    joints: usize,
+    scenario: Scenario,
     config: &EvalConfig,
 ) -> Result<EvalReport, EpisodeError> {
-    let policy = policy.adapt(joints)?;
-    let model = SwimTask::model(joints)?;
-    evaluate_on(&model, &policy, joints, config)
+    let policy = policy.adapt(scenario.body())?;
+    let model = scenario.model()?;
+    evaluate_on(&model, &policy, scenario, config)
 }
 
-/// [`evaluate`] on an already compiled `joints`-joint swimmer model, with a
+/// [`evaluate`] on an already compiled model of the scenario's body, with a
 /// policy that already drives that many joints (training reuses one model
 /// for every generation's evaluation).
 pub fn evaluate_on(
     model: &Arc<Model>,
     policy: &AnyPolicy,
-    joints: usize,
+    scenario: Scenario,
     config: &EvalConfig,
 ) -> Result<EvalReport, EpisodeError> {
     use crate::limits::{check, MAX_EPISODES, MAX_EPISODE_STEPS, MAX_THREADS};
@@ -102,41 +111,23 @@ pub fn evaluate_on(
     check(config.episodes, MAX_EPISODES).map_err(limit("episodes"))?;
     check(config.steps, MAX_EPISODE_STEPS).map_err(limit("episode steps"))?;
     check(config.threads, MAX_THREADS).map_err(limit("threads"))?;
-    if !config.zero_state
-        && config
-            .seed
-            .checked_add(config.episodes as u64 - 1)
-            .is_none()
-    {
-        return Err(EpisodeError::Limit(format!(
-            "seed {} + {} episodes passes the largest seed ({}); episode seeds would wrap",
-            config.seed,
-            config.episodes,
-            u64::MAX
-        )));
-    }
+    let starts = config.starts();
+    starts.check(config.episodes).map_err(EpisodeError::Limit)?;
     let returns = map_indexed(
         config.episodes,
         config.threads,
         || -> Result<_, EpisodeError> {
-            Ok((
-                SwimTask::with_model(model, joints)?.with_task(config.task),
-                policy.clone(),
-            ))
+            Ok((SwimTask::with_model(model, scenario)?, policy.clone()))
         },
         |(task, policy), k| {
-            let start = if config.zero_state {
-                Start::Zero
-            } else {
-                Start::Seed(config.seed + k as u64)
-            };
+            let start = starts.start(k as u64);
             episode_return(task, policy.as_policy(), start, config.steps)
         },
     )?;
     let (mean_return, std_return) = mean_std(&returns);
     Ok(EvalReport {
-        joints,
-        task: config.task,
+        joints: scenario.joints(),
+        task: scenario.task(),
         returns,
         mean_return,
         std_return,
@@ -159,18 +150,20 @@ pub struct TransferRow {
     pub returns: Vec<f64>,
 }
 
-/// Zero-shot transfer: evaluate the same controller on each body length.
+/// Zero-shot transfer: evaluate the same controller on each body, in
+/// `task`.
 pub fn transfer(
     policy: &AnyPolicy,
-    joints: impl IntoIterator<Item = usize>,
+    task: Task,
+    bodies: impl IntoIterator<Item = Joints>,
     config: &EvalConfig,
 ) -> Result<Vec<TransferRow>, EpisodeError> {
-    joints
+    bodies
         .into_iter()
         .map(|n| {
-            let r = evaluate(policy, n, config)?;
+            let r = evaluate(policy, Scenario::new(task, n), config)?;
             Ok(TransferRow {
-                joints: n,
+                joints: n.get(),
                 mean_return: r.mean_return,
                 std_return: r.std_return,
                 returns: r.returns,

@@ -5,7 +5,7 @@ use ncap_core::ModuleActivity;
 
 use crate::episode::{run_episode, EpisodeError, StepView};
 use crate::policy::AnyPolicy;
-use crate::swimmer::{Start, SwimTask, Task};
+use crate::swimmer::{Scenario, Start, SwimTask, Task};
 
 /// One control step.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,10 +38,8 @@ pub struct StepRecord {
 /// A recorded episode.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recording {
-    /// Joints of the body.
-    pub joints: usize,
-    /// The task.
-    pub task: Task,
+    /// The task and body recorded.
+    pub scenario: Scenario,
     /// Navigate only: the target's world (x, y) (fixed for the episode).
     pub target: Option<[f64; 2]>,
     /// The steps.
@@ -66,19 +64,17 @@ fn base_record(v: &StepView<'_>) -> StepRecord {
     }
 }
 
-/// Run and record one episode of `task` of `steps` control steps.
+/// Run and record one episode of `steps` control steps in `scenario`.
 pub fn record(
     policy: &AnyPolicy,
-    joints: usize,
-    task: Task,
+    scenario: Scenario,
     start: Start,
     steps: usize,
 ) -> Result<Recording, EpisodeError> {
     crate::limits::check(steps, crate::limits::MAX_RECORD_STEPS)
         .map_err(|m| EpisodeError::Limit(format!("recorded steps {m}")))?;
-    let mut policy = policy.adapt(joints)?;
-    let kind = task;
-    let mut task = SwimTask::new(joints)?.with_task(kind);
+    let mut policy = policy.adapt(scenario.body())?;
+    let mut task = SwimTask::new(scenario)?;
     let mut out = Vec::with_capacity(steps);
     let episode = match &mut policy {
         AnyPolicy::Ncap(p) => run_episode(&mut task, p, start, steps, |v, p| {
@@ -94,13 +90,12 @@ pub fn record(
             out.push(base_record(v))
         })?,
     };
-    let target = (kind == Task::Navigate).then(|| {
+    let target = (scenario.task() == Task::Navigate).then(|| {
         let t = task.target();
         [t[0], t[1]]
     });
     Ok(Recording {
-        joints,
-        task: kind,
+        scenario,
         target,
         steps: out,
         episode_return: episode.episode_return,

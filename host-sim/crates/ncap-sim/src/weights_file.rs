@@ -35,7 +35,7 @@ use crate::policy::AnyPolicy;
 // they are named here as well, where the format is described.
 pub use crate::policy::ncap::{ncap_param_names, STEERING_NAMES};
 pub use crate::policy::{MlpSpec, NcapSpec, OscillatorSpec, PolicySpec};
-use crate::swimmer::Task;
+use crate::swimmer::{Scenario, Task};
 
 /// The `format` field's value.
 pub const FORMAT: &str = "ncap-weights";
@@ -235,9 +235,7 @@ impl WeightsFile {
                 ),
             ));
         }
-        if let Err(e) = crate::joints::Joints::new(self.joints) {
-            return Err(bad("joints", e.to_string()));
-        }
+        self.scenario_at(path)?;
         if let Some(i) = self.params.iter().position(|v| !v.is_finite()) {
             return Err(bad(&format!("params[{i}]"), "not a finite number".into()));
         }
@@ -266,9 +264,19 @@ impl WeightsFile {
         self.build_policy("weights")
     }
 
+    /// The task and body the weights were made for.
+    pub fn scenario(&self) -> Result<Scenario, WeightsFileError> {
+        self.scenario_at("weights")
+    }
+
+    fn scenario_at(&self, path: &str) -> Result<Scenario, WeightsFileError> {
+        Scenario::checked(self.task, self.joints)
+            .map_err(|e| Self::invalid(path, "joints", e.to_string()))
+    }
+
     fn build_policy(&self, path: &str) -> Result<AnyPolicy, WeightsFileError> {
         self.policy
-            .build(self.joints, self.task, &self.params, &self.effective)
+            .build(self.scenario_at(path)?, &self.params, &self.effective)
             .map_err(|e| Self::invalid(path, e.field, e.message))
     }
 }

@@ -12,6 +12,8 @@
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 
+use crate::swimmer::{Scenario, Task};
+
 /// A configuration value that cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("invalid configuration: `{field}` {message}")]
@@ -72,40 +74,50 @@ pub fn within(field: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), Confi
 /// A configuration that has passed its checks. Trainers take only this, so
 /// nothing trains on a configuration nobody checked, and nothing checks one
 /// twice: parse, validate once (`EsConfig::validated` and its kin), then
-/// pass the proof along.
+/// pass the proof along, with the scenario (task and checked joint count)
+/// the check found, so no trainer re-checks or re-pairs them.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Valid<C>(C);
+pub struct Valid<C> {
+    config: C,
+    scenario: Scenario,
+}
 
 impl<C> Valid<C> {
-    /// `c` if `check` accepts it (each config's `validated` calls this with
-    /// its own `validate`).
+    /// `c` if `check` accepts it, with the scenario `check` found in it
+    /// (each config's `validated` calls this with its own `validate`).
     pub(crate) fn checked(
         c: C,
-        check: impl FnOnce(&C) -> Result<(), ConfigError>,
+        check: impl FnOnce(&C) -> Result<Scenario, ConfigError>,
     ) -> Result<Self, ConfigError> {
-        check(&c)?;
-        Ok(Valid(c))
+        let scenario = check(&c)?;
+        Ok(Valid {
+            config: c,
+            scenario,
+        })
+    }
+
+    /// The task and body it trains in.
+    pub fn scenario(&self) -> Scenario {
+        self.scenario
     }
 
     /// The configuration.
     pub fn into_inner(self) -> C {
-        self.0
+        self.config
     }
 }
 
 impl<C> std::ops::Deref for Valid<C> {
     type Target = C;
     fn deref(&self) -> &C {
-        &self.0
+        &self.config
     }
 }
 
-/// A joint count the swimmer generator and the host controller both
-/// support ([`crate::joints::Joints`]).
-pub fn check_joints(joints: usize) -> Result<(), ConfigError> {
-    crate::joints::Joints::new(joints)
-        .map(|_| ())
-        .map_err(|e| bad("joints", format!("= {e}")))
+/// `task` on a swimmer of `joints` joints, if the swimmer generator and the
+/// host controller both support that count ([`ncap_sim::joints::Joints`]).
+pub fn check_scenario(task: Task, joints: usize) -> Result<Scenario, ConfigError> {
+    Scenario::checked(task, joints).map_err(|e| bad("joints", format!("= {e}")))
 }
 
 // Which policy to train: one config per family, generated from the list

@@ -31,7 +31,7 @@ use crate::run::{
     self, derive_seed, git_revision, MpiTiming, Progress, RunOptions, TrainError, TrainSummary,
     EVAL_SEED_BASE,
 };
-use crate::swimmer::{Start, SwimTask, TaskError};
+use crate::swimmer::{EpisodeStarts, Scenario, SwimTask, TaskError};
 use crate::trainer::{self, Curves, Record, Trainer};
 
 /// The `format` field of this trainer's checkpoints.
@@ -94,10 +94,20 @@ fn noise(config: &EsConfig, g: usize, j: usize, dim: usize) -> Vec<f32> {
         .collect()
 }
 
-/// Start seed of pair `j`'s episodes in generation `g`.
-fn start_seed(config: &EsConfig, g: usize, j: usize) -> u64 {
-    derive_seed(config.seed ^ 0x5354_4152_5453, 1 + g as u64, j as u64)
+/// Where generation `g`'s episodes start: pair `j` (both of its
+/// antithetic candidates) from episode `j` of the generation's stream.
+fn training_starts(config: &EsConfig, g: usize) -> EpisodeStarts {
+    EpisodeStarts::Stream {
+        seed: config.seed ^ 0x5354_4152_5453,
+        stream: 1 + g as u64,
+    }
 }
+
+/// Where the test episodes after each generation start: the same fixed
+/// seeds every generation, away from any seed a user would pick.
+const TEST_STARTS: EpisodeStarts = EpisodeStarts::Consecutive {
+    first: EVAL_SEED_BASE,
+};
 
 /// Centred ranks in [−0.5, 0.5]; ties broken by index, NaN/−∞ rank lowest.
 pub fn centred_ranks(fitness: &[f64]) -> Vec<f64> {
@@ -151,7 +161,7 @@ impl Trainer for Es {
     }
 
     fn initial_policy(config: &EsConfig) -> Result<AnyPolicy, TrainError> {
-        Ok(config.initial_policy().map_err(EpisodeError::from)?)
+        config.initial_policy()
     }
 
     fn test_description(_: &EsConfig) -> String {
@@ -159,7 +169,7 @@ impl Trainer for Es {
     }
 
     fn fresh(config: EsConfig, command: String) -> Result<Checkpoint, TrainError> {
-        let policy = config.initial_policy().map_err(EpisodeError::from)?;
+        let policy = config.initial_policy()?;
         let theta = policy.params();
         Ok(Checkpoint {
             format: CHECKPOINT_FORMAT.into(),
@@ -175,7 +185,7 @@ impl Trainer for Es {
 
     fn check(ckpt: &Checkpoint, path: &Path) -> Result<(), TrainError> {
         ckpt.config.validate()?;
-        if ckpt.theta.len() != ckpt.config.param_count().map_err(EpisodeError::from)?
+        if ckpt.theta.len() != ckpt.config.param_count()?
             || ckpt.theta.iter().any(|t| !t.is_finite())
         {
             return Err(run::inconsistent(
@@ -290,6 +300,7 @@ fn policy_with(base: &AnyPolicy, theta: &[f32]) -> Result<AnyPolicy, EpisodeErro
 /// the same order, so the same mean to the bit).
 fn evaluate_mean(
     model: &std::sync::Arc<crate::mujoco::Model>,
+    scenario: Scenario,
     base: &AnyPolicy,
     theta: &[f32],
     config: &EsConfig,
@@ -303,16 +314,13 @@ fn evaluate_mean(
             config.eval_episodes,
             opts.threads,
             || -> Result<_, EpisodeError> {
-                Ok((
-                    SwimTask::with_model(model, config.joints)?.with_task(config.task),
-                    policy.clone(),
-                ))
+                Ok((SwimTask::with_model(model, scenario)?, policy.clone()))
             },
             |(task, policy), k| {
                 episode_return(
                     task,
                     policy.as_policy(),
-                    Start::Seed(EVAL_SEED_BASE + k as u64),
+                    TEST_STARTS.start(k as u64),
                     config.episode_steps,
                 )
             },
@@ -337,8 +345,9 @@ fn rank_failure(
 fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSummary, TrainError> {
     let config = ckpt.config.clone();
     let total = config.total_generations();
-    let base = config.initial_policy().map_err(EpisodeError::from)?;
-    let model = SwimTask::model(config.joints).map_err(EpisodeError::from)?;
+    let base = config.initial_policy()?;
+    let scenario = config.scenario()?;
+    let model = scenario.model().map_err(EpisodeError::from)?;
     let dim = ckpt.theta.len();
     let pairs = config.population / 2;
     let session = Instant::now();
@@ -363,7 +372,7 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
                 opts.threads,
                 || -> Result<_, EpisodeError> {
                     Ok((
-                        SwimTask::with_model(&model, config.joints)?.with_task(config.task),
+                        SwimTask::with_model(&model, scenario)?,
                         base.clone(),
                         vec![0.0f32; dim],
                     ))
@@ -377,7 +386,7 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
                     match episode_return(
                         task,
                         policy.as_policy(),
-                        Start::Seed(start_seed(&config, g, j)),
+                        training_starts(&config, g).start(j as u64),
                         config.episode_steps,
                     ) {
                         Ok(r) => Ok(r),
@@ -408,7 +417,7 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
             });
         }
         let at = format!("generation {}", g + 1);
-        let eval_return = evaluate_mean(&model, &base, &ckpt.theta, &config, opts, at)?;
+        let eval_return = evaluate_mean(&model, scenario, &base, &ckpt.theta, &config, opts, at)?;
         let stable: Vec<f64> = fitness.iter().copied().filter(|f| f.is_finite()).collect();
         let (mean, min, max) = if stable.is_empty() {
             (f64::NAN, f64::NAN, f64::NAN)

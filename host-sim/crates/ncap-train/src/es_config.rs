@@ -4,9 +4,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{bad, check_joints, positive, ConfigError, PolicyConfig};
+use crate::config::{bad, check_scenario, positive, ConfigError, PolicyConfig};
 use crate::policy::{AnyPolicy, ObservationKind};
-use crate::swimmer::{Task, EPISODE_STEPS};
+use crate::run::TrainError;
+use crate::swimmer::{Scenario, Task, EPISODE_STEPS};
 
 /// OpenAI-ES settings (SWIMMER.md §5). Defaults are the paper's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -61,14 +62,20 @@ impl Default for EsConfig {
 }
 
 impl EsConfig {
+    /// The task and body it trains in, the joint count checked.
+    pub fn scenario(&self) -> Result<Scenario, ConfigError> {
+        crate::config::check_scenario(self.task, self.joints)
+    }
+
     /// This configuration, checked ([`EsConfig::validate`]): what trainers take.
     pub fn validated(self) -> Result<crate::config::Valid<Self>, ConfigError> {
         crate::config::Valid::checked(self, Self::validate)
     }
 
-    /// Check every field before a long run starts.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        check_joints(self.joints)?;
+    /// Check every field before a long run starts; the scenario it trains
+    /// in, if they pass.
+    pub fn validate(&self) -> Result<Scenario, ConfigError> {
+        let scenario = check_scenario(self.task, self.joints)?;
         if self.population < 2
             || self.population % 2 != 0
             || self.population > crate::limits::MAX_POPULATION
@@ -123,7 +130,7 @@ impl EsConfig {
             (None, None) => return Err(bad("generations", "or `env-steps` must be given")),
         }
         self.policy.validate()?;
-        let params = self.policy.param_estimate(self.joints, self.task, false);
+        let params = self.policy.param_estimate(scenario, false);
         crate::config::check_footprint(&crate::limits::RunFootprint {
             weights_numbers: params,
             // θ and both Adam moments.
@@ -132,7 +139,8 @@ impl EsConfig {
             // The population's candidates and noise, and the moments.
             memory_bytes: 4 * params * (2 * self.population as u64 + 4),
             action_log_bytes: 0,
-        })
+        })?;
+        Ok(scenario)
     }
 
     /// Generations the budget allows.
@@ -155,17 +163,16 @@ impl EsConfig {
     /// (navigate) `to_target` and body velocities, without time feature or
     /// normaliser; a navigating NCAP gets its command inputs and the fixed
     /// steering law.
-    pub fn initial_policy(&self) -> Result<AnyPolicy, crate::policy::PolicyError> {
-        self.policy.initial_policy(
-            self.joints,
-            self.task,
+    pub fn initial_policy(&self) -> Result<AnyPolicy, TrainError> {
+        Ok(self.policy.initial_policy(
+            self.scenario()?,
             ObservationKind::Full { time: None },
             self.seed,
-        )
+        )?)
     }
 
     /// Number of trainable parameters.
-    pub fn param_count(&self) -> Result<usize, crate::policy::PolicyError> {
+    pub fn param_count(&self) -> Result<usize, TrainError> {
         Ok(self.initial_policy()?.params().len())
     }
 }

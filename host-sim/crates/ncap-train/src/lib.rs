@@ -18,8 +18,7 @@
 
 // The simulation layer's modules, as this crate's code names them.
 use ncap_sim::{
-    atomic, episode, eval, files, joints, limits, mujoco, parallel, policy, random, swimmer,
-    weights_file,
+    atomic, episode, eval, files, limits, mujoco, parallel, policy, random, swimmer, weights_file,
 };
 
 pub mod adam;

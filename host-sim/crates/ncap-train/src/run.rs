@@ -214,13 +214,9 @@ pub struct MpiTiming {
     pub exchanging_per_generation: f64,
 }
 
-/// Mix a seed with two indices into an independent stream seed.
-pub fn derive_seed(seed: u64, a: u64, b: u64) -> u64 {
-    let mut r = ncap_core::rng::SplitMix64::new(seed ^ a.wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    let x = r.next_u64();
-    let mut r = ncap_core::rng::SplitMix64::new(x ^ b.wrapping_mul(0xD1B5_4A32_D192_ED03));
-    r.next_u64()
-}
+/// Mix a seed with two indices into an independent stream seed (the
+/// simulator's, which the episode streams also use).
+pub use crate::swimmer::derive_seed;
 
 /// The git revision this binary was built from (`-dirty` if the tree had
 /// uncommitted changes), recorded by the build script; `None` outside git.

@@ -306,12 +306,39 @@ impl Experiment {
         Ok(exp)
     }
 
+    /// The task and body every cell trains in and is evaluated on.
+    pub fn scenario(&self) -> Result<crate::swimmer::Scenario, ExperimentError> {
+        crate::swimmer::Scenario::checked(self.task, self.joints).map_err(|e| {
+            ExperimentError::Invalid {
+                experiment: self.name.clone(),
+                message: format!("joints: {e}"),
+            }
+        })
+    }
+
+    /// The bodies of the zero-shot transfer, if the grid has one.
+    pub fn transfer_bodies(&self) -> Result<Vec<crate::joints::Joints>, ExperimentError> {
+        let Some([a, b]) = self.transfer else {
+            return Ok(Vec::new());
+        };
+        (a..=b)
+            .map(crate::joints::Joints::new)
+            .collect::<Result<_, _>>()
+            .map_err(|e| ExperimentError::Invalid {
+                experiment: self.name.clone(),
+                message: format!("transfer: {e}"),
+            })
+    }
+
     /// Check names, seeds and every cell's configuration under every budget.
     pub fn validate(&self, label: &str) -> Result<(), ExperimentError> {
         let bad = |message: String| ExperimentError::Invalid {
             experiment: label.to_owned(),
             message,
         };
+        if let Err(e) = crate::swimmer::Scenario::checked(self.task, self.joints) {
+            return Err(bad(format!("joints: {e}")));
+        }
         if !valid_name(&self.name) {
             return Err(bad(format!("name {:?}: use a-z, 0-9 and -", self.name)));
         }
@@ -332,8 +359,8 @@ impl Experiment {
         }
         if let Some([a, b]) = self.transfer {
             if a > b
-                || crate::train::config::check_joints(a).is_err()
-                || crate::train::config::check_joints(b).is_err()
+                || crate::joints::Joints::new(a).is_err()
+                || crate::joints::Joints::new(b).is_err()
             {
                 return Err(bad(format!(
                     "transfer {a}..{b} is not a range of joint counts"

@@ -21,7 +21,7 @@ use super::report;
 use super::{Experiment, ExperimentError};
 use crate::eval::{evaluate, mean_std, EvalConfig};
 use crate::policy::{AnyPolicy, NcapPolicy};
-use crate::swimmer::Task;
+use crate::swimmer::{Scenario, Task};
 
 /// The line before the table in a document.
 pub const START: &str = "<!-- navigate-table -->";
@@ -89,11 +89,12 @@ fn fixed_law(length: &Length) -> Result<String, ExperimentError> {
         .map_err(|e| invalid(format!("the fixed steering law: {e}")))?;
     let config = EvalConfig {
         episodes: 10,
-        task: Task::Navigate,
         ..EvalConfig::default()
     };
     let policy = AnyPolicy::Ncap(policy);
-    let r = evaluate(&policy, length.joints, &config)
+    let scenario = Scenario::checked(Task::Navigate, length.joints)
+        .map_err(|e| invalid(format!("the fixed steering law: {e}")))?;
+    let r = evaluate(&policy, scenario, &config)
         .map_err(|e| invalid(format!("evaluating the fixed steering law: {e}")))?;
     Ok(format!(
         "| {} | NCAP + fixed steering law, initial weights | {} | no | episodes 0–9 | {:.1} ± {:.1} |",

@@ -454,15 +454,18 @@ fn run_item(
         seed: item.seed,
         source,
     };
-    let config = final_eval_config(exp, threads);
-    let report = eval::evaluate(&policy, exp.joints, &config).map_err(eval_err)?;
-    let initial = initial_evaluation(item, &config)?;
+    let config = final_eval_config(threads, exp);
+    let scenario = exp.scenario()?;
+    let report = eval::evaluate(&policy, scenario, &config).map_err(eval_err)?;
+    let initial = initial_evaluation(item, scenario, &config)?;
     let transfer = match (exp.transfer, &policy) {
-        (Some([a, b]), AnyPolicy::Ncap(_)) => eval::transfer(&policy, a..=b, &config)
-            .map_err(eval_err)?
-            .into_iter()
-            .map(|r| (r.joints, r.mean_return))
-            .collect(),
+        (Some(_), AnyPolicy::Ncap(_)) => {
+            eval::transfer(&policy, scenario.task(), exp.transfer_bodies()?, &config)
+                .map_err(eval_err)?
+                .into_iter()
+                .map(|r| (r.joints, r.mean_return))
+                .collect()
+        }
         _ => Vec::new(),
     };
     let algorithm = exp
@@ -495,22 +498,22 @@ fn run_item(
     Ok(result)
 }
 
-/// The final evaluation's episodes (seeds 0, 1, …, the grid's count and
-/// task), for the trained and the initial weights alike.
-fn final_eval_config(exp: &Experiment, threads: usize) -> EvalConfig {
+/// The final evaluation's episodes (seeds 0, 1, …, the grid's count), for
+/// the trained and the initial weights alike.
+fn final_eval_config(threads: usize, exp: &Experiment) -> EvalConfig {
     EvalConfig {
         episodes: exp.final_episodes,
         seed: 0,
         zero_state: false,
         steps: EPISODE_STEPS,
         threads,
-        task: exp.task,
     }
 }
 
 /// The run's initial policy on the final evaluation's episodes.
 fn initial_evaluation(
     item: &Item,
+    scenario: crate::swimmer::Scenario,
     config: &EvalConfig,
 ) -> Result<eval::EvalReport, ExperimentError> {
     let policy = item
@@ -521,7 +524,7 @@ fn initial_evaluation(
             seed: item.seed,
             source,
         })?;
-    eval::evaluate(&policy, policy.joints(), config).map_err(|source| ExperimentError::Eval {
+    eval::evaluate(&policy, scenario, config).map_err(|source| ExperimentError::Eval {
         cell: item.cell.clone(),
         seed: item.seed,
         source,
@@ -555,8 +558,8 @@ fn add_initial(exp: &Experiment, item: &Item, threads: usize) -> Result<bool, Ex
     if result.initial_returns.is_some() {
         return Ok(false);
     }
-    let config = final_eval_config(exp, threads);
-    let initial = initial_evaluation(item, &config)?;
+    let config = final_eval_config(threads, exp);
+    let initial = initial_evaluation(item, exp.scenario()?, &config)?;
     result.initial_mean_return = Some(initial.mean_return);
     result.initial_returns = Some(initial.returns);
     write_final(&item.dir, &result)?;

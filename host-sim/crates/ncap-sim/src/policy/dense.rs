@@ -27,6 +27,7 @@ use serde::{Deserialize, Serialize};
 
 use super::family::{check_effective, FieldError, FileParts, PolicyFamily};
 use super::{ObservationKind, Parametric, Policy, PolicyError};
+use crate::joints::Joints;
 use crate::swimmer::Task;
 
 /// The dense circuit.
@@ -272,13 +273,13 @@ impl PolicyFamily for DensePolicy {
     }
 
     fn from_file(file: FileParts<'_, DenseSpec>) -> Result<Self, FieldError> {
-        if file.task != Task::Swim {
+        if file.scenario.task() != Task::Swim {
             return Err(FieldError::new(
                 "task",
                 "the dense circuit swims forward only",
             ));
         }
-        let mut p = DensePolicy::new(file.joints, file.spec.signs, 0)
+        let mut p = DensePolicy::new(file.scenario.joints(), file.spec.signs, 0)
             .map_err(|e| FieldError::new("joints", e.to_string()))?;
         p.set_params(file.params)
             .map_err(|e| FieldError::new("params", e.to_string()))?;
@@ -291,7 +292,8 @@ impl PolicyFamily for DensePolicy {
     }
 
     /// Its layers are sized for the body.
-    fn adapt(&self, joints: usize) -> Result<Self, PolicyError> {
+    fn adapt(&self, joints: Joints) -> Result<Self, PolicyError> {
+        let joints = joints.get();
         if self.joints == joints {
             Ok(self.clone())
         } else {

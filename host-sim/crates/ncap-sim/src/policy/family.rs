@@ -17,17 +17,16 @@ use serde::de::DeserializeOwned;
 use serde::Serialize;
 
 use super::{Parametric, Policy, PolicyError};
-use crate::swimmer::Task;
+use crate::joints::Joints;
+use crate::swimmer::Scenario;
 
 /// A weights file's fields as a family reads them.
 #[derive(Debug, Clone, Copy)]
 pub struct FileParts<'a, S> {
     /// The family's `policy` object.
     pub spec: &'a S,
-    /// `joints`.
-    pub joints: usize,
-    /// `task`.
-    pub task: Task,
+    /// `task` and `joints`.
+    pub scenario: Scenario,
     /// `params` (raw), finite.
     pub params: &'a [f32],
     /// `effective`, finite and as many as `params`.
@@ -83,7 +82,7 @@ pub trait PolicyFamily: Policy + Parametric + Clone + std::fmt::Debug + Sized {
     fn label(&self) -> String;
 
     /// The same policy for a body with `joints` joints, or why there is none.
-    fn adapt(&self, joints: usize) -> Result<Self, PolicyError>;
+    fn adapt(&self, joints: Joints) -> Result<Self, PolicyError>;
 }
 
 /// `effective[i]` must be exactly `want[i]` (either zero for a zero):

@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use super::family::{FieldError, FileParts, PolicyFamily};
 use super::{ObservationKind, Parametric, Policy, PolicyError, TimeFeature};
+use crate::joints::Joints;
 
 /// Hidden-layer nonlinearity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -339,13 +340,13 @@ impl PolicyFamily for MlpPolicy {
         let observed = ObservationKind::Full {
             time: *time_feature,
         }
-        .len(file.joints, file.task);
+        .len(file.scenario);
         if *inputs != observed {
             return Err(FieldError::new(
                 "policy.inputs",
                 format!(
                     "{inputs}, but a {}-joint swimmer's observation has {observed} values",
-                    file.joints
+                    file.scenario.joints()
                 ),
             ));
         }
@@ -363,7 +364,7 @@ impl PolicyFamily for MlpPolicy {
         crate::limits::check_widths(hidden).map_err(|m| FieldError::new("policy.hidden", m))?;
         let mut sizes = vec![*inputs];
         sizes.extend_from_slice(hidden);
-        sizes.push(file.joints);
+        sizes.push(file.scenario.joints());
         let expected = MlpPolicy::param_count_for(&sizes);
         if expected != file.params.len() {
             return Err(FieldError::new(
@@ -374,7 +375,7 @@ impl PolicyFamily for MlpPolicy {
                 ),
             ));
         }
-        let mut p = MlpPolicy::new(*inputs, hidden, file.joints, *activation, 0)
+        let mut p = MlpPolicy::new(*inputs, hidden, file.scenario.joints(), *activation, 0)
             .map_err(|e| FieldError::new("policy", e.to_string()))?
             .with_time_feature(*time_feature)
             .with_normaliser(normaliser.clone())
@@ -401,7 +402,8 @@ impl PolicyFamily for MlpPolicy {
     }
 
     /// An MLP's input and output sizes are fixed by its body.
-    fn adapt(&self, joints: usize) -> Result<Self, PolicyError> {
+    fn adapt(&self, joints: Joints) -> Result<Self, PolicyError> {
+        let joints = joints.get();
         if self.joints == joints {
             Ok(self.clone())
         } else {

@@ -223,7 +223,7 @@ macro_rules! any_policy {
             /// The same policy for a body with `joints` joints: NCAP adds or
             /// removes modules (shared weights unchanged); an MLP's and the
             /// dense circuit's sizes are fixed.
-            pub fn adapt(&self, joints: usize) -> Result<AnyPolicy, PolicyError> {
+            pub fn adapt(&self, joints: $crate::joints::Joints) -> Result<AnyPolicy, PolicyError> {
                 match self { $(AnyPolicy::$family(p) => p.adapt(joints).map(AnyPolicy::$family),)+ }
             }
         }
@@ -238,16 +238,14 @@ macro_rules! any_policy {
             /// by its family (the file's own fields are checked before).
             pub fn build(
                 &self,
-                joints: usize,
-                task: crate::swimmer::Task,
+                scenario: $crate::swimmer::Scenario,
                 params: &[f32],
                 effective: &[f32],
             ) -> Result<AnyPolicy, FieldError> {
                 match self {
                     $(PolicySpec::$family(spec) => <$policy as PolicyFamily>::from_file(FileParts {
                         spec,
-                        joints,
-                        task,
+                        scenario,
                         params,
                         effective,
                     })

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::family::{FieldError, FileParts, PolicyFamily};
 use super::{ObservationKind, Parametric, Policy, PolicyError};
+use crate::joints::Joints;
 use crate::swimmer::Task;
 
 /// Module capacity of host-side controllers: every joint count there is
@@ -282,7 +283,7 @@ impl PolicyFamily for NcapPolicy {
 
     fn from_file(file: FileParts<'_, NcapSpec>) -> Result<Self, FieldError> {
         let spec = file.spec;
-        match (file.task, spec.steering) {
+        match (file.scenario.task(), spec.steering) {
             (Task::Swim, true) => {
                 return Err(FieldError::new(
                     "policy.steering",
@@ -312,7 +313,7 @@ impl PolicyFamily for NcapPolicy {
         let o = spec.oscillator;
         let osc = Oscillator::new(o.waveform, o.period, o.width)
             .map_err(|e| FieldError::new("policy.oscillator", e.to_string()))?;
-        let mut w = Weights::<HOST_CAPACITY>::constant(arch, file.joints)
+        let mut w = Weights::<HOST_CAPACITY>::constant(arch, file.scenario.joints())
             .map_err(|e| FieldError::new("joints", e.to_string()))?;
         let need = w.param_count();
         let law_params = if spec.steering { Steering::PARAMS } else { 0 };
@@ -323,7 +324,7 @@ impl PolicyFamily for NcapPolicy {
                 format!(
                     "{} values, but this architecture at {} joints has {}",
                     params.len(),
-                    file.joints,
+                    file.scenario.joints(),
                     need + law_params
                 ),
             ));
@@ -390,9 +391,9 @@ impl PolicyFamily for NcapPolicy {
     }
 
     /// NCAP adds or removes modules; shared weights are unchanged.
-    fn adapt(&self, joints: usize) -> Result<Self, PolicyError> {
+    fn adapt(&self, joints: Joints) -> Result<Self, PolicyError> {
         let mut p = self.clone();
-        p.controller_mut().set_modules(joints)?;
+        p.controller_mut().set_modules(joints.get())?;
         Ok(p)
     }
 }

@@ -3,6 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::swimmer::{Scenario, Task};
+
 /// Tonic's time feature: one extra observation component that rises
 /// linearly from −1 at reset to +1 after `horizon` control steps,
 /// `−1 + 2·t/horizon`. With it, reaching the time limit is a reset but not a
@@ -61,13 +63,13 @@ pub struct Segment {
 }
 
 impl ObservationKind {
-    /// The observation's parts in their order at `joints` joints in `task`:
-    /// the one statement of the layout, which [`ObservationKind::len`] and
+    /// The observation's parts in their order in `scenario`: the one
+    /// statement of the layout, which [`ObservationKind::len`] and
     /// [`ObservationKind::write`] follow. The order is the Control Suite's
     /// (joints, then `to_target`, then body velocities), with Tonic's time
     /// feature last.
-    pub fn layout(self, joints: usize, task: crate::swimmer::Task) -> Vec<Segment> {
-        use crate::swimmer::Task;
+    pub fn layout(self, scenario: Scenario) -> Vec<Segment> {
+        let (joints, task) = (scenario.joints(), scenario.task());
         let mut parts: Vec<(&'static str, usize)> = vec![("joint_angles", joints)];
         let to_target = match self {
             ObservationKind::JointAngles => false,
@@ -99,9 +101,9 @@ impl ObservationKind {
             .collect()
     }
 
-    /// Number of values at `joints` joints in `task`.
-    pub fn len(self, joints: usize, task: crate::swimmer::Task) -> usize {
-        self.layout(joints, task).last().map_or(0, |s| s.range.end)
+    /// Number of values in `scenario`.
+    pub fn len(self, scenario: Scenario) -> usize {
+        self.layout(scenario).last().map_or(0, |s| s.range.end)
     }
 
     /// The observation of `task` after `step` control steps of its episode,
@@ -161,7 +163,7 @@ mod tests {
     fn the_layout_names_every_part_in_order() {
         use crate::swimmer::Task::{Navigate, Swim};
         let spans = |k: ObservationKind, n, t| {
-            k.layout(n, t)
+            k.layout(Scenario::checked(t, n).unwrap())
                 .into_iter()
                 .map(|s| (s.name, s.range))
                 .collect::<Vec<_>>()
@@ -195,8 +197,9 @@ mod tests {
     /// swimmer mid-episode.
     #[test]
     fn written_observations_follow_the_layout() {
-        use crate::swimmer::{Start, SwimTask, Task};
-        let mut task = SwimTask::new(4).unwrap().with_task(Task::Navigate);
+        use crate::swimmer::{Start, SwimTask};
+        let scenario = Scenario::checked(Task::Navigate, 4).unwrap();
+        let mut task = SwimTask::new(scenario).unwrap();
         task.reset(Start::Seed(3)).unwrap();
         for _ in 0..5 {
             task.step(&[0.3, -0.2, 0.1, 0.5]).unwrap();
@@ -206,10 +209,10 @@ mod tests {
         };
         let mut out = Vec::new();
         kind.write(&task, 5, &mut out);
-        assert_eq!(out.len(), kind.len(4, Task::Navigate));
+        assert_eq!(out.len(), kind.len(scenario));
         let mut vel = Vec::new();
         task.body_velocities(&mut vel);
-        for s in kind.layout(4, Task::Navigate) {
+        for s in kind.layout(scenario) {
             let expected: Vec<f64> = match s.name {
                 "joint_angles" => task.joint_angles().to_vec(),
                 "to_target" => task.to_target().to_vec(),
@@ -224,17 +227,24 @@ mod tests {
     #[test]
     fn lengths() {
         use crate::swimmer::Task::{Navigate, Swim};
-        assert_eq!(ObservationKind::JointAngles.len(5, Swim), 5);
-        assert_eq!(ObservationKind::JointsToTarget.len(5, Navigate), 7);
-        assert_eq!(ObservationKind::Full { time: None }.len(5, Swim), 23);
+        let at = |task, n| Scenario::checked(task, n).unwrap();
+        assert_eq!(ObservationKind::JointAngles.len(at(Swim, 5)), 5);
+        assert_eq!(ObservationKind::JointsToTarget.len(at(Navigate, 5)), 7);
+        assert_eq!(ObservationKind::Full { time: None }.len(at(Swim, 5)), 23);
         // joints, to_target, body velocities: 14 + 2 + 45 at swimmer15.
-        assert_eq!(ObservationKind::Full { time: None }.len(5, Navigate), 25);
-        assert_eq!(ObservationKind::Full { time: None }.len(14, Navigate), 61);
+        assert_eq!(
+            ObservationKind::Full { time: None }.len(at(Navigate, 5)),
+            25
+        );
+        assert_eq!(
+            ObservationKind::Full { time: None }.len(at(Navigate, 14)),
+            61
+        );
         assert_eq!(
             ObservationKind::Full {
                 time: Some(TimeFeature::SWIM)
             }
-            .len(5, Swim),
+            .len(at(Swim, 5)),
             24
         );
     }

@@ -64,7 +64,7 @@ use crate::joints::{full_observation_len, Joints};
 use crate::policy::{
     Activation, AnyPolicy, NcapPolicy, ObservationKind, TimeFeature, HOST_CAPACITY,
 };
-use crate::swimmer::Task;
+use crate::swimmer::{Scenario, Task};
 use crate::weights_file::{MlpSpec, PolicySpec};
 use crate::weights_file::{Provenance, WeightsFile};
 
@@ -450,15 +450,14 @@ fn convert_mlp(
         (Task::Navigate, None),
         (Task::Navigate, Some(TimeFeature::SWIM)),
     ];
-    let Some(&(task, time_feature)) = layouts
-        .iter()
-        .find(|(task, time)| ObservationKind::Full { time: *time }.len(joints, *task) == inputs)
-    else {
+    let Some(&(task, time_feature)) = layouts.iter().find(|(task, time)| {
+        ObservationKind::Full { time: *time }.len(Scenario::new(*task, n)) == inputs
+    }) else {
         return Err(fail(format!(
             "the actor reads {inputs} inputs, which is no {joints}-joint swimmer's observation \
              (swim: {}, navigate: {}, each one more with the time feature)",
-            ObservationKind::Full { time: None }.len(joints, Task::Swim),
-            ObservationKind::Full { time: None }.len(joints, Task::Navigate),
+            ObservationKind::Full { time: None }.len(Scenario::new(Task::Swim, n)),
+            ObservationKind::Full { time: None }.len(Scenario::new(Task::Navigate, n)),
         )));
     };
     let activation = options.activation.unwrap_or(activation);

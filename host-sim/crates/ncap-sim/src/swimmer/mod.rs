@@ -3,8 +3,10 @@
 
 pub mod mjcf;
 pub mod navigate;
+pub mod scenario;
 pub mod task;
 
+pub use scenario::{derive_seed, EpisodeStarts, Scenario};
 pub use task::{
     parse_task_flag, Start, SwimTask, Task, TaskError, DESIRED_SPEED, EPISODE_STEPS,
     PHYSICS_STEPS_PER_CONTROL,

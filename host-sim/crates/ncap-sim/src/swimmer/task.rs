@@ -5,8 +5,9 @@
 
 use std::sync::Arc;
 
+use crate::joints::Joints;
 use crate::mujoco::{Data, MjError, Model, ObjKind, Warning};
-use crate::swimmer::{mjcf, navigate};
+use crate::swimmer::{mjcf, navigate, Scenario};
 
 /// Physics steps per control step: 0.03 s at the 0.002 s timestep.
 pub const PHYSICS_STEPS_PER_CONTROL: usize = 15;
@@ -74,7 +75,7 @@ pub enum TaskError {
 }
 
 /// Which task the swimmer is set: the paper's or the Control Suite's own.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Task {
     /// Swim forward: reward `clamp(v / 0.1, 0, 1)` of the head's forward
     /// speed (the paper's task, SWIMMER.md §3).
@@ -90,19 +91,6 @@ ncap_core::named!(Task, "task", {
     Navigate => "navigate",
 });
 ncap_core::named_serde!(Task);
-
-impl Task {
-    /// Length of this task's full observation at `joints` joints:
-    /// [`crate::joints::full_observation_len`], plus the two components of
-    /// `to_target` in the navigate task.
-    pub fn observation_len(self, joints: usize) -> usize {
-        crate::joints::full_observation_len(joints)
-            + match self {
-                Task::Swim => 0,
-                Task::Navigate => 2,
-            }
-    }
-}
 
 /// `--task`: a task's name, with a hint for the Control Suite's names
 /// `swimmer6` and `swimmer15`, which fix a body length as well as the task
@@ -129,6 +117,8 @@ pub enum Start {
 /// The swimmer body plus the swim task, ready to step.
 pub struct SwimTask {
     joints: usize,
+    /// The same count, as the checked type.
+    body: Joints,
     data: Data,
     /// qpos address of the root hinge (heading).
     root_hinge: usize,
@@ -159,20 +149,23 @@ impl std::fmt::Debug for SwimTask {
 }
 
 impl SwimTask {
-    /// Compile the `joints`-joint swimmer and set up the task.
-    pub fn new(joints: usize) -> Result<SwimTask, TaskError> {
-        Self::with_model(&Self::model(joints)?, joints)
+    /// Compile the scenario's swimmer and set up its task.
+    pub fn new(scenario: Scenario) -> Result<SwimTask, TaskError> {
+        Self::with_model(&Self::model(scenario.body())?, scenario)
     }
 
-    /// Compile just the model (to share between threads with [`SwimTask::with_model`]).
-    pub fn model(joints: usize) -> Result<Arc<Model>, TaskError> {
-        let xml = mjcf::swimmer_xml(joints).ok_or(TaskError::Joints(joints))?;
+    /// Compile just the model of a `joints`-joint swimmer (to share between
+    /// threads with [`SwimTask::with_model`]).
+    pub fn model(joints: Joints) -> Result<Arc<Model>, TaskError> {
+        let xml = mjcf::swimmer_xml(joints.get()).ok_or(TaskError::Joints(joints.get()))?;
         Ok(Model::from_xml(&xml)?)
     }
 
-    /// A task over an already-compiled swimmer model (e.g. one shared read-only
-    /// across rollout threads). Checks that the model is a `joints`-joint swimmer.
-    pub fn with_model(model: &Arc<Model>, joints: usize) -> Result<SwimTask, TaskError> {
+    /// The scenario's task over an already-compiled swimmer model (e.g. one
+    /// shared read-only across rollout threads). Checks that the model is a
+    /// swimmer with the scenario's joint count.
+    pub fn with_model(model: &Arc<Model>, scenario: Scenario) -> Result<SwimTask, TaskError> {
+        let (joints, task) = (scenario.joints(), scenario.task());
         let bad = |why: String| TaskError::NotASwimmer { joints, why };
         let id = |kind, name: &str| model.id(kind, name).map_err(|e| bad(e.to_string()));
         if model.nu() != joints || model.nq() != joints + 3 {
@@ -223,13 +216,14 @@ impl SwimTask {
         let data = Data::new(model)?;
         let mut task = SwimTask {
             joints,
+            body: scenario.body(),
             data,
             root_hinge,
             joint0,
             joint_ranges,
             body_sensors,
             step: 0,
-            task: Task::Swim,
+            task,
             nose,
             target_geom,
             head,
@@ -240,11 +234,10 @@ impl SwimTask {
         Ok(task)
     }
 
-    /// This task over the same body set to `task` (takes effect at the
-    /// next reset).
-    pub fn with_task(mut self, task: Task) -> SwimTask {
-        self.task = task;
-        self
+    /// The task and body this is.
+    pub fn scenario(&self) -> Scenario {
+        // The count was checked when the scenario that built this was.
+        Scenario::new(self.task, self.body)
     }
 
     /// The task the swimmer is set.
@@ -438,7 +431,7 @@ impl SwimTask {
     /// for `to_target` in the navigate task
     /// ([`crate::joints::full_observation_len`]).
     pub fn full_observation_len(&self) -> usize {
-        self.task.observation_len(self.joints)
+        self.scenario().full_observation_len()
     }
 
     /// The MLP observation in the Control Suite's order: joint angles, then

@@ -8,7 +8,7 @@ use super::{Switches, TrainFamily};
 use crate::policy::{DensePolicy, ObservationKind, PolicyError, TimeFeature};
 use crate::rl::actor::{ActorNet, MlpActorInput};
 use crate::run::TrainError;
-use crate::swimmer::Task;
+use crate::swimmer::{Scenario, Task};
 
 /// The circuit's shape densely connected (the sparsity ablation; ES only).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -39,23 +39,22 @@ impl TrainFamily for DensePolicy {
     }
 
     /// A few hundred at most (220 at five joints).
-    fn param_estimate(_: &DenseConfig, _: usize, _: Task, _: bool) -> u64 {
+    fn param_estimate(_: &DenseConfig, _: Scenario, _: bool) -> u64 {
         1024
     }
 
     fn initial(
         c: &DenseConfig,
-        joints: usize,
-        task: Task,
+        scenario: Scenario,
         _: ObservationKind,
         seed: u64,
     ) -> Result<DensePolicy, PolicyError> {
-        if task != Task::Swim {
+        if scenario.task() != Task::Swim {
             return Err(PolicyError::Unsupported(
                 "the dense circuit has no turn or speed inputs: it swims forward only",
             ));
         }
-        DensePolicy::new(joints, c.signs, seed)
+        DensePolicy::new(scenario.joints(), c.signs, seed)
     }
 
     fn actor(_: &DensePolicy, _: TimeFeature, _: MlpActorInput) -> Result<ActorNet, TrainError> {

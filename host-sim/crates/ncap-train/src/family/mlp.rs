@@ -10,7 +10,7 @@ use crate::policy::{Activation, MlpPolicy, ObservationKind, PolicyError, TimeFea
 use crate::rl::actor::{ActorNet, MlpActorInput};
 use crate::rl::nn::{MlpLayout, Output};
 use crate::run::TrainError;
-use crate::swimmer::Task;
+use crate::swimmer::Scenario;
 
 /// An MLP on joint angles and body velocities (and, for RL, the time
 /// feature).
@@ -50,11 +50,11 @@ impl TrainFamily for MlpPolicy {
     }
 
     /// Exact: weights and biases of every layer.
-    fn param_estimate(c: &MlpConfig, joints: usize, task: Task, time: bool) -> u64 {
-        let inputs = task.observation_len(joints) + usize::from(time);
+    fn param_estimate(c: &MlpConfig, scenario: Scenario, time: bool) -> u64 {
+        let inputs = scenario.full_observation_len() + usize::from(time);
         let mut sizes = vec![inputs];
         sizes.extend_from_slice(&c.hidden);
-        sizes.push(joints);
+        sizes.push(scenario.joints());
         sizes
             .windows(2)
             .map(|w| (w[0] as u64) * (w[1] as u64) + w[1] as u64)
@@ -65,8 +65,7 @@ impl TrainFamily for MlpPolicy {
     /// `nn.Linear` from `seed`.
     fn initial(
         c: &MlpConfig,
-        joints: usize,
-        task: Task,
+        scenario: Scenario,
         observation: ObservationKind,
         seed: u64,
     ) -> Result<MlpPolicy, PolicyError> {
@@ -75,8 +74,11 @@ impl TrainFamily for MlpPolicy {
                 "an MLP reads the full observation",
             ));
         };
-        let inputs = observation.len(joints, task);
-        Ok(MlpPolicy::new(inputs, &c.hidden, joints, c.activation, seed)?.with_time_feature(time))
+        let inputs = observation.len(scenario);
+        Ok(
+            MlpPolicy::new(inputs, &c.hidden, scenario.joints(), c.activation, seed)?
+                .with_time_feature(time),
+        )
     }
 
     fn actor(

@@ -22,7 +22,7 @@ use crate::config::ConfigError;
 use crate::policy::{Activation, AnyPolicy, ObservationKind, PolicyError, PolicyFamily};
 use crate::rl::actor::{ActorNet, MlpActorInput};
 use crate::run::TrainError;
-use crate::swimmer::Task;
+use crate::swimmer::Scenario;
 
 pub use dense::DenseConfig;
 pub use mlp::MlpConfig;
@@ -78,17 +78,16 @@ pub trait TrainFamily: PolicyFamily {
         Ok(())
     }
 
-    /// Its parameter count at `joints` joints on `task`, reading the full
-    /// observation (with the time feature when `time`): what the run's
-    /// memory estimate uses, an upper bound where it is not exact.
-    fn param_estimate(config: &Self::Config, joints: usize, task: Task, time: bool) -> u64;
+    /// Its parameter count in `scenario`, reading the full observation
+    /// (with the time feature when `time`): what the run's memory estimate
+    /// uses, an upper bound where it is not exact.
+    fn param_estimate(config: &Self::Config, scenario: Scenario, time: bool) -> u64;
 
-    /// The initial policy for a `joints`-joint swimmer set `task`, reading
-    /// `observation`, initialised from `seed`.
+    /// The initial policy in `scenario`, reading `observation`, initialised
+    /// from `seed`.
     fn initial(
         config: &Self::Config,
-        joints: usize,
-        task: Task,
+        scenario: Scenario,
         observation: ObservationKind,
         seed: u64,
     ) -> Result<Self, PolicyError>;
@@ -164,14 +163,13 @@ macro_rules! policy_config {
                 match self { $(PolicyConfig::$family(c) => <$policy as TrainFamily>::validate(c),)+ }
             }
 
-            /// Parameters of this policy at `joints` joints on `task`,
-            /// reading the full observation (with the time feature when
+            /// Parameters of this policy in `scenario`, reading the full observation (with the time feature when
             /// `time`): exact for an MLP; the circuit's and the dense
             /// circuit's are a few hundred at most.
-            pub fn param_estimate(&self, joints: usize, task: Task, time: bool) -> u64 {
+            pub fn param_estimate(&self, scenario: Scenario, time: bool) -> u64 {
                 match self {
                     $(PolicyConfig::$family(c) => {
-                        <$policy as TrainFamily>::param_estimate(c, joints, task, time)
+                        <$policy as TrainFamily>::param_estimate(c, scenario, time)
                     })+
                 }
             }
@@ -181,22 +179,20 @@ macro_rules! policy_config {
                 match self { $(PolicyConfig::$family(_) => <$policy as TrainFamily>::DIFFERENTIABLE,)+ }
             }
 
-            /// The initial policy for a `joints`-joint swimmer set `task`.
-            /// NCAP reads joint angles (its oscillator counts steps itself)
+            /// The initial policy in `scenario`. NCAP reads joint angles (its oscillator counts steps itself)
             /// and, to navigate, `to_target` through the fixed steering law
             /// with its turn and speed inputs on; an MLP reads
             /// `observation` and is initialised like PyTorch's `nn.Linear`
             /// from `seed`.
             pub fn initial_policy(
                 &self,
-                joints: usize,
-                task: Task,
+                scenario: Scenario,
                 observation: ObservationKind,
                 seed: u64,
             ) -> Result<AnyPolicy, PolicyError> {
                 match self {
                     $(PolicyConfig::$family(c) => {
-                        <$policy as TrainFamily>::initial(c, joints, task, observation, seed)
+                        <$policy as TrainFamily>::initial(c, scenario, observation, seed)
                             .map(AnyPolicy::$family)
                     })+
                 }
@@ -206,8 +202,7 @@ macro_rules! policy_config {
             /// raw parameters (see [`ActorNet::new`]).
             pub(crate) fn actor(
                 &self,
-                joints: usize,
-                task: Task,
+                scenario: Scenario,
                 time: crate::policy::TimeFeature,
                 mlp_input: MlpActorInput,
                 seed: u64,
@@ -218,7 +213,7 @@ macro_rules! policy_config {
                         if !<$policy as TrainFamily>::DIFFERENTIABLE {
                             return Err(TrainError::Config(es_only($kind)));
                         }
-                        let p = <$policy as TrainFamily>::initial(c, joints, task, observation, seed)?;
+                        let p = <$policy as TrainFamily>::initial(c, scenario, observation, seed)?;
                         let net = <$policy as TrainFamily>::actor(&p, time, mlp_input)?;
                         Ok((net, crate::policy::Parametric::params(&p)))
                     })+
@@ -410,8 +405,7 @@ mod tests {
         assert!(!dense.differentiable());
         let e = dense
             .actor(
-                5,
-                Task::Swim,
+                Scenario::swim(5).unwrap(),
                 crate::policy::TimeFeature { horizon: 1000 },
                 MlpActorInput::Raw,
                 0,

@@ -9,7 +9,7 @@ use crate::policy::{NcapPolicy, ObservationKind, PolicyError, TimeFeature, HOST_
 use crate::rl::actor::{ActorNet, MlpActorInput};
 use crate::rl::ncap_actor::NcapActor;
 use crate::run::TrainError;
-use crate::swimmer::Task;
+use crate::swimmer::{Scenario, Task};
 
 /// NCAP with its ablation switches.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -48,7 +48,7 @@ impl TrainFamily for NcapPolicy {
     }
 
     /// A few hundred at most (the unshared circuit at the largest body).
-    fn param_estimate(_: &NcapConfig, _: usize, _: Task, _: bool) -> u64 {
+    fn param_estimate(_: &NcapConfig, _: Scenario, _: bool) -> u64 {
         1024
     }
 
@@ -57,19 +57,18 @@ impl TrainFamily for NcapPolicy {
     /// its turn and speed inputs on.
     fn initial(
         c: &NcapConfig,
-        joints: usize,
-        task: Task,
+        scenario: Scenario,
         _: ObservationKind,
         seed: u64,
     ) -> Result<NcapPolicy, PolicyError> {
-        let steers = task == Task::Navigate;
+        let steers = scenario.task() == Task::Navigate;
         let arch = Architecture {
             sharing: c.sharing,
             signs: c.signs,
             turn: steers,
             speed: steers,
         };
-        let w = Weights::<HOST_CAPACITY>::new(arch, joints, c.init, seed)?;
+        let w = Weights::<HOST_CAPACITY>::new(arch, scenario.joints(), c.init, seed)?;
         let p = NcapPolicy::new(w, Oscillator::SWIM);
         if steers {
             p.with_steering(Steering::FIXED)

@@ -12,7 +12,6 @@ use candle_core::{Tensor, Var};
 
 use super::ncap_actor::{NcapActor, NcapInputs};
 use super::nn::{matrix, MlpLayout, MlpTensors};
-use crate::config::PolicyConfig;
 use crate::policy::{AnyPolicy, MlpPolicy, Normaliser, TimeFeature};
 use crate::run::TrainError;
 
@@ -92,21 +91,6 @@ impl Trainable {
 }
 
 impl ActorNet {
-    /// The actor for `config` at `joints` joints reading the time feature
-    /// `time`, and its initial raw parameters from `seed` (an MLP actor is
-    /// initialised like PyTorch's `nn.Linear`, ends in tanh and reads the
-    /// observation as `mlp_input` says).
-    pub fn new(
-        config: &PolicyConfig,
-        joints: usize,
-        task: crate::swimmer::Task,
-        time: TimeFeature,
-        mlp_input: MlpActorInput,
-        seed: u64,
-    ) -> Result<(ActorNet, Vec<f32>), TrainError> {
-        config.actor(joints, task, time, mlp_input, seed)
-    }
-
     /// Number of raw parameters.
     pub fn param_count(&self) -> usize {
         match self {

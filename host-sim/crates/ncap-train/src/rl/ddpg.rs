@@ -47,7 +47,7 @@ use crate::policy::{AnyPolicy, Normaliser, ObservationKind, TimeFeature};
 use crate::run::{
     self, derive_seed, git_revision, io, Progress, RunOptions, TrainError, TrainSummary,
 };
-use crate::swimmer::SwimTask;
+use crate::swimmer::Scenario;
 use crate::trainer::{self, Curves, Record, Trainer};
 
 /// The `format` field of this trainer's checkpoints.
@@ -190,6 +190,8 @@ pub struct Networks {
     pub critic: MlpLayout,
     /// Observation length.
     pub dim: usize,
+    /// The task and body it trains in.
+    pub scenario: Scenario,
 }
 
 impl Networks {
@@ -198,21 +200,24 @@ impl Networks {
         let time = TimeFeature {
             horizon: config.episode_steps,
         };
-        let (actor, actor_params) = ActorNet::new(
-            &config.policy,
-            config.joints,
-            config.task,
-            time,
-            config.mlp_actor_input,
-            config.seed,
-        )?;
-        let dim = ObservationKind::Full { time: Some(time) }.len(config.joints, config.task);
+        let scenario = config.scenario()?;
+        let (actor, actor_params) =
+            config
+                .policy
+                .actor(scenario, time, config.mlp_actor_input, config.seed)?;
+        let dim = ObservationKind::Full { time: Some(time) }.len(scenario);
         let mut sizes = vec![dim + config.joints];
         sizes.extend_from_slice(&config.critic_hidden);
         sizes.push(1);
         let critic = MlpLayout::new(sizes, config.critic_activation, Output::Linear);
         let critic_params = critic.init(derive_seed(config.seed, CRITIC_STREAM, 0));
-        Ok((Networks { actor, critic, dim }, actor_params, critic_params))
+        let nets = Networks {
+            actor,
+            critic,
+            dim,
+            scenario,
+        };
+        Ok((nets, actor_params, critic_params))
     }
 
     /// The deterministic policy.
@@ -355,7 +360,7 @@ impl Trainer for Ddpg {
             }
             _ => ckpt.actions_crc32 = Some(crc),
         }
-        let model = SwimTask::model(config.joints)?;
+        let model = nets.scenario.model()?;
         let (env, replay) = rebuild(&ckpt, &nets, &model, &actions)?;
         run_ddpg(ckpt, nets, model, env, replay, dir, opts)
     }
@@ -457,8 +462,7 @@ fn rebuild(
     };
     let mut env = TrainEnv::restore(
         model,
-        n,
-        c.task,
+        nets.scenario,
         c.seed,
         c.episode_steps,
         time,
@@ -547,7 +551,7 @@ fn run_ddpg(
             // phase does not step the actor).
             seek(&mut policy, env.episode_step());
             let obs64: Vec<f64> = obs.iter().map(|&x| f64::from(x)).collect();
-            let act_obs = super::rollout_observation(&policy, &obs64, config.joints, config.task);
+            let act_obs = super::rollout_observation(&policy, &obs64, nets.scenario);
             policy.as_policy().act(act_obs, &mut mean)?;
             let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(config.seed, EXPLORE_STREAM, k));
             mean.iter()
@@ -809,14 +813,13 @@ pub fn profile_batches(config: &DdpgConfig, batches: usize) -> Result<BatchTimes
     config.validate()?;
     crate::process::check()?;
     let (nets, actor, critic) = Networks::new(config)?;
-    let model = SwimTask::model(config.joints)?;
+    let model = nets.scenario.model()?;
     let time = TimeFeature {
         horizon: config.episode_steps,
     };
     let mut env = TrainEnv::new(
         &model,
-        config.joints,
-        config.task,
+        nets.scenario,
         config.seed,
         config.episode_steps,
         time,
@@ -865,8 +868,7 @@ fn metrics_row(
         index: ckpt.metrics.len() as u64,
         episodes: c.test_episodes,
         steps: c.episode_steps,
-        joints: c.joints,
-        task: c.task,
+        scenario: nets.scenario,
         sigma: None,
     };
     let EvalStats { mean, min, max } =

@@ -9,7 +9,7 @@ use super::ppo_config::{check_budget, check_common};
 use super::test_protocol::TestProtocol;
 use crate::config::{bad, positive, within, ConfigError, PolicyConfig};
 use crate::policy::Activation;
-use crate::swimmer::{Task, EPISODE_STEPS};
+use crate::swimmer::{Scenario, Task, EPISODE_STEPS};
 
 /// Largest replay buffer accepted: 1e7 transitions (≈ 2.2 GB at N = 5).
 pub const MAX_REPLAY: usize = 10_000_000;
@@ -120,14 +120,21 @@ where
 }
 
 impl DdpgConfig {
+    /// The task and body it trains in, the joint count checked.
+    pub fn scenario(&self) -> Result<Scenario, ConfigError> {
+        crate::config::check_scenario(self.task, self.joints)
+    }
+
     /// This configuration, checked ([`DdpgConfig::validate`]): what trainers take.
     pub fn validated(self) -> Result<crate::config::Valid<Self>, ConfigError> {
         crate::config::Valid::checked(self, Self::validate)
     }
 
-    /// Check every field before a long run starts.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        check_common(
+    /// Check every field before a long run starts; the scenario it trains
+    /// in, if they pass.
+    pub fn validate(&self) -> Result<Scenario, ConfigError> {
+        let scenario = check_common(
+            self.task,
             self.joints,
             &self.policy,
             &self.critic_hidden,
@@ -156,8 +163,8 @@ impl DdpgConfig {
         within("target-coeff", self.target_coeff, 0.0, 1.0)?;
         within("exploration-noise", self.exploration_noise, 0.0, 10.0)?;
         check_budget(self.env_steps, 1, "one step")?;
-        let dim = self.task.observation_len(self.joints) + 1;
-        let actor = self.policy.param_estimate(self.joints, self.task, true);
+        let dim = scenario.full_observation_len() + 1;
+        let actor = self.policy.param_estimate(scenario, true);
         let critic = crate::config::critic_params(dim + self.joints, &self.critic_hidden);
         let steps = self.env_steps.max(0.0) as u64;
         crate::config::check_footprint(&crate::limits::RunFootprint {
@@ -172,7 +179,7 @@ impl DdpgConfig {
                     + 6 * (actor + critic)),
             action_log_bytes: steps.saturating_mul(4 * self.joints as u64),
         })?;
-        Ok(())
+        Ok(scenario)
     }
 
     /// Environment steps of the budget.

@@ -16,8 +16,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::mujoco::Model;
 use crate::policy::{ObservationKind, TimeFeature};
-use crate::run::{derive_seed, TrainError, CHECKPOINT};
-use crate::swimmer::{Start, SwimTask, Task, TaskError};
+use crate::run::{TrainError, CHECKPOINT};
+use crate::swimmer::{EpisodeStarts, Scenario, SwimTask, TaskError};
 
 /// Stream index of episode start seeds.
 const EPISODE_STREAM: u64 = 0x4550_4953_4f44_4553;
@@ -52,7 +52,8 @@ pub struct Transition {
 /// Back-to-back training episodes on one swimmer.
 pub struct TrainEnv {
     task: SwimTask,
-    seed: u64,
+    /// Episode `e` starts from episode `e` of the run's episode stream.
+    starts: EpisodeStarts,
     episode_steps: usize,
     time: TimeFeature,
     cursor: EpisodeCursor,
@@ -73,16 +74,14 @@ impl TrainEnv {
     /// Episode 0 of a run with master seed `seed`.
     pub fn new(
         model: &Arc<Model>,
-        joints: usize,
-        task: Task,
+        scenario: Scenario,
         seed: u64,
         episode_steps: usize,
         time: TimeFeature,
     ) -> Result<TrainEnv, TrainError> {
         Self::restore(
             model,
-            joints,
-            task,
+            scenario,
             seed,
             episode_steps,
             time,
@@ -99,16 +98,19 @@ impl TrainEnv {
     /// state is the one that was left, bit for bit.
     pub fn restore(
         model: &Arc<Model>,
-        joints: usize,
-        task: Task,
+        scenario: Scenario,
         seed: u64,
         episode_steps: usize,
         time: TimeFeature,
         cursor: &EpisodeCursor,
     ) -> Result<TrainEnv, TrainError> {
+        let joints = scenario.joints();
         let mut env = TrainEnv {
-            task: SwimTask::with_model(model, joints)?.with_task(task),
-            seed,
+            task: SwimTask::with_model(model, scenario)?,
+            starts: EpisodeStarts::Stream {
+                seed,
+                stream: EPISODE_STREAM,
+            },
             episode_steps,
             time,
             cursor: EpisodeCursor {
@@ -151,7 +153,7 @@ impl TrainEnv {
     }
 
     fn start_episode(&mut self, episode: u64) -> Result<(), TrainError> {
-        let start = Start::Seed(derive_seed(self.seed, EPISODE_STREAM, episode));
+        let start = self.starts.start(episode);
         self.task.reset(start)?;
         self.cursor = EpisodeCursor {
             episode,

@@ -230,15 +230,14 @@ mod tests {
     /// A one-hidden-layer MLP actor on 2 joints with a learned scale.
     fn actor(head: ScaleHead) -> (GaussianActor, Vec<f32>) {
         crate::process::check().unwrap();
-        let (net, p0) = ActorNet::new(
-            &PolicyConfig::mlp(&[4], Activation::Tanh),
-            2,
-            crate::swimmer::Task::Swim,
-            TimeFeature::SWIM,
-            super::super::actor::MlpActorInput::Raw,
-            1,
-        )
-        .unwrap();
+        let (net, p0) = PolicyConfig::mlp(&[4], Activation::Tanh)
+            .actor(
+                crate::swimmer::Scenario::swim(2).unwrap(),
+                TimeFeature::SWIM,
+                super::super::actor::MlpActorInput::Raw,
+                1,
+            )
+            .unwrap();
         let g = GaussianActor {
             net,
             scale: Scale::Learned(head),

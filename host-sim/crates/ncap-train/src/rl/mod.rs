@@ -47,6 +47,7 @@ use crate::eval::{evaluate_on, EvalConfig};
 use crate::mujoco::Model;
 use crate::policy::AnyPolicy;
 use crate::run::EVAL_SEED_BASE;
+use crate::swimmer::Scenario;
 
 /// Test returns of a deterministic policy.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,12 +67,11 @@ pub struct EvalStats {
 pub fn rollout_observation<'a>(
     policy: &AnyPolicy,
     observation: &'a [f64],
-    joints: usize,
-    task: crate::swimmer::Task,
+    scenario: Scenario,
 ) -> &'a [f64] {
     match policy {
         AnyPolicy::Ncap(p) => {
-            let n = crate::policy::Policy::observation_kind(p).len(joints, task);
+            let n = crate::policy::Policy::observation_kind(p).len(scenario);
             observation.get(..n).unwrap_or(observation)
         }
         _ => observation,
@@ -83,8 +83,7 @@ pub fn rollout_observation<'a>(
 pub fn evaluate_policy(
     model: &Arc<Model>,
     policy: &AnyPolicy,
-    joints: usize,
-    task: crate::swimmer::Task,
+    scenario: Scenario,
     episodes: usize,
     steps: usize,
     threads: usize,
@@ -92,14 +91,13 @@ pub fn evaluate_policy(
     let report = evaluate_on(
         model,
         policy,
-        joints,
+        scenario,
         &EvalConfig {
             episodes,
             seed: EVAL_SEED_BASE,
             zero_state: false,
             steps,
             threads,
-            task,
         },
     )?;
     Ok(EvalStats {

@@ -351,7 +351,7 @@ mod tests {
         let mut obs: Vec<f32> = (0..joints)
             .map(|_| (rng.next_unit_f32() * 2.4 - 1.2) * limit)
             .collect();
-        obs.extend((0..crate::joints::body_velocities_len(joints)).map(|_| rng.next_unit_f32()));
+        obs.extend((0..ncap_sim::joints::body_velocities_len(joints)).map(|_| rng.next_unit_f32()));
         obs.push(TimeFeature::SWIM.value(t) as f32);
         obs
     }
@@ -376,7 +376,7 @@ mod tests {
             }
             p.set_params(&raw).unwrap();
             let actor = NcapActor::new(&p, TimeFeature::SWIM).unwrap();
-            let dim = crate::joints::full_observation_len(joints) + 1;
+            let dim = ncap_sim::joints::full_observation_len(joints) + 1;
             let steps = 1000;
             let obs: Vec<f32> = (0..steps)
                 .flat_map(|t| observation(joints, t, seed))
@@ -601,7 +601,7 @@ mod tests {
             p.set_params(&raw).unwrap();
             let actor = NcapActor::new(&p, TimeFeature::SWIM).unwrap();
             assert_eq!(actor.param_count(), raw.len());
-            let dim = joints + 2 + crate::joints::body_velocities_len(joints) + 1;
+            let dim = joints + 2 + ncap_sim::joints::body_velocities_len(joints) + 1;
             let obs: Vec<f32> = (0..1000)
                 .flat_map(|t| navigate_observation(joints, t, 3))
                 .collect();

@@ -46,7 +46,7 @@ use crate::adam::Adam;
 use crate::mujoco::Model;
 use crate::policy::{AnyPolicy, Normaliser, Policy, TimeFeature};
 use crate::run::{self, derive_seed, git_revision, Progress, RunOptions, TrainError, TrainSummary};
-use crate::swimmer::SwimTask;
+use crate::swimmer::Scenario;
 use crate::trainer::{self, Curves, Record, Trainer};
 
 /// The `format` field of this trainer's checkpoints.
@@ -166,6 +166,8 @@ pub struct Networks {
     pub critic: MlpLayout,
     /// Observation length.
     pub dim: usize,
+    /// The task and body it trains in.
+    pub scenario: Scenario,
 }
 
 /// The run's time feature (its episode length).
@@ -179,14 +181,11 @@ impl Networks {
     /// The networks for `config`, with their initial parameters.
     pub fn new(config: &PpoConfig) -> Result<(Networks, Vec<f32>, Vec<f32>), TrainError> {
         let time = time_feature(config);
-        let (net, net_params) = ActorNet::new(
-            &config.policy,
-            config.joints,
-            config.task,
-            time,
-            config.mlp_actor_input,
-            config.seed,
-        )?;
+        let scenario = config.scenario()?;
+        let (net, net_params) =
+            config
+                .policy
+                .actor(scenario, time, config.mlp_actor_input, config.seed)?;
         // As in the reference: the circuit explores with a fixed σ, an MLP
         // with a learned one.
         let scale = match net {
@@ -199,14 +198,19 @@ impl Networks {
             joints: config.joints,
         };
         let actor_params = actor.initial_params(net_params, config.log_scale_init());
-        let dim = crate::policy::ObservationKind::Full { time: Some(time) }
-            .len(config.joints, config.task);
+        let dim = crate::policy::ObservationKind::Full { time: Some(time) }.len(scenario);
         let mut sizes = vec![dim];
         sizes.extend_from_slice(&config.critic_hidden);
         sizes.push(1);
         let critic = MlpLayout::new(sizes, config.critic_activation, Output::Linear);
         let critic_params = critic.init(derive_seed(config.seed, CRITIC_STREAM, 0));
-        Ok((Networks { actor, critic, dim }, actor_params, critic_params))
+        let nets = Networks {
+            actor,
+            critic,
+            dim,
+            scenario,
+        };
+        Ok((nets, actor_params, critic_params))
     }
 
     /// The deterministic rollout/test policy (the Gaussian's mean).
@@ -404,12 +408,11 @@ fn run_ppo(
 ) -> Result<TrainSummary, TrainError> {
     let config = ckpt.config.clone();
     let (nets, _, _) = Networks::new(&config)?;
-    let model = SwimTask::model(config.joints)?;
+    let model = nets.scenario.model()?;
     let time = time_feature(&config);
     let mut env = TrainEnv::restore(
         &model,
-        config.joints,
-        config.task,
+        nets.scenario,
         config.seed,
         config.episode_steps,
         time,
@@ -561,7 +564,7 @@ fn collect(
         for (o, &x) in obs64.iter_mut().zip(&obs) {
             *o = f64::from(x);
         }
-        let act_obs = super::rollout_observation(&policy, &obs64, n, config.task);
+        let act_obs = super::rollout_observation(&policy, &obs64, nets.scenario);
         policy.as_policy().act(act_obs, &mut mean)?;
         let z = noise(config.seed, ckpt.env_steps, n);
         let action: Vec<f32> = mean
@@ -627,8 +630,7 @@ fn metrics_row(
         index: ckpt.metrics.len() as u64,
         episodes: config.test_episodes,
         steps: config.episode_steps,
-        joints: config.joints,
-        task: config.task,
+        scenario: nets.scenario,
         sigma: Some(&sigma),
     };
     let EvalStats { mean, min, max } =
@@ -940,16 +942,8 @@ mod tests {
             ..PpoConfig::default()
         };
         let (nets, actor, critic) = Networks::new(&config).unwrap();
-        let model = SwimTask::model(5).unwrap();
-        let mut env = TrainEnv::new(
-            &model,
-            5,
-            crate::swimmer::Task::Swim,
-            1,
-            50,
-            time_feature(&config),
-        )
-        .unwrap();
+        let model = nets.scenario.model().unwrap();
+        let mut env = TrainEnv::new(&model, nets.scenario, 1, 50, time_feature(&config)).unwrap();
         let mut ckpt = PpoCheckpoint {
             format: CHECKPOINT_FORMAT.into(),
             actor_adam: Adam::new(actor.len(), config.actor_lr, 0.0),

@@ -7,9 +7,11 @@ use serde::{Deserialize, Serialize};
 use super::actor::MlpActorInput;
 use super::gaussian::ScaleHead;
 use super::test_protocol::TestProtocol;
-use crate::config::{bad, check_joints, check_widths, positive, within, ConfigError, PolicyConfig};
+use crate::config::{
+    bad, check_scenario, check_widths, positive, within, ConfigError, PolicyConfig,
+};
 use crate::policy::Activation;
-use crate::swimmer::{Task, EPISODE_STEPS};
+use crate::swimmer::{Scenario, Task, EPISODE_STEPS};
 
 /// PPO settings. Defaults are the paper's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -140,18 +142,19 @@ pub fn check_budget(env_steps: f64, min: u64, what: &str) -> Result<u64, ConfigE
     Ok(env_steps as u64)
 }
 
-/// What PPO and DDPG check alike: the joints, an actor they can
+/// What PPO and DDPG check alike: the scenario, an actor they can
 /// differentiate (sizes in bounds), the critic's widths, and the episode,
-/// epoch and test settings.
+/// epoch and test settings. The scenario, if they pass.
 pub fn check_common(
+    task: Task,
     joints: usize,
     policy: &PolicyConfig,
     critic_hidden: &[usize],
     episode_steps: usize,
     epoch_steps: u64,
     test_episodes: usize,
-) -> Result<(), ConfigError> {
-    check_joints(joints)?;
+) -> Result<Scenario, ConfigError> {
+    let scenario = check_scenario(task, joints)?;
     policy.validate()?;
     if !policy.differentiable() {
         return Err(crate::family::es_only(policy.kind()));
@@ -170,18 +173,25 @@ pub fn check_common(
             format!("must lie in 1..={}", crate::limits::MAX_TEST_EPISODES),
         )
     })?;
-    Ok(())
+    Ok(scenario)
 }
 
 impl PpoConfig {
+    /// The task and body it trains in, the joint count checked.
+    pub fn scenario(&self) -> Result<Scenario, ConfigError> {
+        crate::config::check_scenario(self.task, self.joints)
+    }
+
     /// This configuration, checked ([`PpoConfig::validate`]): what trainers take.
     pub fn validated(self) -> Result<crate::config::Valid<Self>, ConfigError> {
         crate::config::Valid::checked(self, Self::validate)
     }
 
-    /// Check every field before a long run starts.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        check_common(
+    /// Check every field before a long run starts; the scenario it trains
+    /// in, if they pass.
+    pub fn validate(&self) -> Result<Scenario, ConfigError> {
+        let scenario = check_common(
+            self.task,
             self.joints,
             &self.policy,
             &self.critic_hidden,
@@ -208,8 +218,8 @@ impl PpoConfig {
         within("mlp-scale-init", self.mlp_scale_init, 1e-4, 1.0)?;
         within("mlp-log-scale-init", self.mlp_log_scale_init, -9.0, 0.5)?;
         check_budget(self.env_steps, self.segment as u64, "one segment")?;
-        let dim = self.task.observation_len(self.joints) + 1;
-        let actor = self.policy.param_estimate(self.joints, self.task, true) + self.joints as u64;
+        let dim = scenario.full_observation_len() + 1;
+        let actor = self.policy.param_estimate(scenario, true) + self.joints as u64;
         let critic = crate::config::critic_params(dim, &self.critic_hidden);
         let segment = self.segment as u64 * (2 * dim + self.joints + 4) as u64;
         crate::config::check_footprint(&crate::limits::RunFootprint {
@@ -222,7 +232,8 @@ impl PpoConfig {
             // Networks, moments and gradients, and the segment's arrays.
             memory_bytes: 4 * (5 * (actor + critic) + segment),
             action_log_bytes: 0,
-        })
+        })?;
+        Ok(scenario)
     }
 
     /// The initial raw `log_scale` of an MLP actor's σ head.

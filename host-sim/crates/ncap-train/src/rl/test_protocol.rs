@@ -27,7 +27,7 @@ use crate::episode::{episode_return, EpisodeError};
 use crate::mujoco::Model;
 use crate::policy::{AnyPolicy, ObservationKind, Policy, PolicyError};
 use crate::run::derive_seed;
-use crate::swimmer::{Start, SwimTask, Task};
+use crate::swimmer::{EpisodeStarts, Scenario, SwimTask};
 
 /// Stream of the test environment's episode starts (Tonic's separately
 /// seeded test environment; a stream of its own rather than `seed + 10000`,
@@ -67,10 +67,8 @@ pub struct TestSpec<'a> {
     pub episodes: usize,
     /// Control steps per episode.
     pub steps: usize,
-    /// Joints.
-    pub joints: usize,
-    /// The task.
-    pub task: Task,
+    /// The task and body.
+    pub scenario: Scenario,
     /// σ per joint of the sampled actions (PPO under `tonic`); `None` acts
     /// with the mean (DDPG, and every agent under `fixed`).
     pub sigma: Option<&'a [f32]>,
@@ -88,8 +86,7 @@ pub fn test(
         return super::evaluate_policy(
             model,
             policy,
-            spec.joints,
-            spec.task,
+            spec.scenario,
             spec.episodes,
             spec.steps,
             threads,
@@ -105,11 +102,15 @@ pub fn test(
         spec.episodes,
         threads,
         || -> Result<_, EpisodeError> {
-            Ok(SwimTask::with_model(model, spec.joints)?.with_task(spec.task))
+            SwimTask::with_model(model, spec.scenario).map_err(EpisodeError::from)
         },
         |task, j| {
             let episode = first + j as u64;
-            let start = Start::Seed(derive_seed(spec.seed, TEST_EPISODE_STREAM, episode));
+            let start = EpisodeStarts::Stream {
+                seed: spec.seed,
+                stream: TEST_EPISODE_STREAM,
+            }
+            .start(episode);
             let mut actor = Sampled {
                 policy: policy.clone(),
                 sigma: spec.sigma,
@@ -171,8 +172,7 @@ mod tests {
             index,
             episodes: 2,
             steps: 200,
-            joints: 5,
-            task: Task::Swim,
+            scenario: Scenario::swim(5).unwrap(),
             sigma,
         }
     }
@@ -182,7 +182,7 @@ mod tests {
     /// any thread count; `fixed` replays the same episodes every time.
     #[test]
     fn tonic_continues_its_stream_and_samples() {
-        let model = SwimTask::model(5).unwrap();
+        let model = Scenario::swim(5).unwrap().model().unwrap();
         let policy = AnyPolicy::Ncap(NcapPolicy::swim(5).unwrap());
         let sigma = [0.1f32; 5];
         let run = |s: &TestSpec<'_>, threads| test(&model, &policy, s, threads).unwrap();
