@@ -194,6 +194,27 @@ mod tests {
         assert_eq!(c.param_count().unwrap(), 4);
     }
 
+    /// A validated configuration carries the scenario its check found, and
+    /// a joint count out of range never becomes one.
+    #[test]
+    fn a_valid_config_holds_its_scenario() {
+        let c = EsConfig {
+            joints: 8,
+            task: Task::Navigate,
+            ..Default::default()
+        };
+        let v = c.clone().validated().unwrap();
+        assert_eq!(v.scenario(), Scenario::checked(Task::Navigate, 8).unwrap());
+        assert_eq!(v.scenario(), c.scenario().unwrap());
+        let e = EsConfig {
+            joints: ncap_sim::joints::MAX + 1,
+            ..Default::default()
+        }
+        .validated()
+        .unwrap_err();
+        assert_eq!(e.field, "joints");
+    }
+
     #[test]
     fn bad_values_name_their_field() {
         let field = |c: EsConfig| c.validate().unwrap_err().field;
