@@ -1,7 +1,8 @@
 //! # ncap-sim — the swimmer and everything that runs on it
 //!
 //! The Control Suite swimmer for any joint count and its tasks
-//! ([`swimmer`]), the one joint-count type ([`joints`]), the policies
+//! ([`swimmer`]; a task on a body is a [`swimmer::Scenario`]), the one
+//! joint-count type ([`joints`]), the policies
 //! ([`policy`]: NCAP from ncap-core, MLPs, the dense circuit), the one
 //! episode loop ([`episode`]), evaluation and zero-shot transfer
 //! ([`eval`]), recording an episode unit by unit ([`recording`]), a
