@@ -35,7 +35,7 @@ use serde::{Deserialize, Serialize};
 use super::actor::ActorNet;
 use super::ddpg_config::DdpgConfig;
 use super::env::{TrainEnv, Transition};
-use super::nn::{matrix, scalar, MlpLayout, Output, DEVICE};
+use super::nn::{matrix, scalar, MlpLayout, DEVICE};
 use super::normaliser::{normalise_batch, MeanStd};
 use super::replay::{Replay, TransitionRef};
 use super::test_protocol::{test, TestSpec};
@@ -206,11 +206,14 @@ impl Networks {
                 .policy
                 .actor(scenario, time, config.mlp_actor_input, config.seed)?;
         let dim = ObservationKind::Full { time: Some(time) }.len(scenario);
-        let mut sizes = vec![dim + config.joints];
-        sizes.extend_from_slice(&config.critic_hidden);
-        sizes.push(1);
-        let critic = MlpLayout::new(sizes, config.critic_activation, Output::Linear);
-        let critic_params = critic.init(derive_seed(config.seed, CRITIC_STREAM, 0));
+        // Q(s, a) reads the observation and the action.
+        let (critic, critic_params) = super::critic(
+            dim + config.joints,
+            &config.critic_hidden,
+            config.critic_activation,
+            config.seed,
+            CRITIC_STREAM,
+        );
         let nets = Networks {
             actor,
             critic,

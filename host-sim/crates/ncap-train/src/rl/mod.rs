@@ -49,6 +49,25 @@ use crate::policy::AnyPolicy;
 use crate::run::EVAL_SEED_BASE;
 use crate::swimmer::Scenario;
 
+/// A critic: an MLP from `inputs` through `hidden` (`activation`) to one
+/// linear output, and its initial parameters, drawn from the run's
+/// `seed` on the stream `stream` (PPO's value network and DDPG's Q
+/// network differ only in their inputs).
+pub fn critic(
+    inputs: usize,
+    hidden: &[usize],
+    activation: crate::policy::Activation,
+    seed: u64,
+    stream: u64,
+) -> (nn::MlpLayout, Vec<f32>) {
+    let mut sizes = vec![inputs];
+    sizes.extend_from_slice(hidden);
+    sizes.push(1);
+    let layout = nn::MlpLayout::new(sizes, activation, nn::Output::Linear);
+    let params = layout.init(crate::run::derive_seed(seed, stream, 0));
+    (layout, params)
+}
+
 /// Test returns of a deterministic policy.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EvalStats {

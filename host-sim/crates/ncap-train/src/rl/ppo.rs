@@ -36,7 +36,7 @@ use serde::{Deserialize, Serialize};
 use super::actor::ActorNet;
 use super::env::{EpisodeCursor, TrainEnv};
 use super::gaussian::{GaussianActor, Scale};
-use super::nn::{matrix, minimum, scalar, MlpLayout, Output};
+use super::nn::{matrix, minimum, scalar, MlpLayout};
 use super::normaliser::{normalise_batch, MeanStd};
 use super::ppo_config::PpoConfig;
 use super::returns::{lambda_returns, normalised_advantages};
@@ -199,11 +199,13 @@ impl Networks {
         };
         let actor_params = actor.initial_params(net_params, config.log_scale_init());
         let dim = crate::policy::ObservationKind::Full { time: Some(time) }.len(scenario);
-        let mut sizes = vec![dim];
-        sizes.extend_from_slice(&config.critic_hidden);
-        sizes.push(1);
-        let critic = MlpLayout::new(sizes, config.critic_activation, Output::Linear);
-        let critic_params = critic.init(derive_seed(config.seed, CRITIC_STREAM, 0));
+        let (critic, critic_params) = super::critic(
+            dim,
+            &config.critic_hidden,
+            config.critic_activation,
+            config.seed,
+            CRITIC_STREAM,
+        );
         let nets = Networks {
             actor,
             critic,
