@@ -74,43 +74,31 @@ pub fn within(field: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), Confi
 /// A configuration that has passed its checks. Trainers take only this, so
 /// nothing trains on a configuration nobody checked, and nothing checks one
 /// twice: parse, validate once (`EsConfig::validated` and its kin), then
-/// pass the proof along, with the scenario (task and checked joint count)
-/// the check found, so no trainer re-checks or re-pairs them.
+/// pass the proof along.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Valid<C> {
-    config: C,
-    scenario: Scenario,
-}
+pub struct Valid<C>(C);
 
 impl<C> Valid<C> {
-    /// `c` if `check` accepts it, with the scenario `check` found in it
-    /// (each config's `validated` calls this with its own `validate`).
+    /// `c` if `check` accepts it (each config's `validated` calls this with
+    /// its own `validate`).
     pub(crate) fn checked(
         c: C,
-        check: impl FnOnce(&C) -> Result<Scenario, ConfigError>,
+        check: impl FnOnce(&C) -> Result<(), ConfigError>,
     ) -> Result<Self, ConfigError> {
-        let scenario = check(&c)?;
-        Ok(Valid {
-            config: c,
-            scenario,
-        })
-    }
-
-    /// The task and body it trains in.
-    pub fn scenario(&self) -> Scenario {
-        self.scenario
+        check(&c)?;
+        Ok(Valid(c))
     }
 
     /// The configuration.
     pub fn into_inner(self) -> C {
-        self.config
+        self.0
     }
 }
 
 impl<C> std::ops::Deref for Valid<C> {
     type Target = C;
     fn deref(&self) -> &C {
-        &self.config
+        &self.0
     }
 }
 

@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{bad, check_scenario, positive, ConfigError, PolicyConfig};
+use crate::config::{bad, positive, ConfigError, PolicyConfig};
 use crate::policy::{AnyPolicy, ObservationKind};
 use crate::run::TrainError;
 use crate::swimmer::{Scenario, Task, EPISODE_STEPS};
@@ -72,10 +72,9 @@ impl EsConfig {
         crate::config::Valid::checked(self, Self::validate)
     }
 
-    /// Check every field before a long run starts; the scenario it trains
-    /// in, if they pass.
-    pub fn validate(&self) -> Result<Scenario, ConfigError> {
-        let scenario = check_scenario(self.task, self.joints)?;
+    /// Check every field before a long run starts.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let scenario = self.scenario()?;
         if self.population < 2
             || self.population % 2 != 0
             || self.population > crate::limits::MAX_POPULATION
@@ -139,8 +138,7 @@ impl EsConfig {
             // The population's candidates and noise, and the moments.
             memory_bytes: 4 * params * (2 * self.population as u64 + 4),
             action_log_bytes: 0,
-        })?;
-        Ok(scenario)
+        })
     }
 
     /// Generations the budget allows.
@@ -194,18 +192,20 @@ mod tests {
         assert_eq!(c.param_count().unwrap(), 4);
     }
 
-    /// A validated configuration carries the scenario its check found, and
-    /// a joint count out of range never becomes one.
+    /// A configuration's scenario is its task on its checked body, and a
+    /// joint count out of range never becomes one.
     #[test]
-    fn a_valid_config_holds_its_scenario() {
+    fn a_config_trains_in_its_scenario() {
         let c = EsConfig {
             joints: 8,
             task: Task::Navigate,
             ..Default::default()
         };
-        let v = c.clone().validated().unwrap();
-        assert_eq!(v.scenario(), Scenario::checked(Task::Navigate, 8).unwrap());
-        assert_eq!(v.scenario(), c.scenario().unwrap());
+        c.clone().validated().unwrap();
+        assert_eq!(
+            c.scenario().unwrap(),
+            Scenario::checked(Task::Navigate, 8).unwrap()
+        );
         let e = EsConfig {
             joints: ncap_sim::joints::MAX + 1,
             ..Default::default()

@@ -130,12 +130,10 @@ impl DdpgConfig {
         crate::config::Valid::checked(self, Self::validate)
     }
 
-    /// Check every field before a long run starts; the scenario it trains
-    /// in, if they pass.
-    pub fn validate(&self) -> Result<Scenario, ConfigError> {
-        let scenario = check_common(
-            self.task,
-            self.joints,
+    /// Check every field before a long run starts.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let scenario = self.scenario()?;
+        check_common(
             &self.policy,
             &self.critic_hidden,
             self.episode_steps,
@@ -178,8 +176,7 @@ impl DdpgConfig {
                 * ((self.replay_size as u64) * (2 * dim + self.joints + 2) as u64
                     + 6 * (actor + critic)),
             action_log_bytes: steps.saturating_mul(4 * self.joints as u64),
-        })?;
-        Ok(scenario)
+        })
     }
 
     /// Environment steps of the budget.

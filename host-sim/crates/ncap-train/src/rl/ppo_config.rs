@@ -7,9 +7,7 @@ use serde::{Deserialize, Serialize};
 use super::actor::MlpActorInput;
 use super::gaussian::ScaleHead;
 use super::test_protocol::TestProtocol;
-use crate::config::{
-    bad, check_scenario, check_widths, positive, within, ConfigError, PolicyConfig,
-};
+use crate::config::{bad, check_widths, positive, within, ConfigError, PolicyConfig};
 use crate::policy::Activation;
 use crate::swimmer::{Scenario, Task, EPISODE_STEPS};
 
@@ -142,19 +140,16 @@ pub fn check_budget(env_steps: f64, min: u64, what: &str) -> Result<u64, ConfigE
     Ok(env_steps as u64)
 }
 
-/// What PPO and DDPG check alike: the scenario, an actor they can
+/// What PPO and DDPG check alike besides the scenario: an actor they can
 /// differentiate (sizes in bounds), the critic's widths, and the episode,
-/// epoch and test settings. The scenario, if they pass.
+/// epoch and test settings.
 pub fn check_common(
-    task: Task,
-    joints: usize,
     policy: &PolicyConfig,
     critic_hidden: &[usize],
     episode_steps: usize,
     epoch_steps: u64,
     test_episodes: usize,
-) -> Result<Scenario, ConfigError> {
-    let scenario = check_scenario(task, joints)?;
+) -> Result<(), ConfigError> {
     policy.validate()?;
     if !policy.differentiable() {
         return Err(crate::family::es_only(policy.kind()));
@@ -173,7 +168,7 @@ pub fn check_common(
             format!("must lie in 1..={}", crate::limits::MAX_TEST_EPISODES),
         )
     })?;
-    Ok(scenario)
+    Ok(())
 }
 
 impl PpoConfig {
@@ -187,12 +182,10 @@ impl PpoConfig {
         crate::config::Valid::checked(self, Self::validate)
     }
 
-    /// Check every field before a long run starts; the scenario it trains
-    /// in, if they pass.
-    pub fn validate(&self) -> Result<Scenario, ConfigError> {
-        let scenario = check_common(
-            self.task,
-            self.joints,
+    /// Check every field before a long run starts.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let scenario = self.scenario()?;
+        check_common(
             &self.policy,
             &self.critic_hidden,
             self.episode_steps,
@@ -232,8 +225,7 @@ impl PpoConfig {
             // Networks, moments and gradients, and the segment's arrays.
             memory_bytes: 4 * (5 * (actor + critic) + segment),
             action_log_bytes: 0,
-        })?;
-        Ok(scenario)
+        })
     }
 
     /// The initial raw `log_scale` of an MLP actor's σ head.
