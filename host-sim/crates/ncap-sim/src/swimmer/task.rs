@@ -116,9 +116,7 @@ pub enum Start {
 
 /// The swimmer body plus the swim task, ready to step.
 pub struct SwimTask {
-    joints: usize,
-    /// The same count, as the checked type.
-    body: Joints,
+    joints: Joints,
     data: Data,
     /// qpos address of the root hinge (heading).
     root_hinge: usize,
@@ -141,7 +139,7 @@ pub struct SwimTask {
 impl std::fmt::Debug for SwimTask {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("SwimTask")
-            .field("joints", &self.joints)
+            .field("joints", &self.joints())
             .field("step", &self.step)
             .field("task", &self.task)
             .finish()
@@ -215,8 +213,7 @@ impl SwimTask {
             .ok_or_else(|| bad("geom `target`".into()))?;
         let data = Data::new(model)?;
         let mut task = SwimTask {
-            joints,
-            body: scenario.body(),
+            joints: scenario.body(),
             data,
             root_hinge,
             joint0,
@@ -237,7 +234,7 @@ impl SwimTask {
     /// The task and body this is.
     pub fn scenario(&self) -> Scenario {
         // The count was checked when the scenario that built this was.
-        Scenario::new(self.task, self.body)
+        Scenario::new(self.task, self.joints)
     }
 
     /// The task the swimmer is set.
@@ -247,7 +244,7 @@ impl SwimTask {
 
     /// Number of joints (actuators).
     pub fn joints(&self) -> usize {
-        self.joints
+        self.joints.get()
     }
 
     /// Control steps taken since the last reset.
@@ -316,9 +313,9 @@ impl SwimTask {
     /// sensors are evaluated at the post-step state (SWIMMER.md §3) for the
     /// cost of exactly 15 physics steps.
     pub fn step(&mut self, action: &[f64]) -> Result<f64, TaskError> {
-        if action.len() != self.joints {
+        if action.len() != self.joints() {
             return Err(TaskError::ActionLength {
-                expected: self.joints,
+                expected: self.joints(),
                 found: action.len(),
             });
         }
@@ -410,7 +407,7 @@ impl SwimTask {
 
     /// The joint angles in radians, joint 0 nearest the head.
     pub fn joint_angles(&self) -> &[f64] {
-        &self.data.qpos()[self.joint0..self.joint0 + self.joints]
+        &self.data.qpos()[self.joint0..self.joint0 + self.joints()]
     }
 
     /// The heading (root hinge angle), radians.
@@ -437,7 +434,7 @@ impl SwimTask {
     /// The MLP observation in the Control Suite's order: joint angles, then
     /// (navigate) `to_target`, then body velocities.
     pub fn full_observation(&self, out: &mut Vec<f64>) {
-        let mut vel = Vec::with_capacity(crate::joints::body_velocities_len(self.joints));
+        let mut vel = Vec::with_capacity(crate::joints::body_velocities_len(self.joints()));
         self.body_velocities(&mut vel);
         out.clear();
         out.extend_from_slice(self.joint_angles());
@@ -453,7 +450,7 @@ impl SwimTask {
         let (nq, nv) = (self.data.qpos().len(), self.data.qvel().len());
         if qpos.len() != nq || qvel.len() != nv {
             return Err(TaskError::NotASwimmer {
-                joints: self.joints,
+                joints: self.joints(),
                 why: format!("state needs {nq} positions and {nv} velocities"),
             });
         }
