@@ -308,9 +308,14 @@ impl Experiment {
 
     /// The task and body every cell trains in and is evaluated on.
     pub fn scenario(&self) -> Result<crate::swimmer::Scenario, ExperimentError> {
+        self.scenario_of(&self.name)
+    }
+
+    /// [`Experiment::scenario`], its error naming the grid `experiment`.
+    fn scenario_of(&self, experiment: &str) -> Result<crate::swimmer::Scenario, ExperimentError> {
         crate::swimmer::Scenario::checked(self.task, self.joints).map_err(|e| {
             ExperimentError::Invalid {
-                experiment: self.name.clone(),
+                experiment: experiment.to_owned(),
                 message: format!("joints: {e}"),
             }
         })
@@ -336,9 +341,7 @@ impl Experiment {
             experiment: label.to_owned(),
             message,
         };
-        if let Err(e) = crate::swimmer::Scenario::checked(self.task, self.joints) {
-            return Err(bad(format!("joints: {e}")));
-        }
+        self.scenario_of(label)?;
         if !valid_name(&self.name) {
             return Err(bad(format!("name {:?}: use a-z, 0-9 and -", self.name)));
         }

@@ -454,7 +454,7 @@ fn run_item(
         seed: item.seed,
         source,
     };
-    let config = final_eval_config(threads, exp);
+    let config = final_eval_config(exp, threads);
     let scenario = exp.scenario()?;
     let report = eval::evaluate(&policy, scenario, &config).map_err(eval_err)?;
     let initial = initial_evaluation(item, scenario, &config)?;
@@ -500,7 +500,7 @@ fn run_item(
 
 /// The final evaluation's episodes (seeds 0, 1, …, the grid's count), for
 /// the trained and the initial weights alike.
-fn final_eval_config(threads: usize, exp: &Experiment) -> EvalConfig {
+fn final_eval_config(exp: &Experiment, threads: usize) -> EvalConfig {
     EvalConfig {
         episodes: exp.final_episodes,
         seed: 0,
@@ -558,7 +558,7 @@ fn add_initial(exp: &Experiment, item: &Item, threads: usize) -> Result<bool, Ex
     if result.initial_returns.is_some() {
         return Ok(false);
     }
-    let config = final_eval_config(threads, exp);
+    let config = final_eval_config(exp, threads);
     let initial = initial_evaluation(item, exp.scenario()?, &config)?;
     result.initial_mean_return = Some(initial.mean_return);
     result.initial_returns = Some(initial.returns);
