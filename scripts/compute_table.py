@@ -3,15 +3,19 @@
     python3 scripts/compute_table.py [--machines K]
 
 Reads every committed `results/experiments/GRID/BUDGET/CELL/seed-*/final.json`
-(its `wall_seconds`: the run's wall time summed over every session that
-trained it, on one thread) and the grid files `experiments/GRID.json`
-(cells, seeds, budgets). Each runner is one single-threaded process per
-core, so a run's wall seconds are its core-seconds (an upper bound: the
-runners shared the machine with builds and tests).
+and the grid files `experiments/GRID.json` (cells, seeds, budgets). A run's
+core-seconds are its `cpu_seconds` where it has them: the CPU time of the
+process that trained it, summed over its sessions, recorded since stop 27
+for a run trained alone in its process (`--jobs 1`) from its start.
+Otherwise they are its `wall_seconds`, the wall time summed over its
+sessions on one thread: an upper bound, since the niced runners waited
+while builds and tests ran, and a runner paused for a CI run still aged
+(one PPO run: 105 min of wall time for 12 min of CPU).
 
-For each grid and budget it prints the seeds finished, the core-hours they
-took, and the core-hours of the whole grid (every cell of its own, times
-its seeds): measured cells at their mean per seed; a cell without a
+For each grid and budget it prints the seeds finished (and how many of them
+are CPU-timed), the core-hours they took, and the core-hours of the whole
+grid (every cell of its own, times its seeds): measured cells at their mean
+per seed (over their CPU-timed seeds where there are any); a cell without a
 finished seed at this budget scaled from the same cell at another budget
 by the ratio of environment steps (marked ~); a cell never run at the
 same trainer's mean seconds per environment step over every finished run
@@ -50,37 +54,50 @@ def main() -> None:
     parser.add_argument("--machines", type=int, default=8, help="K for the sharded column")
     args = parser.parse_args()
     cores = 2
-    # (grid, budget, cell) -> per-seed wall seconds of finished seeds
+    # (grid, budget, cell) -> per-seed core-seconds of finished seeds
     done: dict[tuple[str, str, str], list[float]] = defaultdict(list)
+    # (grid, budget, cell) -> the CPU-timed ones among them
+    timed: dict[tuple[str, str, str], list[float]] = defaultdict(list)
     # trainer -> seconds per environment step of every finished run
     per_step: dict[str, list[float]] = defaultdict(list)
     for f in glob.glob(os.path.join(ROOT, "results/experiments/*/*/*/seed-*/final.json")):
         parts = f.split(os.sep)
         grid, budget, cell = parts[-5], parts[-4], parts[-3]
         final = json.load(open(f))
-        wall = final.get("wall_seconds")
-        if isinstance(wall, (int, float)) and wall == wall:
-            done[(grid, budget, cell)].append(float(wall))
+        cpu, wall = final.get("cpu_seconds"), final.get("wall_seconds")
+        seconds = cpu if isinstance(cpu, (int, float)) else wall
+        if isinstance(seconds, (int, float)) and seconds == seconds:
+            done[(grid, budget, cell)].append(float(seconds))
+            if isinstance(cpu, (int, float)):
+                timed[(grid, budget, cell)].append(float(cpu))
             if final.get("env_steps"):
-                per_step[final["algorithm"]].append(float(wall) / final["env_steps"])
+                per_step[final["algorithm"]].append(float(seconds) / final["env_steps"])
+
+    def per_seed_seconds(key: tuple[str, str, str]) -> float:
+        """A cell's core-seconds per seed: the mean over its CPU-timed seeds
+        where it has any (the wall times beside them overstate), else over
+        every seed."""
+        return statistics.mean(timed.get(key) or done[key])
+
     grids = [json.load(open(g)) for g in sorted(glob.glob(os.path.join(ROOT, "experiments/*.json")))]
     rows = []
     for exp in grids:
         grid, seeds = exp["name"], exp["seeds"]
         own = [c for c in exp["cells"] if "runs_of" not in c]
         for budget_name, budget in exp["budgets"].items():
-            n_done, hours_done, total, marks = 0, 0.0, 0.0, set()
+            n_done, n_timed, hours_done, total, marks = 0, 0, 0.0, 0.0, set()
             for c in own:
                 walls = done.get((grid, budget_name, c["name"]), [])
                 n_done += len(walls)
+                n_timed += len(timed.get((grid, budget_name, c["name"]), []))
                 hours_done += sum(walls) / 3600
                 steps = budget_steps(budget, c["algorithm"])
                 if walls:
-                    total += statistics.mean(walls) * seeds / 3600
+                    total += per_seed_seconds((grid, budget_name, c["name"])) * seeds / 3600
                     continue
                 others = [
-                    (statistics.mean(w), budget_steps(exp["budgets"][b], c["algorithm"]))
-                    for (gg, b, cc), w in done.items()
+                    (per_seed_seconds((gg, b, cc)), budget_steps(exp["budgets"][b], c["algorithm"]))
+                    for (gg, b, cc) in done
                     if gg == grid and cc == c["name"] and b in exp["budgets"]
                 ]
                 if others:
@@ -96,19 +113,20 @@ def main() -> None:
                     marks.add("≈")
                 else:
                     marks.add("?")
-            rows.append((grid, budget_name, n_done, len(own) * seeds, hours_done, total, "".join(sorted(marks))))
+            rows.append((grid, budget_name, n_done, n_timed, len(own) * seeds, hours_done, total,
+                         "".join(sorted(marks))))
     for name in ("quick", "plateau", "paper"):
         sel = [r for r in rows if r[1] == name]
-        marks = "".join(sorted(set("".join(r[6] for r in sel))))
-        rows.append(("**all grids**", name, sum(r[2] for r in sel), sum(r[3] for r in sel),
-                     sum(r[4] for r in sel), sum(r[5] for r in sel), marks))
-    print(f"| grid | budget | seeds done | core-h done | whole grid, core-h | on 1 machine ({cores} cores) | on {args.machines} machines |")
-    print("|---|---|---|---|---|---|---|")
-    for grid, budget, n, planned, h, total, marks in rows:
+        marks = "".join(sorted(set("".join(r[7] for r in sel))))
+        rows.append(("**all grids**", name, *(sum(r[i] for r in sel) for i in range(2, 7)), marks))
+    print(f"| grid | budget | seeds done | of them CPU-timed | core-h done | whole grid, core-h "
+          f"| on 1 machine ({cores} cores) | on {args.machines} machines |")
+    print("|---|---|---|---|---|---|---|---|")
+    for grid, budget, n, n_timed, planned, h, total, marks in rows:
         m = f" {marks}" if marks else ""
         fmt = lambda x: f"{x:,.1f}".replace(",", " ")  # noqa: E731
         print(
-            f"| {grid} | {budget} | {n}/{planned} | {fmt(h)} | {fmt(total)}{m} "
+            f"| {grid} | {budget} | {n}/{planned} | {n_timed} | {fmt(h)} | {fmt(total)}{m} "
             f"| {fmt(total / cores)} h{m} | {fmt(total / (cores * args.machines))} h{m} |"
         )
 

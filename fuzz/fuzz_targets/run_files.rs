@@ -19,6 +19,7 @@ fn quiet() -> RunOptions {
         progress: false,
         ranks: host_sim::ranks::Ranks::LOCAL,
         curve: None,
+        sole_run: false,
     }
 }
 

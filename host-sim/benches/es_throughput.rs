@@ -56,6 +56,7 @@ fn main() {
                 progress: false,
                 ranks: host_sim::ranks::Ranks::LOCAL,
                 curve: None,
+                sole_run: true,
             },
         )
         .expect("training");

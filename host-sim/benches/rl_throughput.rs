@@ -37,6 +37,7 @@ fn opts(threads: usize) -> RunOptions {
         progress: false,
         ranks: host_sim::ranks::Ranks::LOCAL,
         curve: None,
+        sole_run: true,
     }
 }
 

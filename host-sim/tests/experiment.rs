@@ -42,6 +42,13 @@ fn ncap(args: &[&str]) -> (bool, String, String) {
     )
 }
 
+/// The `cpu_seconds` of a run's `final.json`.
+fn cpu_seconds(dir: &Path) -> Option<f64> {
+    let text = std::fs::read_to_string(dir.join("final.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v.get("cpu_seconds").map(|c| c.as_f64().unwrap())
+}
+
 fn params(dir: &Path) -> Vec<u32> {
     WeightsFile::read(&dir.join("weights.json"))
         .unwrap()
@@ -83,6 +90,10 @@ fn a_tiny_grid_runs_resumes_and_reports() {
     );
     let seed0 = results.join("quick/es-ncap/seed-0");
     assert!(seed0.join("final.json").exists());
+    // One run at a time (`--jobs 1`): the process's CPU time is the run's,
+    // and it is recorded beside the wall time.
+    let cpu = cpu_seconds(&seed0).expect("CPU time of a run trained alone");
+    assert!(cpu > 0.0 && cpu.is_finite(), "{cpu}");
     assert!(
         !seed0.join("checkpoint.json").exists(),
         "checkpoints are removed when done"
@@ -165,6 +176,11 @@ fn a_tiny_grid_runs_resumes_and_reports() {
         out.contains("4 runs in this shard: 2 were done, 2 trained now, 0 held"),
         "{out}"
     );
+    // Two runs at once share the process's CPU time, so neither claims it.
+    for cell in ["es-ncap", "ppo-mlp"] {
+        let dir = results.join(format!("quick/{cell}/seed-1"));
+        assert_eq!(cpu_seconds(&dir), None, "{cell}");
+    }
     // Nothing is rerun.
     let (_, out, _) = ncap(&["experiment", "run", f, "--results", r, "--quiet"]);
     assert!(out.contains("4 were done, 0 trained now"), "{out}");
@@ -184,6 +200,7 @@ fn a_tiny_grid_runs_resumes_and_reports() {
             progress: false,
             ranks: host_sim::ranks::Ranks::LOCAL,
             curve: None,
+            sole_run: false,
         },
     )
     .unwrap();
@@ -234,6 +251,7 @@ fn a_tiny_grid_runs_resumes_and_reports() {
         ("mean_return", serde_json::json!(99999.0), "not the mean"),
         ("seed", serde_json::json!(1), "seed 1"),
         ("env_steps", serde_json::json!(7), "env steps"),
+        ("cpu_seconds", serde_json::json!(-1.0), "cpu_seconds"),
     ] {
         let mut bad = v.clone();
         bad[field] = value;

@@ -91,13 +91,15 @@ fn train_mpi(dir: &Path, args: &[&str], ranks: usize) {
 }
 
 /// What the run computed: parameters, optimiser state, the metrics without
-/// wall-clock time.
+/// their clocks (wall and CPU time).
 fn result(dir: &Path) -> Value {
     let text = std::fs::read_to_string(dir.join("checkpoint.json")).unwrap();
     let mut c: Value = serde_json::from_str(&text).unwrap();
     let mut metrics = c["metrics"].take();
     for m in metrics.as_array_mut().unwrap() {
-        m.as_object_mut().unwrap().remove("wall_seconds");
+        let m = m.as_object_mut().unwrap();
+        m.remove("wall_seconds");
+        m.remove("cpu_seconds");
     }
     serde_json::json!({
         "theta": c["theta"].take(),

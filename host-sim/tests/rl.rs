@@ -21,6 +21,7 @@ fn quiet(threads: usize) -> RunOptions {
         progress: false,
         ranks: host_sim::ranks::Ranks::LOCAL,
         curve: Some(host_sim::plot::learning_curve),
+        sole_run: false,
     }
 }
 
@@ -32,14 +33,16 @@ fn weights(dir: &Path) -> WeightsFile {
     WeightsFile::read(&dir.join("weights.json")).unwrap()
 }
 
-/// metrics.csv without the wall-clock column.
+/// metrics.csv without the clock columns (wall and CPU time).
 fn metrics(dir: &Path) -> Vec<String> {
     let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    assert_eq!(&header[1..3], ["wall_seconds", "cpu_seconds"]);
     csv.lines()
         .map(|l| {
             l.split(',')
                 .enumerate()
-                .filter(|(i, _)| *i != 1)
+                .filter(|(i, _)| !matches!(i, 1 | 2))
                 .map(|(_, c)| c)
                 .collect::<Vec<_>>()
                 .join(",")

@@ -45,6 +45,7 @@ fn quiet(threads: usize) -> RunOptions {
         progress: false,
         ranks: host_sim::ranks::Ranks::LOCAL,
         curve: Some(host_sim::plot::learning_curve),
+        sole_run: false,
     }
 }
 
@@ -119,7 +120,7 @@ fn training_moves_the_weights_and_writes_every_output() {
     assert_eq!(w.provenance.config["population"], 8);
     let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
     assert_eq!(csv.lines().count(), 7);
-    assert!(csv.starts_with("generation,env_steps,wall_seconds,eval_return,population_mean,population_min,population_max"));
+    assert!(csv.starts_with("generation,env_steps,wall_seconds,cpu_seconds,eval_return,population_mean,population_min,population_max"));
     // A second fresh run into the same directory is refused.
     assert!(matches!(
         train::train(
@@ -213,13 +214,20 @@ fn resume_after_kill_9_gives_exactly_the_uninterrupted_weights() {
     assert_eq!(bits(&got.effective), bits(&want.effective));
     assert_eq!(checkpoint_generation(&dir), 6);
     // Every other output equals the uninterrupted run's: the metrics to the
-    // byte but for the wall clock, and the recorded configuration.
+    // byte but for the clocks, and the recorded configuration.
     let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
     assert_eq!(csv.lines().count(), 7);
     assert_eq!(
-        without_wall_clock(&csv),
-        without_wall_clock(&std::fs::read_to_string(reference.join("metrics.csv")).unwrap())
+        without_clocks(&csv),
+        without_clocks(&std::fs::read_to_string(reference.join("metrics.csv")).unwrap())
     );
+    // `ncap train` is one run per process, so each killed session counted
+    // its CPU time up to its last checkpoint, and the resumed one went on
+    // from there: known on every row, never falling.
+    let cpu = column(&csv, "cpu_seconds");
+    assert!(cpu.iter().all(|c| c.is_finite()), "{cpu:?}");
+    assert!(cpu.windows(2).all(|w| w[0] <= w[1]), "{cpu:?}");
+    assert!(cpu[cpu.len() - 1] > 0.0, "{cpu:?}");
     assert_eq!(got.provenance.config, want.provenance.config);
     assert_eq!(got.provenance.seed, want.provenance.seed);
     // The kills left no temporary file behind (atomic writes use hidden
@@ -232,19 +240,31 @@ fn resume_after_kill_9_gives_exactly_the_uninterrupted_weights() {
     assert!(hidden.is_empty(), "left behind: {hidden:?}");
 }
 
-/// A metrics CSV's cells with the wall-clock column removed.
-fn without_wall_clock(csv: &str) -> Vec<Vec<String>> {
+/// A metrics CSV's cells with the clock columns (wall and CPU time)
+/// removed.
+fn without_clocks(csv: &str) -> Vec<Vec<String>> {
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let wall = header.iter().position(|h| *h == "wall_seconds").unwrap();
+    let clock = |i: usize| matches!(header[i], "wall_seconds" | "cpu_seconds");
+    assert!((0..header.len()).filter(|&i| clock(i)).count() == 2);
     std::iter::once(header.iter().map(|s| s.to_string()).collect())
         .chain(lines.map(|l| {
             l.split(',')
                 .enumerate()
-                .filter(|(i, _)| *i != wall)
+                .filter(|(i, _)| !clock(*i))
                 .map(|(_, c)| c.to_owned())
                 .collect()
         }))
+        .collect()
+}
+
+/// One column of a metrics CSV, as numbers.
+fn column(csv: &str, name: &str) -> Vec<f64> {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let i = header.iter().position(|h| *h == name).unwrap();
+    lines
+        .map(|l| l.split(',').nth(i).unwrap().parse().unwrap())
         .collect()
 }
 

@@ -264,6 +264,9 @@ fn run_trainer<T: Tables>(a: &TrainArgs<T>, ranks: crate::ranks::Ranks, out: Out
         progress: !a.run.quiet,
         ranks,
         curve: Some(crate::plot::learning_curve),
+        // `ncap train` trains one run (over MPI ranks, the clock itself
+        // stops counting CPU: the other ranks' time is not here).
+        sole_run: true,
     };
     let summary = match &a.run.resume {
         Some(dir) => {

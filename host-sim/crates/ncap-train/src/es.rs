@@ -14,8 +14,8 @@
 //! a generation can be recomputed exactly after an interruption, and workers
 //! write results by index, so the run is bit-identical for any thread count.
 
+use crate::clock::{RunTime, SessionClock};
 use std::path::Path;
-use std::time::Instant;
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -46,6 +46,9 @@ pub struct MetricsRow {
     pub env_steps: u64,
     /// Wall time so far (summed over resumed sessions), s.
     pub wall_seconds: f64,
+    /// CPU time so far, s; NaN where not counted ([`crate::clock`]).
+    #[serde(default = "crate::clock::unmeasured", with = "crate::run::nan_as_null")]
+    pub cpu_seconds: f64,
     /// Mean return of the updated mean policy on the evaluation seeds.
     pub eval_return: f64,
     /// Mean candidate return this generation.
@@ -350,8 +353,13 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
     let model = scenario.model().map_err(EpisodeError::from)?;
     let dim = ckpt.theta.len();
     let pairs = config.population / 2;
-    let session = Instant::now();
-    let wall0 = ckpt.metrics.last().map(|m| m.wall_seconds).unwrap_or(0.0);
+    let clock = SessionClock::start(
+        ckpt.metrics.last().map_or(RunTime::ZERO, |m| RunTime {
+            wall_seconds: m.wall_seconds,
+            cpu_seconds: m.cpu_seconds,
+        }),
+        opts,
+    );
     let mut progress = Progress::new(
         opts.progress && opts.ranks.is_root(),
         "gen",
@@ -429,10 +437,12 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
             )
         };
         ckpt.generation += 1;
+        let time = clock.now();
         ckpt.metrics.push(MetricsRow {
             generation: ckpt.generation,
             env_steps: ckpt.generation as u64 * config.steps_per_generation(),
-            wall_seconds: wall0 + session.elapsed().as_secs_f64(),
+            wall_seconds: time.wall_seconds,
+            cpu_seconds: time.cpu_seconds,
             eval_return,
             population_mean: mean,
             population_min: min,
@@ -466,7 +476,7 @@ fn run(mut ckpt: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<TrainSumma
     let mpi =
         (crate::ranks::launched_by_mpi() && opts.ranks.is_root() && opts.progress).then(|| {
             let generations = (ckpt.generation - first_generation).max(1) as f64;
-            let seconds = session.elapsed().as_secs_f64();
+            let seconds = clock.session_seconds();
             let (waiting, exchanging) = crate::ranks::communication_seconds();
             MpiTiming {
                 ranks: opts.ranks.size(),

@@ -5,8 +5,9 @@
 //! threads or MPI ranks ([`ranks`]). Each algorithm implements
 //! [`trainer::Trainer`]; the lifecycle around its loop (fresh start,
 //! resume, MPI agreement, outputs) is written once in [`trainer`], what
-//! the run directories share in [`run`], and `metrics.csv` comes from each
-//! algorithm's one row type through [`metrics`].
+//! the run directories share in [`run`], a run's wall and CPU time in
+//! [`clock`], and `metrics.csv` comes from each algorithm's one row type
+//! through [`metrics`].
 //!
 //! Above `ncap-sim` (the swimmer, the policies, the episode loop), whose
 //! modules it names at its root as they were named when it was one crate
@@ -22,6 +23,7 @@ use ncap_sim::{
 };
 
 pub mod adam;
+pub mod clock;
 pub mod config;
 pub mod es;
 pub mod es_config;

@@ -11,7 +11,7 @@
 //! Cells: integers and finite floats as Rust's `Display` writes them (the
 //! shortest string that reads back to the same `f64`), NaN as `NaN` (the
 //! checkpoint's `null`: a metric with nothing to average), and a field whose
-//! name ends in `_seconds` to the millisecond (wall times).
+//! name ends in `_seconds` to the millisecond (wall and CPU times).
 
 use serde::de::{self, DeserializeOwned, Deserializer, Visitor};
 use serde::ser::{self, Impossible, Serialize, SerializeStruct, Serializer};

@@ -173,6 +173,10 @@ pub struct RunOptions {
     /// passes one in (the CLI and the experiment runner pass
     /// `plot::learning_curve`).
     pub curve: Option<CurvePlot>,
+    /// This process trains this run and no other at the same time, so the
+    /// process's CPU time is the run's and the run records it
+    /// ([`crate::clock`]). The experiment runner sets it for `--jobs 1`.
+    pub sole_run: bool,
 }
 
 /// Draws a learning curve to a file: `(path, title, [(label, [(steps, return)])])`.

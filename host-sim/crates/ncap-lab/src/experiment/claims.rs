@@ -942,6 +942,7 @@ mod tests {
                 params: 4,
                 env_steps: 1_000_000,
                 wall_seconds: 0.0,
+                cpu_seconds: None,
                 returns: vec![final_return],
                 mean_return: final_return,
                 transfer: Vec::new(),

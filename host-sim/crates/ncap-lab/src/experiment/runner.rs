@@ -53,6 +53,11 @@ pub struct SeedResult {
     pub env_steps: u64,
     /// Wall time of the training, s (summed over resumed sessions).
     pub wall_seconds: f64,
+    /// CPU time of the training, s, where every session counted it (one
+    /// run per process: `--jobs 1`; absent otherwise and in results written
+    /// before stop 27). The core-seconds the compute table adds up.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu_seconds: Option<f64>,
     /// Returns of the final evaluation's episodes (seeds 0, 1, …) at the trained joint count.
     pub returns: Vec<f64>,
     /// Their mean.
@@ -74,7 +79,8 @@ impl SeedResult {
     /// Check that this is the `final.json` of `cell`'s seed `seed` whose
     /// curve ends at `last_steps`: the names match, every return is a
     /// finite episode return (0 to `max_return`), each mean is the mean of
-    /// its returns, and the steps are the curve's. A hand-edited or
+    /// its returns, the CPU time (if any) is a time, and the steps are the
+    /// curve's. A hand-edited or
     /// misplaced file is refused, naming what disagrees, before it enters
     /// any statistic.
     pub fn check(
@@ -116,6 +122,12 @@ impl SeedResult {
         }
         if self.transfer.iter().any(|t| !t.1.is_finite()) {
             return Err("transfer: a mean return is not finite".into());
+        }
+        if self
+            .cpu_seconds
+            .is_some_and(|c| !(c.is_finite() && c >= 0.0))
+        {
+            return Err("cpu_seconds must be a finite, non-negative time".into());
         }
         if let Some(x) = last_steps {
             if x != self.env_steps as f64 {
@@ -414,11 +426,13 @@ fn check_resume_config(item: &Item) -> Result<(), ExperimentError> {
     }
 }
 
-/// Train one item (fresh or resumed) and write its `final.json`.
+/// Train one item (fresh or resumed) and write its `final.json`;
+/// `sole_run` when no other item trains in this process meanwhile.
 fn run_item(
     exp: &Experiment,
     item: &Item,
     threads: usize,
+    sole_run: bool,
     command: &str,
 ) -> Result<SeedResult, ExperimentError> {
     let opts = RunOptions {
@@ -426,6 +440,7 @@ fn run_item(
         progress: false,
         ranks: crate::ranks::Ranks::LOCAL,
         curve: Some(crate::plot::learning_curve),
+        sole_run,
     };
     let resuming = item.dir.join(train::run::CHECKPOINT).exists();
     if resuming {
@@ -472,7 +487,8 @@ fn run_item(
         .cell(&item.cell)
         .map(|c| c.algorithm)
         .unwrap_or(super::Algorithm::Es);
-    let wall = read_last_wall(&item.dir).unwrap_or(f64::NAN);
+    let wall = read_last_time(&item.dir, "wall_seconds").unwrap_or(f64::NAN);
+    let cpu = read_last_time(&item.dir, "cpu_seconds").filter(|c| c.is_finite());
     let result = SeedResult {
         cell: item.cell.clone(),
         seed: item.seed,
@@ -480,6 +496,7 @@ fn run_item(
         params: policy.params().len(),
         env_steps: summary.env_steps,
         wall_seconds: wall,
+        cpu_seconds: cpu,
         mean_return: report.mean_return,
         returns: report.returns,
         transfer,
@@ -566,14 +583,14 @@ fn add_initial(exp: &Experiment, item: &Item, threads: usize) -> Result<bool, Ex
     Ok(true)
 }
 
-/// The wall time of the last metrics row.
-fn read_last_wall(dir: &Path) -> Option<f64> {
+/// A time column (`wall_seconds`, `cpu_seconds`) of the last metrics row.
+fn read_last_time(dir: &Path, column: &str) -> Option<f64> {
     let text =
         crate::files::read_run_text(&dir.join(train::run::METRICS), crate::files::RESULT_LIMIT)
             .ok()?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next()?.split(',').collect();
-    let col = header.iter().position(|h| *h == "wall_seconds")?;
+    let col = header.iter().position(|h| *h == column)?;
     lines.last()?.split(',').nth(col)?.parse().ok()
 }
 
@@ -632,7 +649,7 @@ pub fn run(exp: &Experiment, grid: &RunGrid) -> Result<GridSummary, ExperimentEr
                     continue;
                 }
                 let t = Instant::now();
-                let result = run_item(exp, item, grid.threads, &grid.command);
+                let result = run_item(exp, item, grid.threads, jobs == 1, &grid.command);
                 drop(held);
                 match result {
                     Ok(r) => {

@@ -22,6 +22,7 @@
 //! bit for bit. The checkpoint holds the networks, the target networks, the
 //! optimiser moments and the normaliser.
 
+use crate::clock::{RunTime, SessionClock};
 use std::io::Write;
 use std::path::Path;
 use std::sync::Arc;
@@ -65,6 +66,9 @@ pub struct DdpgMetrics {
     pub env_steps: u64,
     /// Wall time so far (summed over resumed sessions), s.
     pub wall_seconds: f64,
+    /// CPU time so far, s; NaN where not counted ([`crate::clock`]).
+    #[serde(default = "crate::clock::unmeasured", with = "crate::run::nan_as_null")]
+    pub cpu_seconds: f64,
     /// Mean test return on the fixed evaluation seeds.
     pub eval_return: f64,
     /// Lowest test return.
@@ -144,6 +148,10 @@ pub struct DdpgCheckpoint {
     pub epoch: EpochSums,
     /// Wall time of all sessions so far, s.
     pub wall_seconds: f64,
+    /// CPU time of all sessions so far, s; NaN where not counted
+    /// ([`crate::clock`]; absent in checkpoints from before stop 27).
+    #[serde(default = "crate::clock::unmeasured", with = "crate::run::nan_as_null")]
+    pub cpu_seconds: f64,
     /// CRC-32 of the action log's first `env_steps` actions, so a log that
     /// changed since (one flipped byte) is refused on resume. Absent in
     /// checkpoints from before stop 19, whose log is taken as it is.
@@ -175,6 +183,7 @@ impl DdpgCheckpoint {
             metrics: Vec::new(),
             epoch: EpochSums::default(),
             wall_seconds: 0.0,
+            cpu_seconds: 0.0,
             actions_crc32: Some(0),
             config,
         }
@@ -528,8 +537,13 @@ fn run_ddpg(
 ) -> Result<TrainSummary, TrainError> {
     let config = ckpt.config.clone();
     let total = config.total_steps();
-    let session = Instant::now();
-    let wall0 = ckpt.wall_seconds;
+    let clock = SessionClock::start(
+        RunTime {
+            wall_seconds: ckpt.wall_seconds,
+            cpu_seconds: ckpt.cpu_seconds,
+        },
+        opts,
+    );
     let start_steps = ckpt.env_steps;
     let mut progress = Progress::new(opts.progress, "step", total, ckpt.env_steps);
     let log_path = dir.join(ACTIONS);
@@ -540,7 +554,7 @@ fn run_ddpg(
     // The log's CRC-32 so far, carried on as it grows.
     let mut log_crc = crc32fast::Hasher::new_with_initial(ckpt.actions_crc32.unwrap_or(0));
     if ckpt.metrics.is_empty() {
-        let row = metrics_row(&ckpt, &nets, &model, opts, 0.0)?;
+        let row = metrics_row(&ckpt, &nets, &model, opts, clock.at_start())?;
         ckpt.metrics.push(row);
     }
     let mut policy = nets.policy(&ckpt.actor, &ckpt.normaliser.frozen())?;
@@ -599,11 +613,12 @@ fn run_ddpg(
             policy = nets.policy(&ckpt.actor, &ckpt.normaliser.frozen())?;
         }
         if ckpt.env_steps % config.epoch_steps == 0 || ckpt.env_steps == total {
-            let wall = wall0 + session.elapsed().as_secs_f64();
-            let row = metrics_row(&ckpt, &nets, &model, opts, wall)?;
+            let time = clock.now();
+            let row = metrics_row(&ckpt, &nets, &model, opts, time)?;
             ckpt.metrics.push(row);
             ckpt.epoch = EpochSums::default();
-            ckpt.wall_seconds = wall;
+            ckpt.wall_seconds = time.wall_seconds;
+            ckpt.cpu_seconds = time.cpu_seconds;
             // The log first, then the checkpoint that counts it.
             log.flush().map_err(|e| io(&log_path, e))?;
             log.get_ref().sync_data().map_err(|e| io(&log_path, e))?;
@@ -860,7 +875,7 @@ fn metrics_row(
     nets: &Networks,
     model: &Arc<Model>,
     opts: &RunOptions,
-    wall_seconds: f64,
+    time: RunTime,
 ) -> Result<DdpgMetrics, TrainError> {
     let c = &ckpt.config;
     let policy = nets.policy(&ckpt.actor, &ckpt.normaliser.frozen())?;
@@ -889,7 +904,8 @@ fn metrics_row(
     };
     Ok(DdpgMetrics {
         env_steps: ckpt.env_steps,
-        wall_seconds,
+        wall_seconds: time.wall_seconds,
+        cpu_seconds: time.cpu_seconds,
         eval_return: mean,
         eval_min: min,
         eval_max: max,

@@ -24,9 +24,9 @@
 //! one: the checkpoint after update `k` holds the networks, the optimiser
 //! moments, the normaliser and the episode in progress (replayed on resume).
 
+use crate::clock::{RunTime, SessionClock};
 use std::path::Path;
 use std::sync::Arc;
-use std::time::Instant;
 
 use candle_core::Tensor;
 use rand::SeedableRng;
@@ -64,6 +64,9 @@ pub struct PpoMetrics {
     pub env_steps: u64,
     /// Wall time so far (summed over resumed sessions), s.
     pub wall_seconds: f64,
+    /// CPU time so far, s; NaN where not counted ([`crate::clock`]).
+    #[serde(default = "crate::clock::unmeasured", with = "crate::run::nan_as_null")]
+    pub cpu_seconds: f64,
     /// Mean test return on the fixed evaluation seeds.
     pub eval_return: f64,
     /// Lowest test return.
@@ -149,6 +152,10 @@ pub struct PpoCheckpoint {
     pub epoch: EpochSums,
     /// Wall time of all sessions so far, s.
     pub wall_seconds: f64,
+    /// CPU time of all sessions so far, s; NaN where not counted
+    /// ([`crate::clock`]; absent in checkpoints from before stop 27).
+    #[serde(default = "crate::clock::unmeasured", with = "crate::run::nan_as_null")]
+    pub cpu_seconds: f64,
     /// The critic loss of the last update, not yet counted in `epoch`
     /// (it is counted after the next rollout).
     pub pending_critic_loss: Option<f64>,
@@ -319,6 +326,7 @@ impl Trainer for Ppo {
             metrics: Vec::new(),
             epoch: EpochSums::default(),
             wall_seconds: 0.0,
+            cpu_seconds: 0.0,
             pending_critic_loss: None,
             last_critic_loss: None,
             config,
@@ -421,13 +429,18 @@ fn run_ppo(
         &ckpt.cursor,
     )?;
     let total = config.total_updates();
-    let session = Instant::now();
-    let wall0 = ckpt.wall_seconds;
+    let clock = SessionClock::start(
+        RunTime {
+            wall_seconds: ckpt.wall_seconds,
+            cpu_seconds: ckpt.cpu_seconds,
+        },
+        opts,
+    );
     let start_steps = ckpt.env_steps;
     let mut progress = Progress::new(opts.progress, "update", total, ckpt.updates);
     if ckpt.metrics.is_empty() {
         // The untrained actor, so every curve starts at step 0.
-        let row = metrics_row(&ckpt, &nets, &model, &config, opts, 0.0)?;
+        let row = metrics_row(&ckpt, &nets, &model, &config, opts, clock.at_start())?;
         ckpt.metrics.push(row);
     }
     // The critic's iterations of update k run while the actor's iterations
@@ -439,7 +452,7 @@ fn run_ppo(
     while ckpt.updates < total {
         let policy = nets.policy(&ckpt.actor, &ckpt.normaliser.frozen())?;
         let segment = collect(
-            &mut ckpt, &nets, policy, &mut env, &model, &config, opts, wall0, &session,
+            &mut ckpt, &nets, policy, &mut env, &model, &config, opts, &clock,
         )?;
         if let Some(job) = pending.take() {
             finish_critic(&mut ckpt, job.join()?)?;
@@ -452,7 +465,7 @@ fn run_ppo(
             s.critic.clone_from(&ckpt.critic);
             s.critic_adam = ckpt.critic_adam.clone();
             s.pending_critic_loss = ckpt.last_critic_loss;
-            checkpoint(dir, &mut s, &nets, total, wall0, &session, opts.curve)?;
+            checkpoint(dir, &mut s, &nets, total, &clock, opts.curve)?;
         }
         let prepared = prepare(&ckpt, &nets, &segment, &config)?;
         // Critic phase: on another thread when there is one; either way its
@@ -498,11 +511,10 @@ fn run_ppo(
     }
     if ckpt.metrics.last().map(|m| m.updates) != Some(ckpt.updates) {
         // The delivered actor's test, after the last update.
-        let wall = wall0 + session.elapsed().as_secs_f64();
-        let row = metrics_row(&ckpt, &nets, &model, &config, opts, wall)?;
+        let row = metrics_row(&ckpt, &nets, &model, &config, opts, clock.now())?;
         ckpt.metrics.push(row);
         ckpt.epoch = EpochSums::default();
-        checkpoint(dir, &mut ckpt, &nets, total, wall0, &session, opts.curve)?;
+        checkpoint(dir, &mut ckpt, &nets, total, &clock, opts.curve)?;
     }
     ckpt.last_critic_loss = None;
     trainer::write_outputs::<Ppo>(dir, &ckpt, &nets, opts.curve)?;
@@ -540,8 +552,7 @@ fn collect(
     model: &Arc<Model>,
     config: &PpoConfig,
     opts: &RunOptions,
-    wall0: f64,
-    session: &Instant,
+    clock: &SessionClock,
 ) -> Result<Segment, TrainError> {
     let (n, dim, steps) = (config.joints, nets.dim, config.segment);
     let sigma = nets.actor.sigma(&ckpt.actor);
@@ -597,8 +608,7 @@ fn collect(
         }
         ckpt.env_steps += 1;
         if ckpt.env_steps % config.epoch_steps == 0 {
-            let wall = wall0 + session.elapsed().as_secs_f64();
-            let row = metrics_row(ckpt, nets, model, config, opts, wall)?;
+            let row = metrics_row(ckpt, nets, model, config, opts, clock.now())?;
             ckpt.metrics.push(row);
             ckpt.epoch = EpochSums::default();
         }
@@ -621,7 +631,7 @@ fn metrics_row(
     model: &Arc<Model>,
     config: &PpoConfig,
     opts: &RunOptions,
-    wall_seconds: f64,
+    time: RunTime,
 ) -> Result<PpoMetrics, TrainError> {
     let policy = nets.policy(&ckpt.actor, &ckpt.normaliser.frozen())?;
     let sigma = nets.actor.sigma(&ckpt.actor);
@@ -650,7 +660,8 @@ fn metrics_row(
     };
     Ok(PpoMetrics {
         env_steps: ckpt.env_steps,
-        wall_seconds,
+        wall_seconds: time.wall_seconds,
+        cpu_seconds: time.cpu_seconds,
         eval_return: mean,
         eval_min: min,
         eval_max: max,
@@ -917,11 +928,12 @@ fn checkpoint(
     s: &mut PpoCheckpoint,
     nets: &Networks,
     total: u64,
-    wall0: f64,
-    session: &Instant,
+    clock: &SessionClock,
     curve: Option<run::CurvePlot>,
 ) -> Result<(), TrainError> {
-    s.wall_seconds = wall0 + session.elapsed().as_secs_f64();
+    let time = clock.now();
+    s.wall_seconds = time.wall_seconds;
+    s.cpu_seconds = time.cpu_seconds;
     s.last_critic_loss = None;
     // Checkpoint first: if we die after it, the outputs are rewritten on resume.
     run::write_checkpoint(dir, s)?;
@@ -961,6 +973,7 @@ mod tests {
             metrics: vec![],
             epoch: EpochSums::default(),
             wall_seconds: 0.0,
+            cpu_seconds: 0.0,
             pending_critic_loss: None,
             last_critic_loss: None,
             config: config.clone(),
@@ -971,6 +984,7 @@ mod tests {
             progress: false,
             ranks: crate::ranks::Ranks::LOCAL,
             curve: None,
+            sole_run: false,
         };
         let seg = collect(
             &mut ckpt,
@@ -980,8 +994,7 @@ mod tests {
             &model,
             &config,
             &opts,
-            0.0,
-            &Instant::now(),
+            &SessionClock::start(RunTime::ZERO, &opts),
         )
         .unwrap();
         let prepared = prepare(&ckpt, &nets, &seg, &config).unwrap();
