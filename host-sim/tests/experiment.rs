@@ -471,7 +471,7 @@ fn committed_reports_and_claims_regenerate_from_committed_results() {
     }
     let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
     let experiments_doc = std::fs::read_to_string(root.join("docs/experiments.md")).unwrap();
-    for budget in ["quick", "paper"] {
+    for budget in ["quick", "plateau", "paper"] {
         let committed = results.join(format!("claims-{budget}.md"));
         let Ok(committed) = std::fs::read_to_string(&committed) else {
             continue;
@@ -498,10 +498,10 @@ fn committed_reports_and_claims_regenerate_from_committed_results() {
             table_rows(&committed),
             "claims-{budget}.md is stale; rerun `ncap experiment claims --budget {budget}`"
         );
-        // The README shows the quick budget's verdicts, docs/experiments.md
-        // the paper budget's (still partial).
+        // The README shows the quick and plateau budgets' verdicts,
+        // docs/experiments.md the paper budget's (still partial).
         let (doc, text) = match budget {
-            "quick" => ("README.md", &readme),
+            "quick" | "plateau" => ("README.md", &readme),
             _ => ("docs/experiments.md", &experiments_doc),
         };
         for row in fresh.iter().filter(|r| r.starts_with("| C")) {

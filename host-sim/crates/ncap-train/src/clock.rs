@@ -3,10 +3,11 @@
 //!
 //! Wall time is what a user waits for, but on a shared machine it
 //! overstates the work: a niced runner waits while builds and tests run,
-//! and a runner paused for a CI run ages all the same (one PPO run that
-//! needed 12 minutes of CPU showed 105 minutes of wall time). The core-hours
-//! a compute table adds up are CPU time: user plus system time of every
-//! thread of the process, the kernel's `CLOCK_PROCESS_CPUTIME_ID`. That is
+//! and a runner paused for a CI run ages all the same (a plateau PPO NCAP
+//! run showed 105 minutes of wall time; the same cell's runs need 13
+//! minutes of CPU). The core-hours a compute table adds up are CPU time:
+//! user plus system time of every thread of the process, the kernel's
+//! `CLOCK_PROCESS_CPUTIME_ID`. That is
 //! the run's own only while the process trains nothing else
 //! ([`RunOptions::sole_run`]) and no other rank works on it; otherwise, and
 //! for a run resumed from a checkpoint that did not count it, the CPU time

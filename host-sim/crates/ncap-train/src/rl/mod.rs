@@ -79,9 +79,9 @@ pub struct EvalStats {
     pub max: f64,
 }
 
-/// The part of a training observation (`joints` angles, (navigate)
-/// `to_target`, body velocities, the time feature) the rollout `policy`
-/// acts on: an MLP reads all of it, NCAP the joint angles and, navigating,
+/// The part of a training observation (the scenario's joint angles,
+/// (navigate) `to_target`, body velocities, the time feature) the rollout
+/// `policy` acts on: an MLP reads all of it, NCAP the joint angles and, navigating,
 /// `to_target`, which follows them.
 pub fn rollout_observation<'a>(
     policy: &AnyPolicy,
