@@ -11,7 +11,7 @@ Otherwise they are its `wall_seconds`, the wall time summed over its
 sessions on one thread: an upper bound, since the niced runners waited
 while builds and tests ran, and a runner paused for a CI run still aged
 (a plateau PPO NCAP run: 105 min of wall time, where the same cell's
-CPU-timed runs need 13 min of CPU).
+CPU-timed runs need about 12 min of CPU).
 
 For each grid and budget it prints the seeds finished (and how many of them
 are CPU-timed), the core-hours they took, and the core-hours of the whole

@@ -4,7 +4,7 @@
 //! Wall time is what a user waits for, but on a shared machine it
 //! overstates the work: a niced runner waits while builds and tests run,
 //! and a runner paused for a CI run ages all the same (a plateau PPO NCAP
-//! run showed 105 minutes of wall time; the same cell's runs need 13
+//! run showed 105 minutes of wall time; the same cell's runs need about 12
 //! minutes of CPU). The core-hours a compute table adds up are CPU time:
 //! user plus system time of every thread of the process, the kernel's
 //! `CLOCK_PROCESS_CPUTIME_ID`. That is
