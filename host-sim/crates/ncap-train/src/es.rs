@@ -14,7 +14,6 @@
 //! a generation can be recomputed exactly after an interruption, and workers
 //! write results by index, so the run is bit-identical for any thread count.
 
-use crate::clock::{RunTime, SessionClock};
 use std::path::Path;
 
 use rand::{RngExt, SeedableRng};
@@ -22,6 +21,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::adam::Adam;
+use crate::clock::{RunTime, SessionClock};
 use crate::config::Valid;
 use crate::episode::{episode_return, EpisodeError};
 use crate::es_config::EsConfig;

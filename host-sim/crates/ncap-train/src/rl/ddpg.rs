@@ -22,7 +22,6 @@
 //! bit for bit. The checkpoint holds the networks, the target networks, the
 //! optimiser moments and the normaliser.
 
-use crate::clock::{RunTime, SessionClock};
 use std::io::Write;
 use std::path::Path;
 use std::sync::Arc;
@@ -42,6 +41,7 @@ use super::replay::{Replay, TransitionRef};
 use super::test_protocol::{test, TestSpec};
 use super::EvalStats;
 use crate::adam::Adam;
+use crate::clock::{RunTime, SessionClock};
 use crate::files::RunFileMode;
 use crate::mujoco::Model;
 use crate::policy::{AnyPolicy, Normaliser, ObservationKind, TimeFeature};

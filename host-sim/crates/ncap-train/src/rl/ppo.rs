@@ -24,7 +24,6 @@
 //! one: the checkpoint after update `k` holds the networks, the optimiser
 //! moments, the normaliser and the episode in progress (replayed on resume).
 
-use crate::clock::{RunTime, SessionClock};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -43,6 +42,7 @@ use super::returns::{lambda_returns, normalised_advantages};
 use super::test_protocol::{test, TestSpec};
 use super::EvalStats;
 use crate::adam::Adam;
+use crate::clock::{RunTime, SessionClock};
 use crate::mujoco::Model;
 use crate::policy::{AnyPolicy, Normaliser, Policy, TimeFeature};
 use crate::run::{self, derive_seed, git_revision, Progress, RunOptions, TrainError, TrainSummary};
