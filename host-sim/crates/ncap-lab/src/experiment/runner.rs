@@ -487,8 +487,9 @@ fn run_item(
         .cell(&item.cell)
         .map(|c| c.algorithm)
         .unwrap_or(super::Algorithm::Es);
-    let wall = read_last_time(&item.dir, "wall_seconds").unwrap_or(f64::NAN);
-    let cpu = read_last_time(&item.dir, "cpu_seconds").filter(|c| c.is_finite());
+    let [wall, cpu] = read_last_times(&item.dir, ["wall_seconds", "cpu_seconds"]);
+    let wall = wall.unwrap_or(f64::NAN);
+    let cpu = cpu.filter(|c| c.is_finite());
     let result = SeedResult {
         cell: item.cell.clone(),
         seed: item.seed,
@@ -583,15 +584,19 @@ fn add_initial(exp: &Experiment, item: &Item, threads: usize) -> Result<bool, Ex
     Ok(true)
 }
 
-/// A time column (`wall_seconds`, `cpu_seconds`) of the last metrics row.
-fn read_last_time(dir: &Path, column: &str) -> Option<f64> {
+/// The columns `names` of the last metrics row (each `None` if missing),
+/// from one read of `metrics.csv`.
+fn read_last_times<const N: usize>(dir: &Path, names: [&str; N]) -> [Option<f64>; N] {
     let text =
         crate::files::read_run_text(&dir.join(train::run::METRICS), crate::files::RESULT_LIMIT)
-            .ok()?;
+            .unwrap_or_default();
     let mut lines = text.lines();
-    let header: Vec<&str> = lines.next()?.split(',').collect();
-    let col = header.iter().position(|h| *h == column)?;
-    lines.last()?.split(',').nth(col)?.parse().ok()
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let last: Vec<&str> = lines.last().unwrap_or_default().split(',').collect();
+    names.map(|name| {
+        let col = header.iter().position(|h| *h == name)?;
+        last.get(col)?.parse().ok()
+    })
 }
 
 /// Run every item of this shard that is not done.
