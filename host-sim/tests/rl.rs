@@ -35,19 +35,7 @@ fn weights(dir: &Path) -> WeightsFile {
 
 /// metrics.csv without the clock columns (wall and CPU time).
 fn metrics(dir: &Path) -> Vec<String> {
-    let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
-    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-    assert_eq!(&header[1..3], ["wall_seconds", "cpu_seconds"]);
-    csv.lines()
-        .map(|l| {
-            l.split(',')
-                .enumerate()
-                .filter(|(i, _)| !matches!(i, 1 | 2))
-                .map(|(_, c)| c)
-                .collect::<Vec<_>>()
-                .join(",")
-        })
-        .collect()
+    common::without_clocks(&std::fs::read_to_string(dir.join("metrics.csv")).unwrap())
 }
 
 /// A small but real PPO run: 512-step segments over 200-step episodes, so

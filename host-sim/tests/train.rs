@@ -218,8 +218,8 @@ fn resume_after_kill_9_gives_exactly_the_uninterrupted_weights() {
     let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
     assert_eq!(csv.lines().count(), 7);
     assert_eq!(
-        without_clocks(&csv),
-        without_clocks(&std::fs::read_to_string(reference.join("metrics.csv")).unwrap())
+        common::without_clocks(&csv),
+        common::without_clocks(&std::fs::read_to_string(reference.join("metrics.csv")).unwrap())
     );
     // `ncap train` is one run per process, so each killed session counted
     // its CPU time up to its last checkpoint, and the resumed one went on
@@ -238,24 +238,6 @@ fn resume_after_kill_9_gives_exactly_the_uninterrupted_weights() {
         .filter(|n| n.starts_with('.'))
         .collect();
     assert!(hidden.is_empty(), "left behind: {hidden:?}");
-}
-
-/// A metrics CSV's cells with the clock columns (wall and CPU time)
-/// removed.
-fn without_clocks(csv: &str) -> Vec<Vec<String>> {
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let clock = |i: usize| matches!(header[i], "wall_seconds" | "cpu_seconds");
-    assert!((0..header.len()).filter(|&i| clock(i)).count() == 2);
-    std::iter::once(header.iter().map(|s| s.to_string()).collect())
-        .chain(lines.map(|l| {
-            l.split(',')
-                .enumerate()
-                .filter(|(i, _)| !clock(*i))
-                .map(|(_, c)| c.to_owned())
-                .collect()
-        }))
-        .collect()
 }
 
 /// One column of a metrics CSV, as numbers.

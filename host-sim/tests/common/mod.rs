@@ -65,3 +65,26 @@ impl Drop for Scratch {
         }
     }
 }
+
+/// A run's `metrics.csv` text, line by line, without its clock columns
+/// (`wall_seconds` and `cpu_seconds`, which must both be there): what two
+/// runs of the same training must agree on to the byte.
+pub fn without_clocks(csv: &str) -> Vec<String> {
+    let header: Vec<&str> = csv.lines().next().unwrap_or_default().split(',').collect();
+    let clock = |i: usize| matches!(header[i], "wall_seconds" | "cpu_seconds");
+    assert_eq!(
+        (0..header.len()).filter(|&i| clock(i)).count(),
+        2,
+        "{header:?}"
+    );
+    csv.lines()
+        .map(|l| {
+            l.split(',')
+                .enumerate()
+                .filter(|(i, _)| !clock(*i))
+                .map(|(_, c)| c)
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect()
+}
