@@ -16,7 +16,7 @@
 
 use std::time::Instant;
 
-use crate::RunOptions;
+use crate::run::RunOptions;
 
 /// A run's time so far, s.
 #[derive(Debug, Clone, Copy, PartialEq)]
