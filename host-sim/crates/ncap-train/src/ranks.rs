@@ -90,6 +90,30 @@ impl Ranks {
         self.all_gather_mpi(mine)
     }
 
+    /// Every rank's `mine`, in rank order, on every rank. Texts travel as
+    /// one byte per `f64` slot, padded to the longest: this is for short
+    /// messages (why a rank cannot go on), not for data.
+    pub fn all_gather_text(&self, mine: &str) -> Vec<String> {
+        let lengths = self.all_gather(&[mine.len() as f64]);
+        let longest = lengths.iter().fold(0.0f64, |a, &b| a.max(b)) as usize;
+        let mut slots = vec![0.0; longest];
+        for (slot, byte) in slots.iter_mut().zip(mine.bytes()) {
+            *slot = f64::from(byte);
+        }
+        let all = self.all_gather(&slots);
+        lengths
+            .iter()
+            .enumerate()
+            .map(|(r, &len)| {
+                let bytes: Vec<u8> = all[r * longest..r * longest + len as usize]
+                    .iter()
+                    .map(|&b| b as u8)
+                    .collect();
+                String::from_utf8_lossy(&bytes).into_owned()
+            })
+            .collect()
+    }
+
     /// Rank 0's `bytes` on every rank (the others' input is ignored).
     pub fn broadcast(&self, bytes: Vec<u8>) -> Vec<u8> {
         if self.size == 1 {
@@ -274,6 +298,13 @@ impl Ranks {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_text_gathered_on_one_rank_comes_back_byte_for_byte() {
+        for text in ["", "sigma is 0.05 on rank 1 and 0.1 on rank 0", "σ₀ = ln 2"] {
+            assert_eq!(Ranks::LOCAL.all_gather_text(text), vec![text.to_string()]);
+        }
+    }
 
     #[test]
     fn shares_cover_every_item_once_for_any_rank_count() {

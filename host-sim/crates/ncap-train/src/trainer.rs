@@ -249,38 +249,36 @@ struct RankStart {
 /// configuration. A rank started otherwise (another `--generations`,
 /// `--seed` or `--sigma`, a fresh run beside a resume, another population)
 /// would hang a collective or train weights under another run's label; the
-/// whole job fails instead, the differing rank naming the first field.
+/// whole job fails instead. Every rank learns why, so whichever rank
+/// reports first (and ends the job) names the first differing field.
 fn agree_with_root(opts: &RunOptions, mine: &RankStart) -> Result<(), TrainError> {
     let ranks = &opts.ranks;
     if ranks.size() == 1 {
         return Ok(());
     }
+    let rank = ranks.rank();
     let text = serde_json::to_vec(mine).map_err(|e| TrainError::Mpi(e.to_string()))?;
     let root: Option<RankStart> = serde_json::from_slice(&ranks.broadcast(text)).ok();
     let here = match &root {
         None => Some("rank 0's start could not be read".to_string()),
         Some(r) if r.mode != mine.mode => Some(format!(
-            "this rank was started to {} the run, rank 0 to {} it",
+            "rank {rank} was started to {} the run, rank 0 to {} it",
             mine.mode, r.mode
         )),
         Some(r) => match (&r.config, &mine.config) {
             (Some(a), Some(b)) => {
                 crate::config::first_difference(a, b, "").map(|(field, root_value, mine_value)| {
-                    format!("{field} is {mine_value} here and {root_value} on rank 0")
+                    format!("{field} is {mine_value} on rank {rank} and {root_value} on rank 0")
                 })
             }
             _ => None,
         },
     };
-    let flags = ranks.all_gather(&[f64::from(u8::from(here.is_some()))]);
-    match (here, flags.iter().position(|&f| f != 0.0)) {
-        (Some(why), _) => Err(TrainError::Mpi(format!(
-            "MPI rank {} does not run rank 0's run: {why}",
-            ranks.rank()
+    let reasons = ranks.all_gather_text(here.as_deref().unwrap_or(""));
+    match reasons.iter().enumerate().find(|(_, why)| !why.is_empty()) {
+        Some((other, why)) => Err(TrainError::Mpi(format!(
+            "MPI rank {other} does not run rank 0's run: {why}"
         ))),
-        (None, Some(rank)) => Err(TrainError::Mpi(format!(
-            "MPI rank {rank} does not run rank 0's run (its own error names what differs)"
-        ))),
-        (None, None) => Ok(()),
+        None => Ok(()),
     }
 }
