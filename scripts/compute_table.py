@@ -23,6 +23,10 @@ same trainer's mean seconds per environment step over every finished run
 (marked ≈, the roughest: network sizes differ); a trainer never run is
 left out (marked ?). Then what the whole grid takes on this 2-core machine, and
 with `--shard` (or ES under MPI) on K such machines.
+
+A budget whose runs are another budget's (`"runs_of"`: ES's paper budget is
+its plateau one) reads that budget's runs, and its row says so; each
+budget's total counts it, and the last row counts every run once.
 """
 
 from __future__ import annotations
@@ -87,14 +91,15 @@ def main() -> None:
         own = [c for c in exp["cells"] if "runs_of" not in c]
         for budget_name, budget in exp["budgets"].items():
             n_done, n_timed, hours_done, total, marks = 0, 0, 0.0, 0.0, set()
+            held = budget.get("runs_of", budget_name)
             for c in own:
-                walls = done.get((grid, budget_name, c["name"]), [])
+                walls = done.get((grid, held, c["name"]), [])
                 n_done += len(walls)
-                n_timed += len(timed.get((grid, budget_name, c["name"]), []))
+                n_timed += len(timed.get((grid, held, c["name"]), []))
                 hours_done += sum(walls) / 3600
                 steps = budget_steps(budget, c["algorithm"])
                 if walls:
-                    total += per_seed_seconds((grid, budget_name, c["name"])) * seeds / 3600
+                    total += per_seed_seconds((grid, held, c["name"])) * seeds / 3600
                     continue
                 others = [
                     (per_seed_seconds((gg, b, cc)), budget_steps(exp["budgets"][b], c["algorithm"]))
@@ -114,16 +119,22 @@ def main() -> None:
                     marks.add("≈")
                 else:
                     marks.add("?")
-            rows.append((grid, budget_name, n_done, n_timed, len(own) * seeds, hours_done, total,
-                         "".join(sorted(marks))))
+            label = budget_name if held == budget_name else f"{budget_name} (= {held}'s runs)"
+            rows.append((grid, label, n_done, n_timed, len(own) * seeds, hours_done, total,
+                         "".join(sorted(marks)), budget_name, held == budget_name))
+    grid_rows = list(rows)
+    every = [r for r in grid_rows if r[9]]
     for name in ("quick", "plateau", "paper"):
-        sel = [r for r in rows if r[1] == name]
+        sel = [r for r in grid_rows if r[8] == name]
         marks = "".join(sorted(set("".join(r[7] for r in sel))))
         rows.append(("**all grids**", name, *(sum(r[i] for r in sel) for i in range(2, 7)), marks))
+    marks = "".join(sorted(set("".join(r[7] for r in every))))
+    rows.append(("**all grids**", "every budget, each run once",
+                 *(sum(r[i] for r in every) for i in range(2, 7)), marks))
     print(f"| grid | budget | seeds done | of them CPU-timed | core-h done | whole grid, core-h "
           f"| on 1 machine ({cores} cores) | on {args.machines} machines |")
     print("|---|---|---|---|---|---|---|---|")
-    for grid, budget, n, n_timed, planned, h, total, marks in rows:
+    for grid, budget, n, n_timed, planned, h, total, marks, *_ in rows:
         m = f" {marks}" if marks else ""
         fmt = lambda x: f"{x:,.1f}".replace(",", " ")  # noqa: E731
         print(

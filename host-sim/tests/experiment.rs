@@ -636,6 +636,76 @@ fn a_shared_cell_reads_the_other_grids_runs() {
     assert!(!ok && err.contains("tiny.json"), "{err}");
 }
 
+/// A budget whose runs are another budget's trains into that budget's
+/// directory, so the runs exist once and both budgets' runners and reports
+/// see them; a budget configured otherwise is refused when the grid is read.
+#[test]
+fn a_shared_budget_trains_and_reads_the_other_budgets_runs() {
+    let (_root, file, results) = tiny_grid("shared-budget");
+    let quick = r#""quick": { "note": "a few generations and updates","#;
+    assert!(TINY.contains(quick));
+    let alias = TINY.replacen(
+        r#""budgets": {"#,
+        r#""budgets": {
+    "again": { "note": "the quick numbers", "runs_of": "quick",
+               "es": { "population": 4, "generations": 3, "env_steps": null, "episode_steps": 150, "eval_episodes": 1 },
+               "ppo": { "env_steps": 2048, "segment": 256, "batch_iterations": 3, "episode_steps": 150,
+                        "epoch_steps": 300, "test_episodes": 1, "critic_hidden": [8] } },"#,
+        1,
+    );
+    std::fs::write(&file, &alias).unwrap();
+    let (f, r) = (file.to_str().unwrap(), results.to_str().unwrap());
+    let args = |budget: &'static str, cmd: &'static str| {
+        vec![
+            "experiment",
+            cmd,
+            f,
+            "--results",
+            r,
+            "--budget",
+            budget,
+            "--cells",
+            "es-ncap",
+            "--seeds",
+            "0..1",
+            "--quiet",
+        ]
+    };
+    let (ok, out, err) = ncap(&args("again", "run"));
+    assert!(ok, "{err}");
+    assert!(out.contains(&format!("results in {r}/quick")), "{out}");
+    assert!(results.join("quick/es-ncap/seed-0/final.json").is_file());
+    assert!(!results.join("again").exists());
+    // The quick budget's runner finds the run done.
+    let (ok, out, err) = ncap(&args("quick", "run"));
+    assert!(
+        ok && out.contains("1 were done, 0 trained now"),
+        "{out}{err}"
+    );
+    let report = |budget| {
+        let mut a = args(budget, "report");
+        a.retain(|a| !matches!(*a, "--cells" | "es-ncap" | "--quiet"));
+        a
+    };
+    let (ok, out, err) = ncap(&report("again"));
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("ES NCAP") && out.contains("1/1 seeds done"),
+        "{out}"
+    );
+    // One step count different and the grid is refused, naming the cell.
+    std::fs::write(
+        &file,
+        alias.replacen(r#""env_steps": 2048"#, r#""env_steps": 4096"#, 1),
+    )
+    .unwrap();
+    let (ok, _, err) = ncap(&report("quick"));
+    assert!(
+        !ok && err.contains("budget again (runs_of quick)") && err.contains("cell ppo-mlp seed 0"),
+        "{err}"
+    );
+}
+
 /// Committed results are finished runs only: every run directory under
 /// `results/experiments/<name>/<budget>/<cell>/seed-*` has its `final.json`.
 /// A directory without one is a run that was still training when it was

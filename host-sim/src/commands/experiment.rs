@@ -212,7 +212,7 @@ pub fn run(a: &ExperimentRunArgs, ranks: crate::ranks::Ranks, out: Out) -> Resul
         s.already_done,
         s.trained,
         s.busy,
-        results.join(&a.select.budget).display()
+        results.join(exp.runs_budget(&a.select.budget)).display()
     );
     Ok(())
 }

@@ -18,6 +18,11 @@
 //! same-named cell, which must be configured identically
 //! ([`Experiment::check_shared`]); only that grid's runner trains them.
 //!
+//! A budget with `"runs_of": "<budget>"` reads and trains its runs in that
+//! budget's directories; every cell must be configured identically under
+//! both (checked when the grid is read). ES's `paper` budget is its
+//! `plateau` one, so one set of runs answers both.
+//!
 //! A cell's configuration is its trainer's defaults (the paper's), then the
 //! budget's fields for that trainer, then the cell's own, then the seed.
 //! Each (cell, seed) is an ordinary run directory
@@ -161,6 +166,14 @@ pub struct Budget {
     /// What the budget is, for reports (e.g. `1e6 env steps per run`).
     #[serde(default)]
     pub note: String,
+    /// The budget of the same grid whose runs are this budget's: every
+    /// cell is configured identically under both for every seed (checked
+    /// when the grid is read), so its runs are read from, and trained
+    /// into, `<results>/<runs_of>/`. ES's `paper` budget is its `plateau`
+    /// one: training the same deterministic runs twice would repeat the
+    /// same bits at the cost of a second grid.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub runs_of: Option<String>,
     /// Fields for each trainer's cells, by its name (`"es": {…}`); any
     /// other key is refused, as it is not an algorithm's name.
     #[serde(flatten)]
@@ -396,7 +409,55 @@ impl Experiment {
                     .map_err(|e| bad(format!("cell {} under budget {b}: {e}", c.name)))?;
             }
         }
+        for (b, budget) in &self.budgets {
+            if let Some(other) = &budget.runs_of {
+                self.check_budget_shared(b, other)
+                    .map_err(|m| bad(format!("budget {b} (runs_of {other}): {m}")))?;
+            }
+        }
         Ok(())
+    }
+
+    /// A budget whose runs are budget `other`'s: `other` is another budget
+    /// of this grid that trains its own runs, and every cell's configuration
+    /// is the same under both for every seed, so the runs in `other`'s
+    /// directories are exactly the ones this budget would train.
+    fn check_budget_shared(&self, budget: &str, other: &str) -> Result<(), String> {
+        let theirs = match self.budgets.get(other) {
+            Some(_) if other == budget => return Err("names its own budget".into()),
+            Some(t) => t,
+            None => {
+                return Err(format!(
+                    "no budget {other:?} (have: {:?})",
+                    self.budgets.keys().collect::<Vec<_>>()
+                ))
+            }
+        };
+        if theirs.runs_of.is_some() {
+            return Err(format!(
+                "budget {other}'s runs are themselves another budget's: name the budget that trains them"
+            ));
+        }
+        for cell in &self.cells {
+            for seed in self.seed_list(None) {
+                if self.run_config(cell, budget, seed)? != self.run_config(cell, other, seed)? {
+                    return Err(format!(
+                        "cell {} seed {seed} is configured differently under {budget} and {other}: give {budget} its own runs (drop runs_of) or the same configuration",
+                        cell.name
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The budget whose directories hold `budget`'s runs: its `runs_of`,
+    /// or itself.
+    pub fn runs_budget<'a>(&'a self, budget: &'a str) -> &'a str {
+        self.budgets
+            .get(budget)
+            .and_then(|b| b.runs_of.as_deref())
+            .unwrap_or(budget)
     }
 
     /// The cell called `name`.
@@ -444,13 +505,16 @@ impl Experiment {
 
     /// The run directory of `cell`, `seed` under `budget` in `results`
     /// (for a cell whose runs are another grid's, in that grid's results
-    /// beside `results`).
+    /// beside `results`; for a budget whose runs are another budget's, in
+    /// that budget's directory).
     pub fn run_dir(&self, results: &Path, budget: &str, cell: &str, seed: u64) -> PathBuf {
         let grid = match self.cell(cell).and_then(|c| c.runs_of.as_deref()) {
             Some(other) => results.parent().unwrap_or(Path::new("")).join(other),
             None => results.to_path_buf(),
         };
-        grid.join(budget).join(cell).join(format!("seed-{seed}"))
+        grid.join(self.runs_budget(budget))
+            .join(cell)
+            .join(format!("seed-{seed}"))
     }
 
     /// Check each cell whose runs are another grid's against that grid,
@@ -498,12 +562,16 @@ impl Experiment {
                     self.final_episodes
                 )));
             }
+            // The runs read are in the other grid's directory of the budget
+            // that holds this budget's runs (`runs_budget`), so that is the
+            // budget their configuration is taken under.
+            let held = self.runs_budget(budget);
             for seed in self.seed_list(None) {
                 let mine = self.run_config(cell, budget, seed).map_err(&bad)?;
-                let their = other.run_config(theirs, budget, seed).map_err(&bad)?;
+                let their = other.run_config(theirs, held, seed).map_err(&bad)?;
                 if mine != their {
                     return Err(bad(format!(
-                        "under budget {budget} seed {seed} its configuration differs from {other_name}'s: give the cell its own runs (drop runs_of) or the same configuration"
+                        "under budget {held} seed {seed} its configuration differs from {other_name}'s: give the cell its own runs (drop runs_of) or the same configuration"
                     )));
                 }
             }
@@ -674,6 +742,65 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("line 1 column") && !e.contains('?'), "{e}");
+    }
+
+    /// A budget whose runs are another budget's reads and trains them in
+    /// that budget's directory, and only when every cell and seed is
+    /// configured identically under both; anything else is refused, naming
+    /// what differs.
+    #[test]
+    fn a_budget_shares_runs_only_with_an_identical_budget() {
+        let mut e = exp();
+        let quick = e.budgets["quick"].clone();
+        let same = Budget {
+            note: "the quick numbers".into(),
+            runs_of: Some("quick".into()),
+            ..quick.clone()
+        };
+        e.budgets.insert("also".into(), same.clone());
+        e.validate("x").unwrap();
+        assert_eq!(e.runs_budget("also"), "quick");
+        assert_eq!(e.runs_budget("quick"), "quick");
+        assert_eq!(
+            e.run_dir(Path::new("r/demo"), "also", "mlp", 2),
+            Path::new("r/demo/quick/mlp/seed-2")
+        );
+        // With a cell that is another grid's too, the other grid's directory
+        // of the budget holding the runs.
+        e.cells[0].runs_of = Some("other".into());
+        assert_eq!(
+            e.run_dir(Path::new("r/demo"), "also", "ncap", 0),
+            Path::new("r/other/quick/ncap/seed-0")
+        );
+        let refused = |e: &Experiment| e.validate("x").unwrap_err().to_string();
+        let mut differs = exp();
+        let mut fewer = same.clone();
+        fewer.trainers.insert(
+            Algorithm::Ppo,
+            serde_json::json!({"env_steps": 4096.0, "segment": 512}),
+        );
+        differs.budgets.insert("also".into(), fewer);
+        let m = refused(&differs);
+        assert!(
+            m.contains("budget also (runs_of quick)") && m.contains("cell ncap seed 0"),
+            "{m}"
+        );
+        let mut unknown = exp();
+        let mut to_nowhere = same.clone();
+        to_nowhere.runs_of = Some("paper".into());
+        unknown.budgets.insert("also".into(), to_nowhere);
+        assert!(refused(&unknown).contains("no budget \"paper\""));
+        let mut own = exp();
+        let mut to_itself = same.clone();
+        to_itself.runs_of = Some("also".into());
+        own.budgets.insert("also".into(), to_itself);
+        assert!(refused(&own).contains("its own budget"));
+        let mut chained = exp();
+        chained.budgets.insert("also".into(), same.clone());
+        let mut twice = same;
+        twice.runs_of = Some("also".into());
+        chained.budgets.insert("again".into(), twice);
+        assert!(refused(&chained).contains("themselves another budget's"));
     }
 
     /// A budget's keys are its note and the trainers' names, generated from
