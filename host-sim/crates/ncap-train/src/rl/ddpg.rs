@@ -711,10 +711,11 @@ pub struct BatchTimes {
 /// * critic step: target actor and target critic forward (`A + C`), the
 ///   critic's forward and backward (`3C`);
 /// * actor step: actor and critic forward (`A + C`), backward through the
-///   critic (its weights are variables too, so candle computes their
-///   gradient: `2C`) and through the actor (`2A`).
+///   critic to its input only (`C`: its weights are constant here, and
+///   [`super::constant_product`] skips their gradient, which candle's own
+///   product would compute and discard) and through the actor (`2A`).
 ///
-/// In all `4A + 7C` per sample, times the batch size.
+/// In all `4A + 6C` per sample, times the batch size.
 pub fn batch_multiply_adds(config: &DdpgConfig) -> Result<f64, TrainError> {
     let (nets, _, _) = Networks::new(config)?;
     let actor = match &nets.actor {
@@ -722,7 +723,7 @@ pub fn batch_multiply_adds(config: &DdpgConfig) -> Result<f64, TrainError> {
         ActorNet::Ncap(_) => 0,
     };
     let critic = super::nn::multiply_adds(&nets.critic.sizes);
-    Ok((4 * actor + 7 * critic) as f64 * config.batch_size as f64)
+    Ok((4 * actor + 6 * critic) as f64 * config.batch_size as f64)
 }
 
 /// One batch: a critic step, an actor step through the updated critic, and

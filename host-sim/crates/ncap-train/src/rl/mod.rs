@@ -4,6 +4,8 @@
 //!
 //! * [`nn`] — MLPs over flat parameter vectors; PyTorch's clamp gradient.
 //! * [`ops`] — `clamp` with PyTorch's gradient at the bounds, a vectorised `tanh`.
+//! * [`constant_product`] — a layer's product when its weights are held
+//!   constant: candle's bits, without the gradient nothing reads.
 //! * [`ncap_actor`] — the circuit as a differentiable function of its weights.
 //! * [`actor`] — NCAP or MLP actor, and the rollout policy it corresponds to.
 //! * [`gaussian`] — PPO's stochastic actor.
@@ -21,6 +23,7 @@
 //! one observation at a time.
 
 pub mod actor;
+pub mod constant_product;
 pub mod ddpg;
 pub mod ddpg_config;
 pub mod env;

@@ -15,6 +15,7 @@
 use candle_core::backprop::GradStore;
 use candle_core::{DType, Device, Tensor, Var};
 
+use super::constant_product::matmul_by_constant;
 use super::ops::tanh_tensor;
 use crate::policy::mlp::linear_init;
 use crate::policy::{Activation, MlpPolicy};
@@ -119,9 +120,17 @@ impl MlpLayout {
         // matrix product too, instead of candle's strided column sum, which
         // took 10 % of a PPO update (measured with perf).
         let ones = Tensor::ones((x.dim(0)?, 1), DType::F32, &DEVICE)?;
+        // Constant weights (DDPG's critic in the actor step) take the
+        // product that skips their unused gradient; the same bits either way.
+        let constant = t.vars.is_empty();
         for (i, (w, b)) in t.layers.iter().enumerate() {
             let bias = ones.matmul(&b.reshape((1, b.elem_count()))?)?;
-            h = h.matmul(&w.t()?)?.add(&bias)?;
+            let product = if constant {
+                matmul_by_constant(&h, &w.t()?)?
+            } else {
+                h.matmul(&w.t()?)?
+            };
+            h = product.add(&bias)?;
             h = if i < last {
                 match self.activation {
                     Activation::Tanh => tanh_tensor(&h)?,
