@@ -7,10 +7,12 @@
 #
 #   scripts/plateau-queue.sh [path/to/ncap]
 #
-# Order: PPO's pairs, its ablations and sparsity cells, its paper budget
-# (NCAP and MLP(256, 256)); then DDPG; then ES. Within a trainer the cells
-# the issue wants 10 seeds of come first, then 5 seeds of the cells it
-# wants at least 5 of, then those cells' remaining seeds.
+# Order: the cells that decide the plateau claims first. PPO's pairs, its
+# ablations and sparsity cells; then DDPG; then PPO's paper budget (NCAP
+# and MLP(256, 256) at 5e6 steps, which decides no plateau claim, so it
+# waits for DDPG's first pass); then ES. Within a trainer the cells the
+# issue wants 10 seeds of come first, then 5 seeds of the cells it wants at
+# least 5 of, then those cells' remaining seeds.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 ncap="${1:-target/release/ncap}"
@@ -29,11 +31,11 @@ run ppo-architectures plateau --cells ncap,mlp-256
 run ppo-architectures plateau --cells mlp-64,mlp-2
 run ppo-ablations plateau
 run ppo-sparsity plateau
-run ppo-architectures paper --cells ncap,mlp-256
 run ddpg-architectures plateau --cells ncap,mlp-256
 run ddpg-architectures plateau --cells mlp-64,mlp-2 --seeds 0..5
 run ddpg-ablations plateau --seeds 0..5
 run ddpg-sparsity plateau --seeds 0..5
+run ppo-architectures paper --cells ncap,mlp-256
 run es-architectures plateau --cells ncap
 run es-ablations plateau
 run sparsity plateau --cells ncap-unconstrained-unshared
