@@ -545,6 +545,68 @@ mod tests {
         );
     }
 
+    /// Without sign constraints, a negative weight onto a unit whose inputs
+    /// are all non-negative silences that unit for good under a gradient:
+    /// its pre-activation is `<= 0` whatever the body does, and at 0 the
+    /// input is 0, so the weight's gradient is exactly 0 at every step.
+    /// This is why PPO's and DDPG's unconstrained seeds end where their sign
+    /// draw put them (`scripts/sign_patterns.py`); tested over every phase
+    /// of the oscillator and random joint angles of both signs.
+    #[test]
+    fn a_negative_weight_on_nonnegative_inputs_never_learns() {
+        crate::process::check().unwrap();
+        let p = policy(Sharing::Shared, SignConstraint::Unconstrained, 5, 0);
+        let actor = NcapActor::new(&p, TimeFeature::SWIM).unwrap();
+        let dim = 5 + 18 + 1;
+        let obs: Vec<f32> = (0..120).flat_map(|t| observation(5, t, 9)).collect();
+        let x = actor.inputs(&obs, dim);
+        // Mixed-sign loss weights, so no gradient cancels by symmetry.
+        let loss_w: Vec<f32> = (0..120 * 5)
+            .map(|i| ((i % 11) as f32 - 5.0) * 0.1)
+            .collect();
+        let lw = Tensor::from_slice(&loss_w, (120, 5), &DEVICE).unwrap();
+        let grad = |raw: &[f32]| -> (Vec<f32>, Vec<f32>) {
+            let (y, var) = actor.forward_trainable(raw, &x).unwrap();
+            let g = y.mul(&lw).unwrap().sum_all().unwrap().backward().unwrap();
+            let actions = y.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            let grad = g.get(var.as_tensor()).unwrap().to_vec1::<f32>().unwrap();
+            (actions, grad)
+        };
+        // (prop, osc, ipsi, contra), the stuck weights, the silent modules.
+        let cases: [([f32; 4], &[usize], std::ops::Range<usize>); 3] = [
+            // osc < 0: the head's B-neurons never fire; the body still may.
+            ([1.0, -1.0, 1.0, -1.0], &[1], 0..1),
+            // prop < 0: no module behind the head ever fires.
+            ([-1.0, 1.0, 1.0, -1.0], &[0], 1..5),
+            // ipsi, contra < 0: no muscle neuron ever fires, and then no
+            // weight upstream of them learns either.
+            ([1.0, 1.0, -1.0, -1.0], &[0, 1, 2, 3], 0..5),
+        ];
+        for (raw, stuck, silent) in cases {
+            let (actions, g) = grad(&raw);
+            for &i in stuck {
+                assert_eq!(g[i].to_bits(), 0f32.to_bits(), "{raw:?}: param {i} {g:?}");
+            }
+            for t in 0..120 {
+                for m in silent.clone() {
+                    assert_eq!(actions[t * 5 + m], 0.0, "{raw:?}: step {t} module {m}");
+                }
+            }
+            // Where some weights are not stuck they do learn: the silence is
+            // the sign's, not the batch's.
+            if stuck.len() < 4 {
+                assert!(
+                    (0..4).any(|i| !stuck.contains(&i) && g[i] != 0.0),
+                    "{raw:?}: {g:?}"
+                );
+            }
+        }
+        // A weight at exactly 0 is not stuck: the clamp passes the gradient
+        // at its bound.
+        let (_, g) = grad(&[1.0, 0.0, 1.0, -1.0]);
+        assert_ne!(g[1], 0.0, "osc at 0: {g:?}");
+    }
+
     /// A navigating NCAP: turn and speed inputs on, behind a steering law.
     fn navigator(sharing: Sharing, signs: SignConstraint, joints: usize) -> NcapPolicy {
         let arch = Architecture {

@@ -1,0 +1,79 @@
+"""Which units of a trained NCAP without sign constraints can ever fire.
+
+    python3 scripts/sign_patterns.py results/experiments/GRID/BUDGET/CELL
+
+Reads every finished seed of a shared-weight NCAP cell (`seed-*/final.json`
+and `seed-*/weights.json`) and prints, per seed, the four raw weights, which
+units are silent for good, and the delivered policy's return.
+
+Why it matters. Every input of the swim circuit is non-negative (the
+oscillator's `od`, `ov` and the split joint angles `qd`, `qv`), and a unit is
+`f(z) = clamp(z, 0, 1)`. A B-neuron has one input: the oscillator at the head
+(`w_osc`), the previous joint everywhere else (`w_prop`). If that weight is
+negative, `z <= 0` at every step whatever the body does, so the unit is 0
+and its weight's gradient, `f'(z) * input`, is 0 at every step: at `z < 0`
+because the clamp is flat there, at `z = 0` because the input is then 0. A
+gradient method (PPO, DDPG) can therefore never turn such a weight round,
+and the part of the circuit behind it stays silent however long it trains.
+The same holds one layer on: a muscle neuron `md = f(w_ipsi*bd + w_contra*bv)`
+with both weights negative is silent for good, and so is every action.
+Without sign constraints each weight starts at +1 or -1 with probability
+1/2, so a seed's sign draw alone decides most of what PPO or DDPG can learn.
+(A weight of exactly 0 is not stuck: at `z = 0` the clamp passes the
+gradient, as PyTorch's does.) ES perturbs the weights themselves and is not
+bound by this, so for an ES run the column only reads its final weights.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import sys
+
+
+def main() -> int:
+    if len(sys.argv) != 2:
+        print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
+        return 2
+    cell = sys.argv[1]
+    seeds = sorted(
+        glob.glob(os.path.join(cell, "seed-*", "final.json")),
+        key=lambda p: int(p.split("seed-")[-1].split(os.sep)[0]),
+    )
+    if not seeds:
+        print(f"{cell}: no finished seed (no seed-*/final.json)", file=sys.stderr)
+        return 1
+    print("| seed | prop | osc | ipsi | contra | silent for good under a gradient | return |")
+    print("|---|---|---|---|---|---|---|")
+    for final_path in seeds:
+        seed_dir = os.path.dirname(final_path)
+        with open(final_path) as f:
+            final = json.load(f)
+        with open(os.path.join(seed_dir, "weights.json")) as f:
+            weights = json.load(f)
+        policy = weights.get("policy", {})
+        names = weights.get("param_names")
+        if policy.get("kind") != "ncap" or policy.get("sharing") != "shared":
+            print(f"{seed_dir}: not a shared-weight NCAP", file=sys.stderr)
+            return 1
+        if names[:4] != ["prop", "osc", "ipsi", "contra"] or len(names) != 4:
+            print(f"{seed_dir}: expected the swim circuit's four weights", file=sys.stderr)
+            return 1
+        w = dict(zip(names, weights["params"]))
+        silent = []
+        if w["osc"] < 0:
+            silent.append("head (osc < 0)")
+        if w["prop"] < 0:
+            silent.append("body (prop < 0)")
+        if w["ipsi"] < 0 and w["contra"] < 0:
+            silent.append("muscles (ipsi, contra < 0)")
+        row = [str(final["seed"])]
+        row += [f"{w[n]:+.4f}" for n in ("prop", "osc", "ipsi", "contra")]
+        row += [", ".join(silent) or "none", f"{final['mean_return']:.1f}"]
+        print("| " + " | ".join(row) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
