@@ -53,11 +53,11 @@ def main() -> int:
         with open(os.path.join(seed_dir, "weights.json")) as f:
             weights = json.load(f)
         policy = weights.get("policy", {})
-        names = weights.get("param_names")
+        names = weights.get("param_names") or []
         if policy.get("kind") != "ncap" or policy.get("sharing") != "shared":
             print(f"{seed_dir}: not a shared-weight NCAP", file=sys.stderr)
             return 1
-        if names[:4] != ["prop", "osc", "ipsi", "contra"] or len(names) != 4:
+        if names != ["prop", "osc", "ipsi", "contra"]:
             print(f"{seed_dir}: expected the swim circuit's four weights", file=sys.stderr)
             return 1
         w = dict(zip(names, weights["params"]))
