@@ -557,7 +557,8 @@ mod tests {
         crate::process::check().unwrap();
         let p = policy(Sharing::Shared, SignConstraint::Unconstrained, 5, 0);
         let actor = NcapActor::new(&p, TimeFeature::SWIM).unwrap();
-        let dim = 5 + 18 + 1;
+        // The swimmer's full observation and the time feature.
+        let dim = ncap_sim::joints::full_observation_len(5) + 1;
         let obs: Vec<f32> = (0..120).flat_map(|t| observation(5, t, 9)).collect();
         let x = actor.inputs(&obs, dim);
         // Mixed-sign loss weights, so no gradient cancels by symmetry.
