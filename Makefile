@@ -22,7 +22,7 @@ lint:
 	# Docs on public items are part of the product: no broken links.
 	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --workspace --no-deps
 
-# In the release profile, whose build `hil` and `mpi` reuse: a second,
+# In the release profile, whose build `hil` and `python` reuse: a second,
 # dev-profile build of every dependency (candle, plotters) cost minutes of
 # the 2-core budget and tested the same optimised code (dev is opt-level 2).
 unit:
@@ -55,8 +55,13 @@ firmware:
 # Firmware in the loop: MuJoCo here, every action from the firmware in QEMU,
 # for the ES-trained controller on every board, the PPO-trained one, and
 # the navigator steering to its target (the `G` step, baked steering law).
+# `ncap` is built over the whole workspace, as `unit` builds it: with
+# `-p host-sim` the features unify differently (syn without pyo3's
+# `visit-mut`, ncap-core without its empty `default`), which changes no
+# code but every crate's hash, and cargo rebuilt candle and everything
+# above it (6.3 min of a fresh clone's `make test`) for the same binary.
 hil: firmware
-	$(CARGO) build --release -p host-sim --bin ncap
+	$(CARGO) build --release --workspace --bin ncap
 	for b in $$(scripts/firmware.sh --boards); do \
 		scripts/firmware.sh $$b build --release --quiet --bin server || exit 1; \
 		target/release/ncap hil --seed 0 --board $$b || exit 1; \
@@ -76,7 +81,7 @@ python:
 	$(PY_VENV)/bin/pip install -q --disable-pip-version-check "maturin>=1.5,<2" "gymnasium>=1.0,<2" "numpy>=1.24" "pytest>=7"
 	$(PY_VENV)/bin/maturin build --release --quiet --compatibility linux --auditwheel skip -m host-sim/python/Cargo.toml -o target/wheels
 	$(PY_VENV)/bin/pip install -q --disable-pip-version-check --no-deps --force-reinstall target/wheels/ncap-*-abi3-*.whl
-	$(CARGO) build --release -p host-sim --bin ncap
+	$(CARGO) build --release --workspace --bin ncap
 	# From the top, and with -P, so `import ncap` is the installed wheel, not
 	# the source folder (which has no built extension).
 	$(PY_VENV)/bin/python -P -m pytest -q -p no:cacheprovider host-sim/python/tests
@@ -91,8 +96,8 @@ python-bench: python
 ## 1, 2 and 3 ranks giving one process's weights to the bit, resume across
 ## a change of K, a rank killed mid-run (host-sim/tests/mpi.rs).
 ## Over the whole workspace, so features unify as in `lint` and `unit`.
-## The mpi crate still turns on features of dependencies candle shares, so
-## this step rebuilds candle and above (6.9 min in a fresh clone, as before).
+## It reuses `unit`'s candle: only the mpi crates and ncap-train and what is
+## above it are rebuilt (2m10s for the test build in a fresh clone's log).
 mpi:
 	$(CARGO) clippy --workspace --all-targets --features host-sim/mpi -- -D warnings
 	$(CARGO) test --release --workspace --features host-sim/mpi --test mpi

@@ -12,7 +12,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 seed=${1:-0}
 budget=${2:-5e7}
-cargo build --release -q -p host-sim --bin ncap
+cargo build --release -q --workspace --bin ncap
 ncap=target/release/ncap
 run() {
     local name=$1; shift

@@ -11,7 +11,7 @@ POP=${DEMO_POPULATION:-64}
 GENS=${DEMO_GENERATIONS:-20}
 PPO_STEPS=${DEMO_PPO_STEPS:-49152}
 
-cargo build --release -q -p host-sim --bin ncap
+cargo build --release -q --workspace --bin ncap
 mkdir -p "$OUT"
 rm -rf "$OUT/es" "$OUT/ppo"
 

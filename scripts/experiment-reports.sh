@@ -12,7 +12,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 ncap="${1:-target/release/ncap}"
 if [ ! -x "$ncap" ]; then
-    cargo build --release -p host-sim --bin ncap
+    cargo build --release --workspace --bin ncap
     ncap=target/release/ncap
 fi
 budgets=()

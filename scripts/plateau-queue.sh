@@ -17,7 +17,7 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 ncap="${1:-target/release/ncap}"
 if [ ! -x "$ncap" ]; then
-    cargo build --release -p host-sim --bin ncap
+    cargo build --release --workspace --bin ncap
     ncap=target/release/ncap
 fi
 # A command that fails (a run that diverged, say) is reported and the
