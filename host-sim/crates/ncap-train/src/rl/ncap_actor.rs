@@ -608,6 +608,62 @@ mod tests {
         assert_ne!(g[1], 0.0, "osc at 0: {g:?}");
     }
 
+    /// With sign constraints, two of the swim circuit's four weights can stop
+    /// learning for good under a gradient, both because a clamp sits flat:
+    ///
+    /// - `w_osc`, once the head saturates. While the oscillator's `o_d = 1`,
+    ///   the head's action is `f(w_ipsi·f(w_osc))`: its gradient in `w_osc`
+    ///   is exactly 0 once `w_osc > 1` or `w_ipsi·w_osc > 1` (a clamp above
+    ///   its upper bound), and at `o_d = 0` the input is 0. The constant init
+    ///   starts both products at exactly 1, where the gradient still passes;
+    ///   once PPO raises `w_ipsi` (which the body's modules share) the head
+    ///   saturates and its amplitude stays at 1, as in 9 of PPO's 10 plateau
+    ///   seeds (`w_osc` 0.998 to 1.002, `w_ipsi` 1.7 to 2.1). Seed 2 and
+    ///   every uniform-init seed so far (whose products start below 1) end
+    ///   with `w_ipsi·w_osc` at 0.55 to 0.58, and with higher returns.
+    /// - `w_contra`, at any value: in every module one of the two B-neurons
+    ///   is 0 (`o_d, o_v` and `q_d, q_v` are complementary), so `w_contra`
+    ///   either multiplies 0 or pushes a muscle below 0. The actions do not
+    ///   depend on it at all.
+    #[test]
+    fn a_saturated_head_and_the_contralateral_weight_never_learn() {
+        crate::process::check().unwrap();
+        let p = policy(Sharing::Shared, SignConstraint::Constrained, 5, 0);
+        let actor = NcapActor::new(&p, TimeFeature::SWIM).unwrap();
+        // The swimmer's full observation and the time feature.
+        let dim = ncap_sim::joints::full_observation_len(5) + 1;
+        let obs: Vec<f32> = (0..120).flat_map(|t| observation(5, t, 9)).collect();
+        let x = actor.inputs(&obs, dim);
+        let loss_w: Vec<f32> = (0..120 * 5).map(|i| ((i % 7) as f32 - 3.0) * 0.1).collect();
+        let lw = Tensor::from_slice(&loss_w, (120, 5), &DEVICE).unwrap();
+        let grad = |raw: &[f32]| -> (Vec<f32>, Vec<f32>) {
+            let (y, var) = actor.forward_trainable(raw, &x).unwrap();
+            let g = y.mul(&lw).unwrap().sum_all().unwrap().backward().unwrap();
+            let actions = y.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            let grad = g.get(var.as_tensor()).unwrap().to_vec1::<f32>().unwrap();
+            (actions, grad)
+        };
+        // (prop, osc, ipsi, contra) as PPO leaves them in seed 0.
+        let (frozen, g) = grad(&[2.0, 1.0018, 2.0, -1.0]);
+        assert_eq!(g[1].to_bits(), 0f32.to_bits(), "osc: {g:?}");
+        assert_eq!(g[3].to_bits(), 0f32.to_bits(), "contra: {g:?}");
+        assert!(g[0] != 0.0 && g[2] != 0.0, "prop and ipsi learn: {g:?}");
+        // The same actions for every saturated head and every contra.
+        for (osc, contra) in [(1.0, -1.0), (0.9, -1.0), (4.0, -0.3), (1.0018, -7.0)] {
+            let (actions, g) = grad(&[2.0, osc, 2.0, contra]);
+            assert_eq!(actions, frozen, "osc {osc}, contra {contra}");
+            assert_eq!((g[1], g[3]), (0.0, 0.0), "osc {osc}, contra {contra}");
+        }
+        // Unsaturated, the oscillator learns: at the constant init itself
+        // (both products exactly 1, where the clamps pass the gradient), and
+        // at the head amplitude the uniform-init seeds reached.
+        for raw in [[1.0, 1.0, 1.0, -1.0], [2.0, 0.3, 2.0, -1.0]] {
+            let (_, g) = grad(&raw);
+            assert_ne!(g[1], 0.0, "{raw:?}: {g:?}");
+            assert_eq!(g[3], 0.0, "{raw:?}: {g:?}");
+        }
+    }
+
     /// A navigating NCAP: turn and speed inputs on, behind a steering law.
     fn navigator(sharing: Sharing, signs: SignConstraint, joints: usize) -> NcapPolicy {
         let arch = Architecture {
