@@ -1,10 +1,11 @@
-"""Which units of a trained NCAP without sign constraints can ever fire.
+"""Which units of a trained NCAP can ever fire, and how far its head swings.
 
     python3 scripts/sign_patterns.py results/experiments/GRID/BUDGET/CELL
 
 Reads every finished seed of a shared-weight NCAP cell (`seed-*/final.json`
 and `seed-*/weights.json`) and prints, per seed, the four raw weights, which
-units are silent for good, and the delivered policy's return.
+units are silent for good, the head's amplitude and the delivered policy's
+return.
 
 Why it matters. Every input of the swim circuit is non-negative (the
 oscillator's `od`, `ov` and the split joint angles `qd`, `qv`), and a unit is
@@ -22,6 +23,14 @@ Without sign constraints each weight starts at +1 or -1 with probability
 (A weight of exactly 0 is not stuck: at `z = 0` the clamp passes the
 gradient, as PyTorch's does.) ES perturbs the weights themselves and is not
 bound by this, so for an ES run the column only reads its final weights.
+
+The head's amplitude is its action while the oscillator's `od = 1`,
+`f(w_ipsi * f(w_osc))` in effective weights (after the sign constraint, if
+any). Once it is 1, the clamp is flat for both `w_osc` and the head's share
+of `w_ipsi`, so a gradient method cannot lower it: PPO's constant-init seeds
+mostly end there, the uniform-init ones well below
+(`a_saturated_head_and_the_contralateral_weight_never_learn` in
+host-sim/crates/ncap-train/src/rl/ncap_actor.rs).
 """
 
 from __future__ import annotations
@@ -30,6 +39,11 @@ import glob
 import json
 import os
 import sys
+
+
+def clamp01(z: float) -> float:
+    """The circuit's activation, `f(z) = clamp(z, 0, 1)` (0 for `z = -0.0`)."""
+    return 0.0 if z <= 0.0 else min(z, 1.0)
 
 
 def main() -> int:
@@ -44,8 +58,11 @@ def main() -> int:
     if not seeds:
         print(f"{cell}: no finished seed (no seed-*/final.json)", file=sys.stderr)
         return 1
-    print("| seed | prop | osc | ipsi | contra | silent for good under a gradient | return |")
-    print("|---|---|---|---|---|---|---|")
+    print(
+        "| seed | prop | osc | ipsi | contra | silent for good under a gradient "
+        "| head amplitude | return |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
     for final_path in seeds:
         seed_dir = os.path.dirname(final_path)
         with open(final_path) as f:
@@ -61,6 +78,12 @@ def main() -> int:
             print(f"{seed_dir}: expected the swim circuit's four weights", file=sys.stderr)
             return 1
         w = dict(zip(names, weights["params"]))
+        effective = weights.get("effective")
+        if not isinstance(effective, list) or len(effective) != len(names):
+            print(f"{seed_dir}: expected four effective weights", file=sys.stderr)
+            return 1
+        e = dict(zip(names, effective))
+        head = clamp01(e["ipsi"] * clamp01(e["osc"]))
         silent = []
         if w["osc"] < 0:
             silent.append("head (osc < 0)")
@@ -70,7 +93,7 @@ def main() -> int:
             silent.append("muscles (ipsi, contra < 0)")
         row = [str(final["seed"])]
         row += [f"{w[n]:+.4f}" for n in ("prop", "osc", "ipsi", "contra")]
-        row += [", ".join(silent) or "none", f"{final['mean_return']:.1f}"]
+        row += [", ".join(silent) or "none", f"{head:.3f}", f"{final['mean_return']:.1f}"]
         print("| " + " | ".join(row) + " |")
     return 0
 
