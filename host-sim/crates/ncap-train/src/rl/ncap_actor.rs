@@ -619,8 +619,8 @@ mod tests {
     ///   once PPO raises `w_ipsi` (which the body's modules share) the head
     ///   saturates and its amplitude stays at 1, as in 9 of PPO's 10 plateau
     ///   seeds (`w_osc` 0.998 to 1.002, `w_ipsi` 1.7 to 2.1). Seed 2 and
-    ///   every uniform-init seed so far (whose products start below 1) end
-    ///   with `w_ipsi·w_osc` at 0.55 to 0.58, and with higher returns.
+    ///   all ten uniform-init seeds (whose products start below 1) end
+    ///   with `w_ipsi·w_osc` at 0.54 to 0.58, and with higher returns.
     /// - `w_contra`, at any value: in every module one of the two B-neurons
     ///   is 0 (`o_d, o_v` and `q_d, q_v` are complementary), so `w_contra`
     ///   either multiplies 0 or pushes a muscle below 0. The actions do not
