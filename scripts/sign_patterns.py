@@ -1,11 +1,13 @@
 """Which units of a trained NCAP can ever fire, and how far its head swings.
 
     python3 scripts/sign_patterns.py results/experiments/GRID/BUDGET/CELL
+    python3 scripts/sign_patterns.py results/runs/RUN
 
 Reads every finished seed of a shared-weight NCAP cell (`seed-*/final.json`
 and `seed-*/weights.json`) and prints, per seed, the four raw weights, which
 units are silent for good, the head's amplitude and the delivered policy's
-return.
+return. A single run's folder (`weights.json`, no seeds) gives one row, its
+seed and return left blank (`ncap eval` measures the return).
 
 Why it matters. Every input of the swim circuit is non-negative (the
 oscillator's `od`, `ov` and the split joint angles `qd`, `qv`), and a unit is
@@ -55,19 +57,25 @@ def main() -> int:
         glob.glob(os.path.join(cell, "seed-*", "final.json")),
         key=lambda p: int(p.split("seed-")[-1].split(os.sep)[0]),
     )
-    if not seeds:
-        print(f"{cell}: no finished seed (no seed-*/final.json)", file=sys.stderr)
+    # (weights.json, final.json or None): a cell's seeds, or one run.
+    runs = [(os.path.join(os.path.dirname(p), "weights.json"), p) for p in seeds]
+    if not runs and os.path.isfile(os.path.join(cell, "weights.json")):
+        runs = [(os.path.join(cell, "weights.json"), None)]
+    if not runs:
+        print(f"{cell}: no finished seed (no seed-*/final.json) and no weights.json", file=sys.stderr)
         return 1
     print(
         "| seed | prop | osc | ipsi | contra | silent for good under a gradient "
         "| head amplitude | return |"
     )
     print("|---|---|---|---|---|---|---|---|")
-    for final_path in seeds:
-        seed_dir = os.path.dirname(final_path)
-        with open(final_path) as f:
-            final = json.load(f)
-        with open(os.path.join(seed_dir, "weights.json")) as f:
+    for weights_path, final_path in runs:
+        seed_dir = os.path.dirname(weights_path)
+        final = None
+        if final_path is not None:
+            with open(final_path) as f:
+                final = json.load(f)
+        with open(weights_path) as f:
             weights = json.load(f)
         policy = weights.get("policy", {})
         names = weights.get("param_names") or []
@@ -91,9 +99,10 @@ def main() -> int:
             silent.append("body (prop < 0)")
         if w["ipsi"] < 0 and w["contra"] < 0:
             silent.append("muscles (ipsi, contra < 0)")
-        row = [str(final["seed"])]
+        row = [str(final["seed"]) if final else ""]
         row += [f"{w[n]:+.4f}" for n in ("prop", "osc", "ipsi", "contra")]
-        row += [", ".join(silent) or "none", f"{head:.3f}", f"{final['mean_return']:.1f}"]
+        row += [", ".join(silent) or "none", f"{head:.3f}"]
+        row += [f"{final['mean_return']:.1f}" if final else ""]
         print("| " + " | ".join(row) + " |")
     return 0
 
