@@ -545,6 +545,34 @@ mod tests {
         );
     }
 
+    /// For the shared swim circuit (N = 5, constant init) over 120 steps of
+    /// random observations: a function from raw weights to the actions and
+    /// the gradient of `sum(actions * loss weights)` in those weights. The
+    /// loss weights repeat `(i % period - period / 2) / 10`, mixed in sign,
+    /// so no gradient cancels by symmetry.
+    fn episode_gradients(
+        signs: SignConstraint,
+        period: usize,
+    ) -> impl Fn(&[f32]) -> (Vec<f32>, Vec<f32>) {
+        let p = policy(Sharing::Shared, signs, 5, 0);
+        let actor = NcapActor::new(&p, TimeFeature::SWIM).unwrap();
+        // The swimmer's full observation and the time feature.
+        let dim = ncap_sim::joints::full_observation_len(5) + 1;
+        let obs: Vec<f32> = (0..120).flat_map(|t| observation(5, t, 9)).collect();
+        let x = actor.inputs(&obs, dim);
+        let loss_w: Vec<f32> = (0..120 * 5)
+            .map(|i| ((i % period) as f32 - (period / 2) as f32) * 0.1)
+            .collect();
+        let lw = Tensor::from_slice(&loss_w, (120, 5), &DEVICE).unwrap();
+        move |raw: &[f32]| {
+            let (y, var) = actor.forward_trainable(raw, &x).unwrap();
+            let g = y.mul(&lw).unwrap().sum_all().unwrap().backward().unwrap();
+            let actions = y.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            let grad = g.get(var.as_tensor()).unwrap().to_vec1::<f32>().unwrap();
+            (actions, grad)
+        }
+    }
+
     /// Without sign constraints, a negative weight onto a unit whose inputs
     /// are all non-negative silences that unit for good under a gradient:
     /// its pre-activation is `<= 0` whatever the body does, and at 0 the
@@ -555,24 +583,7 @@ mod tests {
     #[test]
     fn a_negative_weight_on_nonnegative_inputs_never_learns() {
         crate::process::check().unwrap();
-        let p = policy(Sharing::Shared, SignConstraint::Unconstrained, 5, 0);
-        let actor = NcapActor::new(&p, TimeFeature::SWIM).unwrap();
-        // The swimmer's full observation and the time feature.
-        let dim = ncap_sim::joints::full_observation_len(5) + 1;
-        let obs: Vec<f32> = (0..120).flat_map(|t| observation(5, t, 9)).collect();
-        let x = actor.inputs(&obs, dim);
-        // Mixed-sign loss weights, so no gradient cancels by symmetry.
-        let loss_w: Vec<f32> = (0..120 * 5)
-            .map(|i| ((i % 11) as f32 - 5.0) * 0.1)
-            .collect();
-        let lw = Tensor::from_slice(&loss_w, (120, 5), &DEVICE).unwrap();
-        let grad = |raw: &[f32]| -> (Vec<f32>, Vec<f32>) {
-            let (y, var) = actor.forward_trainable(raw, &x).unwrap();
-            let g = y.mul(&lw).unwrap().sum_all().unwrap().backward().unwrap();
-            let actions = y.flatten_all().unwrap().to_vec1::<f32>().unwrap();
-            let grad = g.get(var.as_tensor()).unwrap().to_vec1::<f32>().unwrap();
-            (actions, grad)
-        };
+        let grad = episode_gradients(SignConstraint::Unconstrained, 11);
         // (prop, osc, ipsi, contra), the stuck weights, the silent modules.
         let cases: [([f32; 4], &[usize], std::ops::Range<usize>); 3] = [
             // osc < 0: the head's B-neurons never fire; the body still may.
@@ -628,21 +639,7 @@ mod tests {
     #[test]
     fn a_saturated_head_and_the_contralateral_weight_never_learn() {
         crate::process::check().unwrap();
-        let p = policy(Sharing::Shared, SignConstraint::Constrained, 5, 0);
-        let actor = NcapActor::new(&p, TimeFeature::SWIM).unwrap();
-        // The swimmer's full observation and the time feature.
-        let dim = ncap_sim::joints::full_observation_len(5) + 1;
-        let obs: Vec<f32> = (0..120).flat_map(|t| observation(5, t, 9)).collect();
-        let x = actor.inputs(&obs, dim);
-        let loss_w: Vec<f32> = (0..120 * 5).map(|i| ((i % 7) as f32 - 3.0) * 0.1).collect();
-        let lw = Tensor::from_slice(&loss_w, (120, 5), &DEVICE).unwrap();
-        let grad = |raw: &[f32]| -> (Vec<f32>, Vec<f32>) {
-            let (y, var) = actor.forward_trainable(raw, &x).unwrap();
-            let g = y.mul(&lw).unwrap().sum_all().unwrap().backward().unwrap();
-            let actions = y.flatten_all().unwrap().to_vec1::<f32>().unwrap();
-            let grad = g.get(var.as_tensor()).unwrap().to_vec1::<f32>().unwrap();
-            (actions, grad)
-        };
+        let grad = episode_gradients(SignConstraint::Constrained, 7);
         // (prop, osc, ipsi, contra) as PPO leaves them in seed 0.
         let (frozen, g) = grad(&[2.0, 1.0018, 2.0, -1.0]);
         assert_eq!(g[1].to_bits(), 0f32.to_bits(), "osc: {g:?}");
