@@ -32,6 +32,12 @@ if [ ${#targets[@]} -eq 0 ]; then
     mapfile -t targets < <(cargo +nightly fuzz list)
 fi
 cargo +nightly fuzz build
+# The targets write scratch runs under the temporary directory, and
+# libFuzzer ends its process without running destructors: give them one of
+# their own and remove it however the script ends.
+scratch="$(mktemp -d -t ncap-fuzz.XXXXXX)"
+trap 'rm -rf "$scratch"' EXIT
+export TMPDIR="$scratch"
 for t in "${targets[@]}"; do
     corpus="fuzz/corpus/$t"
     mkdir -p "$corpus"

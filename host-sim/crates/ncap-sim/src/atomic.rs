@@ -284,11 +284,36 @@ pub fn write_all(files: &[(&Path, &[u8])]) -> std::io::Result<()> {
 mod tests {
     use super::*;
 
-    fn scratch(name: &str) -> std::path::PathBuf {
+    /// A fresh directory, removed when the test passes (kept, for a look,
+    /// when it fails).
+    struct Scratch(std::path::PathBuf);
+
+    impl std::ops::Deref for Scratch {
+        type Target = Path;
+        fn deref(&self) -> &Path {
+            &self.0
+        }
+    }
+
+    impl AsRef<Path> for Scratch {
+        fn as_ref(&self) -> &Path {
+            &self.0
+        }
+    }
+
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            if !std::thread::panicking() {
+                let _ = std::fs::remove_dir_all(&self.0);
+            }
+        }
+    }
+
+    fn scratch(name: &str) -> Scratch {
         let d = std::env::temp_dir().join(format!("ncap-atomic-{}-{name}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         std::fs::create_dir_all(&d).unwrap();
-        d
+        Scratch(d)
     }
 
     fn entries(dir: &Path) -> Vec<String> {
@@ -308,7 +333,6 @@ mod tests {
         write(&p, b"new").unwrap();
         assert_eq!(std::fs::read(&p).unwrap(), b"new");
         assert_eq!(entries(&d), ["out.json"]);
-        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[cfg(unix)]
@@ -328,7 +352,6 @@ mod tests {
         write(&d.join("out.json"), b"data").unwrap();
         assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
         assert_eq!(std::fs::read(d.join("out.json")).unwrap(), b"data");
-        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]
@@ -355,7 +378,6 @@ mod tests {
         let png = d.join("plot.png");
         write_via::<std::io::Error>(&png, |t| std::fs::write(t, b"x")).unwrap();
         assert_eq!(mode(&png), 0o644);
-        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]
@@ -392,7 +414,6 @@ mod tests {
     fn a_directory_target_is_an_error() {
         let d = scratch("dir");
         assert!(write(&d, b"x").is_err());
-        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]
@@ -411,7 +432,6 @@ mod tests {
         write_via::<std::io::Error>(&p, |tmp| std::fs::write(tmp, b"complete")).unwrap();
         assert_eq!(std::fs::read(&p).unwrap(), b"complete");
         assert_eq!(entries(&d), ["plot.png"]);
-        let _ = std::fs::remove_dir_all(&d);
     }
     #[test]
     fn write_all_changes_every_file_or_none() {
@@ -444,6 +464,5 @@ mod tests {
                 .is_symlink());
         }
         assert_eq!(entries(&d), ["a.md", "b.md", "link.md", "sub"]);
-        let _ = std::fs::remove_dir_all(&d);
     }
 }
