@@ -54,6 +54,18 @@ def budget_steps(budget: dict, algorithm: str) -> float:
     return DEFAULT_STEPS[algorithm]
 
 
+def cell_steps(exp: dict, budget_name: str, cell: dict) -> float:
+    """A cell's environment steps under a budget: the budget's fields for its
+    trainer, then the cell's own, then the cell's under that budget (where a
+    cell still rising at its budget's end is lengthened), as the runner
+    layers them."""
+    algorithm = cell["algorithm"]
+    fields = dict(exp["budgets"][budget_name].get(algorithm, {}))
+    fields.update(cell.get("config") or {})
+    fields.update(cell.get("budgets", {}).get(budget_name, {}).get("config", {}))
+    return budget_steps({algorithm: fields}, algorithm)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--machines", type=int, default=8, help="K for the sharded column")
@@ -97,12 +109,12 @@ def main() -> None:
                 n_done += len(walls)
                 n_timed += len(timed.get((grid, held, c["name"]), []))
                 hours_done += sum(walls) / 3600
-                steps = budget_steps(budget, c["algorithm"])
+                steps = cell_steps(exp, budget_name, c)
                 if walls:
                     total += per_seed_seconds((grid, held, c["name"])) * seeds / 3600
                     continue
                 others = [
-                    (per_seed_seconds((gg, b, cc)), budget_steps(exp["budgets"][b], c["algorithm"]))
+                    (per_seed_seconds((gg, b, cc)), cell_steps(exp, b, c))
                     for (gg, b, cc) in done
                     if gg == grid and cc == c["name"] and b in exp["budgets"]
                 ]

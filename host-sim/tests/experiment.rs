@@ -267,6 +267,79 @@ fn a_tiny_grid_runs_resumes_and_reports() {
     assert!(ok, "{err}");
 }
 
+/// A cell lengthened under one budget after its seeds finished: the
+/// finished runs are not the grid's any more, so the runner refuses them by
+/// name and keeps them, trains the cell afresh once they are moved away,
+/// and its report says why the cell departs from its budget.
+#[test]
+fn a_lengthened_cell_refuses_its_shorter_runs_and_says_why() {
+    let (root, file, results) = tiny_grid("lengthened");
+    let (f, r) = (file.to_str().unwrap(), results.to_str().unwrap());
+    let only_es = ["--cells", "es-ncap", "--seeds", "0..1", "--quiet"];
+    let run = |grid: &str| {
+        let mut args = vec!["experiment", "run", grid, "--results", r];
+        args.extend(only_es);
+        ncap(&args)
+    };
+    let (ok, _, err) = run(f);
+    assert!(ok, "{err}");
+    let seed0 = results.join("quick/es-ncap/seed-0");
+    let short = std::fs::read(seed0.join("final.json")).unwrap();
+
+    let longer = root.join("tiny-longer.json");
+    let cell = r#"{ "name": "es-ncap", "label": "ES NCAP", "algorithm": "es" }"#;
+    assert!(TINY.contains(cell));
+    std::fs::write(
+        &longer,
+        TINY.replace(
+            cell,
+            r#"{ "name": "es-ncap", "label": "ES NCAP", "algorithm": "es",
+                 "budgets": { "quick": { "note": "still rising after 3 generations",
+                                         "config": { "generations": 4 } } } }"#,
+        ),
+    )
+    .unwrap();
+    let l = longer.to_str().unwrap();
+    let (ok, _, err) = run(l);
+    assert!(
+        !ok && err.contains("generations = 3")
+            && err.contains("generations = 4")
+            && err.contains("not counted as done"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(seed0.join("final.json")).unwrap(),
+        short,
+        "kept"
+    );
+    // The unlengthened grid still counts it as done.
+    let (ok, out, err) = run(f);
+    assert!(
+        ok && out.contains("1 were done, 0 trained now"),
+        "{out}{err}"
+    );
+
+    std::fs::rename(&seed0, root.join("seed-0-short")).unwrap();
+    let (ok, out, err) = run(l);
+    assert!(
+        ok && out.contains("0 were done, 1 trained now"),
+        "{out}{err}"
+    );
+    let w: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(seed0.join("weights.json")).unwrap())
+            .unwrap();
+    assert_eq!(w["provenance"]["config"]["generations"], 4);
+    let (ok, _, err) = ncap(&["experiment", "report", l, "--results", r, "--seeds", "0..1"]);
+    assert!(ok, "{err}");
+    let md = std::fs::read_to_string(results.join("quick/report/report.md")).unwrap();
+    assert!(
+        md.contains(
+            "Cell ES NCAP under `quick`, unlike the budget: still rising after 3 generations."
+        ),
+        "{md}"
+    );
+}
+
 #[test]
 fn bad_experiment_files_are_refused_with_the_field_named() {
     let root = Scratch::dir("bad");

@@ -24,7 +24,11 @@
 //! `plateau` one, so one set of runs answers both.
 //!
 //! A cell's configuration is its trainer's defaults (the paper's), then the
-//! budget's fields for that trainer, then the cell's own, then the seed.
+//! budget's fields for that trainer, then the cell's own, then the cell's
+//! fields under that budget (`"budgets": {"plateau": {"note": "…",
+//! "config": {"env_steps": 1e6}}}`: how one cell whose curve still rises at
+//! its budget's end is lengthened without changing the cells beside it),
+//! then the seed.
 //! Each (cell, seed) is an ordinary run directory
 //! `<results>/<budget>/<cell>/seed-<s>/`, so it resumes with the trainer's
 //! own `--resume`; when it finishes, `final.json` records its evaluation
@@ -201,6 +205,22 @@ pub struct Cell {
     /// the same bits at the cost of a second run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub runs_of: Option<String>,
+    /// This cell's own fields under some budgets, by budget name, laid over
+    /// the budget's and the cell's: a cell whose curve is still rising at
+    /// its budget's end is lengthened here, and its report says why.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub budgets: BTreeMap<String, CellBudget>,
+}
+
+/// A cell's own fields under one budget.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CellBudget {
+    /// Why this cell departs from its budget (its report prints it): a
+    /// cell that trains differently from the cells beside it must say so.
+    pub note: String,
+    /// Config fields laid over the budget's and the cell's.
+    pub config: Value,
 }
 
 /// An experiment file.
@@ -399,6 +419,21 @@ impl Experiment {
                     )));
                 }
             }
+            for (b, own) in &c.budgets {
+                if !self.budgets.contains_key(b) {
+                    return Err(bad(format!(
+                        "cell {}: budgets names {b:?}, which is not a budget of this grid (have: {:?})",
+                        c.name,
+                        self.budgets.keys().collect::<Vec<_>>()
+                    )));
+                }
+                if own.note.trim().is_empty() {
+                    return Err(bad(format!(
+                        "cell {} under budget {b}: a note must say why this cell departs from its budget",
+                        c.name
+                    )));
+                }
+            }
         }
         for b in self.budgets.keys() {
             if !valid_name(b) {
@@ -474,9 +509,11 @@ impl Experiment {
             )
         })?;
         // One layering for every trainer (`ncap_train::config::layered`):
-        // the defaults, the budget, the cell, then what the grid fixes.
+        // the defaults, the budget, the cell, the cell under this budget,
+        // then what the grid fixes.
         let empty = Value::Object(Default::default());
         let budget_fields = b.trainers.get(&cell.algorithm);
+        let cell_budget_fields = cell.budgets.get(budget).map(|own| &own.config);
         let fixed = serde_json::json!({"seed": seed, "joints": self.joints});
         // Every trainer's config has a task (its validation refuses what it
         // cannot train, e.g. NCAP navigating under PPO); swim is every
@@ -488,6 +525,7 @@ impl Experiment {
         let layers = [
             budget_fields.unwrap_or(&empty),
             cell.config.as_ref().unwrap_or(&empty),
+            cell_budget_fields.unwrap_or(&empty),
             &fixed,
             &task,
         ];
@@ -697,6 +735,63 @@ mod tests {
             (8, Some(2), None)
         );
         assert!(e.run_config(&e.cells[0], "paper", 0).is_err());
+    }
+
+    #[test]
+    fn a_cell_is_lengthened_under_one_budget_only() {
+        let mut e = exp();
+        e.budgets.insert("long".into(), e.budgets["quick"].clone());
+        e.cells[1].budgets.insert(
+            "long".into(),
+            CellBudget {
+                note: "still rising at 8192 steps".into(),
+                config: serde_json::json!({"env_steps": 16384.0}),
+            },
+        );
+        e.validate("demo").unwrap();
+        let steps = |cell: usize, budget: &str| match e.run_config(&e.cells[cell], budget, 0) {
+            Ok(RunConfig::Ppo(c)) => (c.env_steps, c.segment),
+            other => panic!("{other:?}"),
+        };
+        // Over the budget and the cell's own fields, under that budget only.
+        assert_eq!(steps(1, "long"), (16384.0, 256));
+        assert_eq!(steps(1, "quick"), (8192.0, 256));
+        assert_eq!(steps(0, "long"), (8192.0, 512), "the cell beside it stays");
+        // The file form round-trips, and a cell without any is written as before.
+        let text = serde_json::to_string(&e).unwrap();
+        assert_eq!(serde_json::from_str::<Experiment>(&text).unwrap(), e);
+        assert!(!serde_json::to_string(&e.cells[0])
+            .unwrap()
+            .contains("budgets"));
+
+        let refused = |e: &Experiment| e.validate("x").unwrap_err().to_string();
+        let mut bad = e.clone();
+        bad.cells[1].budgets.get_mut("long").unwrap().note = " ".into();
+        assert!(
+            refused(&bad).contains("a note must say why"),
+            "{}",
+            refused(&bad)
+        );
+        let mut bad = e.clone();
+        let own = bad.cells[1].budgets.remove("long").unwrap();
+        bad.cells[1].budgets.insert("lng".into(), own);
+        assert!(
+            refused(&bad).contains("\"lng\", which is not a budget"),
+            "{}",
+            refused(&bad)
+        );
+        let mut bad = e.clone();
+        bad.cells[1].budgets.get_mut("long").unwrap().config = serde_json::json!({"env_step": 1.0});
+        assert!(refused(&bad).contains("env_step"), "{}", refused(&bad));
+        // A budget sharing another's runs must configure every cell alike.
+        let mut bad = e.clone();
+        bad.budgets.get_mut("long").unwrap().runs_of = Some("quick".into());
+        assert!(
+            refused(&bad).contains("cell mlp seed 0 is configured differently"),
+            "{}",
+            refused(&bad)
+        );
+        assert!(serde_json::from_value::<CellBudget>(serde_json::json!({"config": {}})).is_err());
     }
 
     #[test]

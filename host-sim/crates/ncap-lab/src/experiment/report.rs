@@ -271,6 +271,17 @@ pub fn markdown(r: &Report, commands: &[String]) -> String {
             let _ = writeln!(s, "Budget `{}`: {}.\n", r.budget, b.note);
         }
     }
+    for c in &e.cells {
+        if let Some(own) = c.budgets.get(&r.budget) {
+            let _ = writeln!(
+                s,
+                "Cell {} under `{}`, unlike the budget: {}.\n",
+                table_text(&c.label),
+                r.budget,
+                own.note
+            );
+        }
+    }
     let _ = writeln!(
         s,
         "Mean over training seeds with its 95 % percentile-bootstrap interval ({RESAMPLES} resamples, seeded). \

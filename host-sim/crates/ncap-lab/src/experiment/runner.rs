@@ -426,6 +426,48 @@ fn check_resume_config(item: &Item) -> Result<(), ExperimentError> {
     }
 }
 
+/// The configuration fields that set how long a run trains.
+const RUN_LENGTH_FIELDS: [&str; 2] = ["env_steps", "generations"];
+
+/// A done run must have trained as long as the grid now gives its cell
+/// and seed: one finished before its cell was lengthened (a curve still
+/// rising at its budget's end) is not this grid's run, so it is refused,
+/// the field named, instead of being counted as done and reported beside
+/// the longer runs. Only the length is compared: the other fields of older
+/// runs are read through their trainers' legacy conversions when resumed,
+/// and the committed runs are held to their whole configurations by the
+/// tests.
+fn check_done_length(item: &Item) -> Result<(), ExperimentError> {
+    let path = item.dir.join(train::run::WEIGHTS);
+    let refuse = |message: String| ExperimentError::File {
+        path: path.display().to_string(),
+        message,
+    };
+    let text = crate::files::read_run_text(&path, crate::files::WEIGHTS_LIMIT)
+        .map_err(|e| refuse(e.to_string()))?;
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| refuse(format!("not JSON: {e}")))?;
+    let Some(stored) = value.pointer("/provenance/config").cloned() else {
+        return Err(refuse("has no `provenance.config`".into()));
+    };
+    let (want, found) = item
+        .config
+        .beside_stored(stored)
+        .map_err(|e| refuse(format!("its `provenance.config` cannot be read: {e}")))?;
+    for field in RUN_LENGTH_FIELDS {
+        let (w, f) = (&want[field], &found[field]);
+        if w != f {
+            return Err(refuse(format!(
+                "the run is done with {field} = {f}, but the grid now gives cell {} seed {} \
+                 {field} = {w} (a cell lengthened after it finished?): not counted as done \
+                 (move the directory away to train it afresh)",
+                item.cell, item.seed
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Train one item (fresh or resumed) and write its `final.json`;
 /// `sole_run` when no other item trains in this process meanwhile.
 fn run_item(
@@ -607,6 +649,7 @@ pub fn run(exp: &Experiment, grid: &RunGrid) -> Result<GridSummary, ExperimentEr
         check_run_dir(&item.dir)?;
     }
     for item in work.iter().filter(|i| is_done(&i.dir)) {
+        check_done_length(item)?;
         // Under the run's lock, so a shard finishing it now is not raced.
         if let Ok(Ok(_held)) = crate::train::lock::try_lock(&item.dir) {
             add_initial(exp, item, grid.threads)?;
