@@ -26,6 +26,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
+use serde_json::Value;
 
 use super::{Experiment, ExperimentError, RunConfig};
 use crate::eval::{self, EvalConfig};
@@ -392,6 +393,35 @@ fn clear_run_files(dir: &Path) -> Result<(), ExperimentError> {
     Ok(())
 }
 
+/// The configuration stored at `pointer` in the run file `name` of
+/// `item`, beside the one the grid gives the item now, both read as its
+/// trainer reads them (`(grid's, stored)`), with the error that names the
+/// file for whatever the caller finds between them.
+fn stored_beside_grid(
+    item: &Item,
+    name: &str,
+    limit: u64,
+    pointer: &str,
+) -> Result<(Value, Value, impl Fn(String) -> ExperimentError), ExperimentError> {
+    let path = item.dir.join(name).display().to_string();
+    let refuse = move |message: String| ExperimentError::File {
+        path: path.clone(),
+        message,
+    };
+    let text = crate::files::read_run_text(&item.dir.join(name), limit)
+        .map_err(|e| refuse(e.to_string()))?;
+    let value: Value = serde_json::from_str(&text).map_err(|e| refuse(format!("not JSON: {e}")))?;
+    let field = pointer.trim_start_matches('/').replace('/', ".");
+    let Some(stored) = value.pointer(pointer).cloned() else {
+        return Err(refuse(format!("has no `{field}`")));
+    };
+    let (want, found) = item
+        .config
+        .beside_stored(stored)
+        .map_err(|e| refuse(format!("its `{field}` cannot be read: {e}")))?;
+    Ok((want, found, refuse))
+}
+
 /// Before resuming an item, check that its checkpoint was started with the
 /// configuration the grid gives this cell and seed now (its budget, the
 /// cell's fields, the seed): a checkpoint from another budget or cell, or
@@ -400,22 +430,12 @@ fn clear_run_files(dir: &Path) -> Result<(), ExperimentError> {
 /// A checkpoint from before stop 19 is read as its trainer reads it
 /// (missing fields mean what that binary ran).
 fn check_resume_config(item: &Item) -> Result<(), ExperimentError> {
-    let path = item.dir.join(train::run::CHECKPOINT);
-    let refuse = |message: String| ExperimentError::File {
-        path: path.display().to_string(),
-        message,
-    };
-    let text = crate::files::read_run_text(&path, crate::files::CHECKPOINT_LIMIT)
-        .map_err(|e| refuse(e.to_string()))?;
-    let value: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| refuse(format!("not JSON: {e}")))?;
-    let Some(stored) = value.get("config").cloned() else {
-        return Err(refuse("has no `config`".into()));
-    };
-    let (want, found) = item
-        .config
-        .beside_stored(stored)
-        .map_err(|e| refuse(format!("its `config` cannot be read: {e}")))?;
+    let (want, found, refuse) = stored_beside_grid(
+        item,
+        train::run::CHECKPOINT,
+        crate::files::CHECKPOINT_LIMIT,
+        "/config",
+    )?;
     match train::config::first_difference(&want, &found, "") {
         None => Ok(()),
         Some((field, w, f)) => Err(refuse(format!(
@@ -438,34 +458,24 @@ const RUN_LENGTH_FIELDS: [&str; 2] = ["env_steps", "generations"];
 /// and the committed runs are held to their whole configurations by the
 /// tests.
 fn check_done_length(item: &Item) -> Result<(), ExperimentError> {
-    let path = item.dir.join(train::run::WEIGHTS);
-    let refuse = |message: String| ExperimentError::File {
-        path: path.display().to_string(),
-        message,
-    };
-    let text = crate::files::read_run_text(&path, crate::files::WEIGHTS_LIMIT)
-        .map_err(|e| refuse(e.to_string()))?;
-    let value: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| refuse(format!("not JSON: {e}")))?;
-    let Some(stored) = value.pointer("/provenance/config").cloned() else {
-        return Err(refuse("has no `provenance.config`".into()));
-    };
-    let (want, found) = item
-        .config
-        .beside_stored(stored)
-        .map_err(|e| refuse(format!("its `provenance.config` cannot be read: {e}")))?;
-    for field in RUN_LENGTH_FIELDS {
-        let (w, f) = (&want[field], &found[field]);
-        if w != f {
-            return Err(refuse(format!(
-                "the run is done with {field} = {f}, but the grid now gives cell {} seed {} \
-                 {field} = {w} (a cell lengthened after it finished?): not counted as done \
-                 (move the directory away to train it afresh)",
-                item.cell, item.seed
-            )));
-        }
+    let (want, found, refuse) = stored_beside_grid(
+        item,
+        train::run::WEIGHTS,
+        crate::files::WEIGHTS_LIMIT,
+        "/provenance/config",
+    )?;
+    match RUN_LENGTH_FIELDS
+        .iter()
+        .find(|field| want[**field] != found[**field])
+    {
+        None => Ok(()),
+        Some(field) => Err(refuse(format!(
+            "the run is done with {field} = {}, but the grid now gives cell {} seed {} \
+             {field} = {} (a cell lengthened after it finished?): not counted as done \
+             (move the directory away to train it afresh)",
+            found[*field], item.cell, item.seed, want[*field]
+        ))),
     }
-    Ok(())
 }
 
 /// Train one item (fresh or resumed) and write its `final.json`;
