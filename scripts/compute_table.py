@@ -45,12 +45,13 @@ DEFAULT_STEPS = {"es": 5e7, "ppo": 5e6, "ddpg": 5e6}
 EPISODE_STEPS = 1000
 
 
-def budget_steps(budget: dict, algorithm: str) -> float:
-    b = budget.get(algorithm, {})
-    if b.get("env_steps"):
-        return float(b["env_steps"])
-    if algorithm == "es" and b.get("generations"):
-        return float(b.get("population", 256) * b["generations"] * EPISODE_STEPS)
+def run_steps(fields: dict, algorithm: str) -> float:
+    """The environment steps of a run configured with `fields` (over the
+    trainer's defaults)."""
+    if fields.get("env_steps"):
+        return float(fields["env_steps"])
+    if algorithm == "es" and fields.get("generations"):
+        return float(fields.get("population", 256) * fields["generations"] * EPISODE_STEPS)
     return DEFAULT_STEPS[algorithm]
 
 
@@ -63,7 +64,7 @@ def cell_steps(exp: dict, budget_name: str, cell: dict) -> float:
     fields = dict(exp["budgets"][budget_name].get(algorithm, {}))
     fields.update(cell.get("config") or {})
     fields.update(cell.get("budgets", {}).get(budget_name, {}).get("config", {}))
-    return budget_steps({algorithm: fields}, algorithm)
+    return run_steps(fields, algorithm)
 
 
 def main() -> None:
