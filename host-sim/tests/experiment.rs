@@ -307,6 +307,17 @@ fn a_lengthened_cell_refuses_its_shorter_runs_and_says_why() {
             && err.contains("not counted as done"),
         "{err}"
     );
+    // Nor does the report (and so the claims table) average it with runs
+    // of the new length.
+    let report = ["experiment", "report", l, "--results", r, "--seeds", "0..1"];
+    let (ok, _, err) = ncap(&report);
+    assert!(
+        !ok && err.contains("weights.json")
+            && err.contains("generations = 3")
+            && err.contains("not reported"),
+        "{err}"
+    );
+    assert!(!results.join("quick/report").exists(), "nothing written");
     assert_eq!(
         std::fs::read(seed0.join("final.json")).unwrap(),
         short,
@@ -329,7 +340,7 @@ fn a_lengthened_cell_refuses_its_shorter_runs_and_says_why() {
         serde_json::from_str(&std::fs::read_to_string(seed0.join("weights.json")).unwrap())
             .unwrap();
     assert_eq!(w["provenance"]["config"]["generations"], 4);
-    let (ok, _, err) = ncap(&["experiment", "report", l, "--results", r, "--seeds", "0..1"]);
+    let (ok, _, err) = ncap(&report);
     assert!(ok, "{err}");
     let md = std::fs::read_to_string(results.join("quick/report/report.md")).unwrap();
     assert!(

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::runner::{SeedResult, FINAL};
+use super::runner::{check_done_length, SeedResult, FINAL};
 use super::stats::{bootstrap, label_seed, Estimate, RESAMPLES};
 use super::{Experiment, ExperimentError};
 use crate::plot::{band_plot, Band, BandStyle};
@@ -128,6 +128,22 @@ pub fn gather(
                     crate::swimmer::EPISODE_STEPS as f64,
                 )
                 .map_err(|m| read(&final_path, m))?;
+                // A run shorter or longer than the grid now gives it (its
+                // cell lengthened since) would be averaged with runs of
+                // another length: refused by name, as the runner does.
+                let config = exp.run_config(cell, budget, seed).map_err(|message| {
+                    ExperimentError::Invalid {
+                        experiment: exp.name.clone(),
+                        message: format!("cell {}: {message}", cell.name),
+                    }
+                })?;
+                check_done_length(
+                    &dir,
+                    &config,
+                    (&cell.name, seed),
+                    "not reported beside the grid's other runs (move the directory away, \
+                     or report it with the grid that ran it)",
+                )?;
                 Some((r, curve))
             } else {
                 None

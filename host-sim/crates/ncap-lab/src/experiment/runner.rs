@@ -393,30 +393,30 @@ fn clear_run_files(dir: &Path) -> Result<(), ExperimentError> {
     Ok(())
 }
 
-/// The configuration stored at `pointer` in the run file `name` of
-/// `item`, beside the one the grid gives the item now, both read as its
-/// trainer reads them (`(grid's, stored)`), with the error that names the
-/// file for whatever the caller finds between them.
+/// The configuration stored at `pointer` in the run file `name` of the
+/// run directory `dir`, beside `config`, the one the grid gives that run
+/// now, both read as its trainer reads them (`(grid's, stored)`), with the
+/// error that names the file for whatever the caller finds between them.
 fn stored_beside_grid(
-    item: &Item,
+    dir: &Path,
+    config: &RunConfig,
     name: &str,
     limit: u64,
     pointer: &str,
 ) -> Result<(Value, Value, impl Fn(String) -> ExperimentError), ExperimentError> {
-    let path = item.dir.join(name).display().to_string();
+    let file = dir.join(name);
+    let path = file.display().to_string();
     let refuse = move |message: String| ExperimentError::File {
         path: path.clone(),
         message,
     };
-    let text = crate::files::read_run_text(&item.dir.join(name), limit)
-        .map_err(|e| refuse(e.to_string()))?;
+    let text = crate::files::read_run_text(&file, limit).map_err(|e| refuse(e.to_string()))?;
     let value: Value = serde_json::from_str(&text).map_err(|e| refuse(format!("not JSON: {e}")))?;
     let field = pointer.trim_start_matches('/').replace('/', ".");
     let Some(stored) = value.pointer(pointer).cloned() else {
         return Err(refuse(format!("has no `{field}`")));
     };
-    let (want, found) = item
-        .config
+    let (want, found) = config
         .beside_stored(stored)
         .map_err(|e| refuse(format!("its `{field}` cannot be read: {e}")))?;
     Ok((want, found, refuse))
@@ -431,7 +431,8 @@ fn stored_beside_grid(
 /// (missing fields mean what that binary ran).
 fn check_resume_config(item: &Item) -> Result<(), ExperimentError> {
     let (want, found, refuse) = stored_beside_grid(
-        item,
+        &item.dir,
+        &item.config,
         train::run::CHECKPOINT,
         crate::files::CHECKPOINT_LIMIT,
         "/config",
@@ -452,14 +453,22 @@ const RUN_LENGTH_FIELDS: [&str; 2] = ["env_steps", "generations"];
 /// A done run must have trained as long as the grid now gives its cell
 /// and seed: one finished before its cell was lengthened (a curve still
 /// rising at its budget's end) is not this grid's run, so it is refused,
-/// the field named, instead of being counted as done and reported beside
-/// the longer runs. Only the length is compared: the other fields of older
-/// runs are read through their trainers' legacy conversions when resumed,
-/// and the committed runs are held to their whole configurations by the
-/// tests.
-fn check_done_length(item: &Item) -> Result<(), ExperimentError> {
+/// the field named and `then` said (what the caller does not do with it),
+/// instead of being counted as done and reported beside the longer runs.
+/// Only the length is compared: the other fields of older runs are read
+/// through their trainers' legacy conversions when resumed, and the
+/// committed runs are held to their whole configurations by the tests.
+/// The runner checks every done run of its shard; the report, every run
+/// it reads.
+pub(super) fn check_done_length(
+    dir: &Path,
+    config: &RunConfig,
+    (cell, seed): (&str, u64),
+    then: &str,
+) -> Result<(), ExperimentError> {
     let (want, found, refuse) = stored_beside_grid(
-        item,
+        dir,
+        config,
         train::run::WEIGHTS,
         crate::files::WEIGHTS_LIMIT,
         "/provenance/config",
@@ -470,10 +479,9 @@ fn check_done_length(item: &Item) -> Result<(), ExperimentError> {
     {
         None => Ok(()),
         Some(field) => Err(refuse(format!(
-            "the run is done with {field} = {}, but the grid now gives cell {} seed {} \
-             {field} = {} (a cell lengthened after it finished?): not counted as done \
-             (move the directory away to train it afresh)",
-            found[*field], item.cell, item.seed, want[*field]
+            "the run is done with {field} = {}, but the grid now gives cell {cell} seed {seed} \
+             {field} = {} (a cell lengthened after it finished?): {then}",
+            found[*field], want[*field]
         ))),
     }
 }
@@ -659,7 +667,12 @@ pub fn run(exp: &Experiment, grid: &RunGrid) -> Result<GridSummary, ExperimentEr
         check_run_dir(&item.dir)?;
     }
     for item in work.iter().filter(|i| is_done(&i.dir)) {
-        check_done_length(item)?;
+        check_done_length(
+            &item.dir,
+            &item.config,
+            (&item.cell, item.seed),
+            "not counted as done (move the directory away to train it afresh)",
+        )?;
         // Under the run's lock, so a shard finishing it now is not raced.
         if let Ok(Ok(_held)) = crate::train::lock::try_lock(&item.dir) {
             add_initial(exp, item, grid.threads)?;
