@@ -6,7 +6,9 @@
 //!
 //! A seed counts when its run is done (`final.json`); seeds still training
 //! or never started are listed by number in every table, never averaged
-//! over silently.
+//! over silently. A done run that trained for another length than the grid
+//! now gives its cell (one finished before the cell was lengthened) is
+//! refused by name, as the runner refuses it.
 
 use ncap_core::Named;
 use std::fmt::Write as _;
