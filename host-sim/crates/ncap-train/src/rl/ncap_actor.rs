@@ -322,7 +322,7 @@ impl NcapActor {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::policy::Policy;
+    use crate::policy::{Policy, PolicyFamily};
     use ncap_core::{Architecture, Init, Sharing, Weights};
 
     fn policy(sharing: Sharing, signs: SignConstraint, joints: usize, seed: u64) -> NcapPolicy {
@@ -545,16 +545,17 @@ mod tests {
         );
     }
 
-    /// For the shared swim circuit (N = 5, constant init) over 120 steps of
-    /// random observations: a function from raw weights to the actions and
-    /// the gradient of `sum(actions * loss weights)` in those weights. The
-    /// loss weights repeat `(i % period - period / 2) / 10`, mixed in sign,
-    /// so no gradient cancels by symmetry.
+    /// For the swim circuit (N = 5, constant init) over 120 steps of random
+    /// observations: a function from raw weights to the actions and the
+    /// gradient of `sum(actions * loss weights)` in those weights. The loss
+    /// weights repeat `(i % period - period / 2) / 10`, mixed in sign, so no
+    /// gradient cancels by symmetry.
     fn episode_gradients(
+        sharing: Sharing,
         signs: SignConstraint,
         period: usize,
     ) -> impl Fn(&[f32]) -> (Vec<f32>, Vec<f32>) {
-        let p = policy(Sharing::Shared, signs, 5, 0);
+        let p = policy(sharing, signs, 5, 0);
         let actor = NcapActor::new(&p, TimeFeature::SWIM).unwrap();
         // The swimmer's full observation and the time feature.
         let dim = ncap_sim::joints::full_observation_len(5) + 1;
@@ -583,7 +584,7 @@ mod tests {
     #[test]
     fn a_negative_weight_on_nonnegative_inputs_never_learns() {
         crate::process::check().unwrap();
-        let grad = episode_gradients(SignConstraint::Unconstrained, 11);
+        let grad = episode_gradients(Sharing::Shared, SignConstraint::Unconstrained, 11);
         // (prop, osc, ipsi, contra), the stuck weights, the silent modules.
         let cases: [([f32; 4], &[usize], std::ops::Range<usize>); 3] = [
             // osc < 0: the head's B-neurons never fire; the body still may.
@@ -639,7 +640,7 @@ mod tests {
     #[test]
     fn a_saturated_head_and_the_contralateral_weight_never_learn() {
         crate::process::check().unwrap();
-        let grad = episode_gradients(SignConstraint::Constrained, 7);
+        let grad = episode_gradients(Sharing::Shared, SignConstraint::Constrained, 7);
         // (prop, osc, ipsi, contra) as PPO leaves them in seed 0.
         let (frozen, g) = grad(&[2.0, 1.0018, 2.0, -1.0]);
         assert_eq!(g[1].to_bits(), 0f32.to_bits(), "osc: {g:?}");
@@ -659,6 +660,78 @@ mod tests {
             assert_ne!(g[1], 0.0, "{raw:?}: {g:?}");
             assert_eq!(g[3], 0.0, "{raw:?}: {g:?}");
         }
+    }
+
+    /// Without sharing, a module side's B-neuron weight (`w_prop`, or
+    /// `w_osc` at the head) and its `w_ipsi` learn as one under a gradient:
+    /// equal, they get equal gradients, so from the constant init (all 1)
+    /// PPO and DDPG keep each pair equal and the 30-weight circuit trains
+    /// as if it had fewer. The side's B-neuron `b = f(w_b·x)` feeds only its
+    /// own muscle `m = f(w_ipsi·b + w_contra·b')`: the other B-neuron `b'`
+    /// is 0 whenever `x > 0` (`x` is `o_d`/`o_v` or `q_d`/`q_v`, which are
+    /// complementary), and `b` drives the other muscle below 0, where its
+    /// clamp is flat. So `∂m/∂w_b = f'·w_ipsi·x` and `∂m/∂w_ipsi = f'·w_b·x`
+    /// while `b` is unclamped, and both are 0 once `w_b·x > 1` (then
+    /// `w_ipsi·b = w_b > 1` clamps the muscle too). Checked for pairs below,
+    /// at and above the clamps' bound, for any loss of the actions; an
+    /// unequal pair gets unequal gradients.
+    #[test]
+    fn without_sharing_a_b_neuron_weight_and_its_ipsi_learn_as_one() {
+        crate::process::check().unwrap();
+        let p = policy(Sharing::Unshared, SignConstraint::Constrained, 5, 0);
+        let names = p.param_names();
+        let index = |name: &str| names.iter().position(|n| n == name).unwrap();
+        // (B-neuron weight, its ipsi) for both sides of every module.
+        let pairs: Vec<(usize, usize)> = (0..5)
+            .flat_map(|m| ["d", "v"].map(|side| (m, side)))
+            .map(|(m, side)| {
+                let b = if m == 0 { "osc" } else { "prop" };
+                (
+                    index(&format!("{b}[{side}]@{m}")),
+                    index(&format!("ipsi[{side}]@{m}")),
+                )
+            })
+            .collect();
+        assert_eq!(pairs.len(), 10);
+        let grad = episode_gradients(Sharing::Unshared, SignConstraint::Constrained, 7);
+        let close = |a: f32, b: f32| (a - b).abs() <= 1e-5 * (1.0 + a.abs().max(b.abs()));
+        // Pair values spread over both sides of 1; contra at several values.
+        let mut raw = p.params();
+        for (k, &(b, ipsi)) in pairs.iter().enumerate() {
+            let w = [0.3, 0.8, 1.0, 1.7, 0.05][k % 5] + 0.1 * (k / 5) as f32;
+            raw[b] = w;
+            raw[ipsi] = w;
+        }
+        for (k, name) in names.iter().enumerate() {
+            if name.starts_with("contra") {
+                raw[k] = -0.4 - 0.2 * (k % 4) as f32;
+            }
+        }
+        let (_, g) = grad(&raw);
+        let mut learning = 0;
+        for &(b, ipsi) in &pairs {
+            assert!(
+                close(g[b], g[ipsi]),
+                "{} {} vs {} {}: {g:?}",
+                names[b],
+                g[b],
+                names[ipsi],
+                g[ipsi]
+            );
+            learning += usize::from(g[b] != 0.0);
+        }
+        assert!(learning >= 6, "most pairs learn: {g:?}");
+        // Unequal, the pair's gradients part: the tie is the equality's.
+        let (b, ipsi) = pairs[3];
+        raw[ipsi] = raw[b] * 0.5;
+        let (_, g) = grad(&raw);
+        assert!(
+            !close(g[b], g[ipsi]),
+            "{} {} vs {}",
+            names[b],
+            g[b],
+            g[ipsi]
+        );
     }
 
     /// A navigating NCAP: turn and speed inputs on, behind a steering law.
