@@ -11,8 +11,9 @@ module (dorsal/ventral), the module sides whose muscle can no longer move
 (a gain of 0: an effective weight at 0), how far any `w_contra` moved from
 its initial -1, and the delivered policy's return.
 
-Why it matters. A side's B-neuron feeds only its own muscle, and in the swim
-circuit the other B-neuron of the module is 0 whenever this one's input is
+Why it matters. A side's B-neuron excites only its own muscle (the other
+muscle it drives below 0, where the clamp is flat), and in the swim circuit
+the other B-neuron of the module is 0 whenever this one's input is
 positive, so the muscle is `f(w_ipsi * f(w_b * x))`: a gradient reaches the
 two weights as `f' * w_ipsi * x` and `f' * w_b * x`, equal whenever the
 weights are (`without_sharing_a_b_neuron_weight_and_its_ipsi_learn_as_one`
