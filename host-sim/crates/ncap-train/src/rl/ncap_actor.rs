@@ -666,11 +666,11 @@ mod tests {
     /// `w_osc` at the head) and its `w_ipsi` learn as one under a gradient:
     /// equal, they get equal gradients, so from the constant init (all 1)
     /// PPO and DDPG keep each pair equal and the 30-weight circuit trains
-    /// as if it had fewer. The side's B-neuron `b = f(w_b·x)` feeds only its
-    /// own muscle `m = f(w_ipsi·b + w_contra·b')`: the other B-neuron `b'`
-    /// is 0 whenever `x > 0` (`x` is `o_d`/`o_v` or `q_d`/`q_v`, which are
-    /// complementary), and `b` drives the other muscle below 0, where its
-    /// clamp is flat. So `∂m/∂w_b = f'·w_ipsi·x` and `∂m/∂w_ipsi = f'·w_b·x`
+    /// as if it had fewer. The side's B-neuron `b = f(w_b·x)` gets gradient
+    /// only from its own muscle `m = f(w_ipsi·b + w_contra·b')`: the other
+    /// B-neuron `b'` is 0 whenever `x > 0` (`x` is `o_d`/`o_v` or
+    /// `q_d`/`q_v`, which are complementary), and `b` drives the other
+    /// muscle below 0, where its clamp is flat. So `∂m/∂w_b = f'·w_ipsi·x` and `∂m/∂w_ipsi = f'·w_b·x`
     /// while `b` is unclamped, and both are 0 once `w_b·x > 1` (then
     /// `w_ipsi·b = w_b > 1` clamps the muscle too). Checked for pairs below,
     /// at and above the clamps' bound, for any loss of the actions; an
