@@ -48,15 +48,20 @@ def clamp01(z: float) -> float:
     return 0.0 if z <= 0.0 else min(z, 1.0)
 
 
+def finished_seeds(cell: str) -> list[str]:
+    """The `final.json` of every finished seed of the cell directory `cell`, in seed order."""
+    return sorted(
+        glob.glob(os.path.join(cell, "seed-*", "final.json")),
+        key=lambda p: int(p.split("seed-")[-1].split(os.sep)[0]),
+    )
+
+
 def main() -> int:
     if len(sys.argv) != 2:
         print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
         return 2
     cell = sys.argv[1]
-    seeds = sorted(
-        glob.glob(os.path.join(cell, "seed-*", "final.json")),
-        key=lambda p: int(p.split("seed-")[-1].split(os.sep)[0]),
-    )
+    seeds = finished_seeds(cell)
     # (weights.json, final.json or None): a cell's seeds, or one run.
     runs = [(os.path.join(os.path.dirname(p), "weights.json"), p) for p in seeds]
     if not runs and os.path.isfile(os.path.join(cell, "weights.json")):

@@ -26,10 +26,11 @@ own, so its pairs part.
 
 from __future__ import annotations
 
-import glob
 import json
 import os
 import sys
+
+from sign_patterns import finished_seeds
 
 
 def main() -> int:
@@ -37,10 +38,7 @@ def main() -> int:
         print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
         return 2
     cell = sys.argv[1]
-    finals = sorted(
-        glob.glob(os.path.join(cell, "seed-*", "final.json")),
-        key=lambda p: int(p.split("seed-")[-1].split(os.sep)[0]),
-    )
+    finals = finished_seeds(cell)
     if not finals:
         print(f"{cell}: no finished seed (no seed-*/final.json)", file=sys.stderr)
         return 1
