@@ -670,11 +670,11 @@ mod tests {
     /// only from its own muscle `m = f(w_ipsi·b + w_contra·b')`: the other
     /// B-neuron `b'` is 0 whenever `x > 0` (`x` is `o_d`/`o_v` or
     /// `q_d`/`q_v`, which are complementary), and `b` drives the other
-    /// muscle below 0, where its clamp is flat. So `∂m/∂w_b = f'·w_ipsi·x` and `∂m/∂w_ipsi = f'·w_b·x`
-    /// while `b` is unclamped, and both are 0 once `w_b·x > 1` (then
-    /// `w_ipsi·b = w_b > 1` clamps the muscle too). Checked for pairs below,
-    /// at and above the clamps' bound, for any loss of the actions; an
-    /// unequal pair gets unequal gradients.
+    /// muscle below 0, where its clamp is flat. So `∂m/∂w_b = f'·w_ipsi·x`
+    /// and `∂m/∂w_ipsi = f'·w_b·x` while `b` is unclamped, and both are 0
+    /// once `w_b·x > 1` (then `w_ipsi·b = w_b > 1` clamps the muscle too).
+    /// Checked for pairs below, at and above the clamps' bound, for any loss
+    /// of the actions; an unequal pair gets unequal gradients.
     #[test]
     fn without_sharing_a_b_neuron_weight_and_its_ipsi_learn_as_one() {
         crate::process::check().unwrap();
